@@ -1,0 +1,164 @@
+"""Loopy BP throughput on a 50x50 binary Ising grid: the engine against a plain numpy edge-list BP.
+
+Both run 50 parallel sweeps with damping 0.5 from uniform messages on the same seeded model
+(couplings J_ij ~ N(0, 1) on the 4900 grid edges, fields h_i ~ N(0, 1), potentials exp(J s_i s_j)
+and exp(h_i s_i) with s = -1, +1). The fields enter the engine as soft evidence, the baseline as
+node potentials, so both compute exactly the same messages. Counted: the factor-to-variable
+messages, two per pairwise factor per sweep (9800 per sweep). Both must end with the same beliefs.
+
+Run: ``/work/venv/bin/python benchmarks/ising_bp.py`` (writes ``benchmarks/results/ising_bp.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from factorgraph import FactorGraph
+
+
+@dataclass(frozen=True)
+class Settings:
+    side: int = 50
+    sweeps: int = 50
+    damping: float = 0.5
+    seed: int = 0
+    repeats: int = 15
+
+
+def ising_model(settings: Settings):
+    """Seeded couplings and fields: edges ``(E, 2)`` of node indices, ``couplings (E,)``, ``fields (N,)``."""
+    rng = np.random.default_rng(settings.seed)
+    side = settings.side
+    index = np.arange(side * side).reshape(side, side)
+    edges = np.concatenate(
+        [
+            np.stack([index[:, :-1].ravel(), index[:, 1:].ravel()], axis=1),
+            np.stack([index[:-1, :].ravel(), index[1:, :].ravel()], axis=1),
+        ]
+    )
+    return edges, rng.normal(size=len(edges)), rng.normal(size=side * side)
+
+
+def pair_potential(coupling: float) -> np.ndarray:
+    spins = np.array([-1.0, 1.0])
+    return np.exp(coupling * np.outer(spins, spins))
+
+
+def build_graph(edges, couplings, fields) -> FactorGraph:
+    graph = FactorGraph()
+    nodes = [graph.add_variable(f"s{i}", 2) for i in range(len(fields))]
+    spins = np.array([-1.0, 1.0])
+    for i, h in enumerate(fields):
+        graph.observe(nodes[i], np.exp(h * spins))
+    for (i, j), coupling in zip(edges, couplings):
+        graph.add_factor((nodes[i], nodes[j]), pair_potential(coupling))
+    return graph
+
+
+def numpy_edge_list_bp(edges, couplings, fields, settings: Settings) -> np.ndarray:
+    """Plain numpy BP on the pairwise MRF: directed edge messages, beliefs by bincount in log space."""
+    spins = np.array([-1.0, 1.0])
+    num_nodes = len(fields)
+    source = np.concatenate([edges[:, 0], edges[:, 1]])
+    target = np.concatenate([edges[:, 1], edges[:, 0]])
+    reverse = np.concatenate([np.arange(len(edges)) + len(edges), np.arange(len(edges))])
+    potentials = np.concatenate([np.stack([pair_potential(c) for c in couplings])] * 2)  # [source, target]
+    log_node = fields[:, None] * spins[None, :]
+    messages = np.full((len(source), 2), 0.5)
+    for _ in range(settings.sweeps):
+        log_messages = np.log(messages)
+        log_belief = log_node + np.stack(
+            [np.bincount(target, weights=log_messages[:, s], minlength=num_nodes) for s in range(2)], axis=1
+        )
+        cavity = np.exp(log_belief[source] - log_messages[reverse])
+        fresh = np.einsum("eab,ea->eb", potentials, cavity)
+        fresh /= fresh.sum(axis=1, keepdims=True)
+        messages = (1 - settings.damping) * fresh + settings.damping * messages
+    log_messages = np.log(messages)
+    log_belief = log_node + np.stack(
+        [np.bincount(target, weights=log_messages[:, s], minlength=num_nodes) for s in range(2)], axis=1
+    )
+    belief = np.exp(log_belief - log_belief.max(axis=1, keepdims=True))
+    return belief / belief.sum(axis=1, keepdims=True)
+
+
+def best_and_median(function, repeats: int) -> tuple[float, float, object]:
+    times, value = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        value = function()
+        times.append(time.perf_counter() - start)
+    return min(times), float(np.median(times)), value
+
+
+def main(settings: Settings = Settings()) -> dict:
+    edges, couplings, fields = ising_model(settings)
+    options = dict(semiring="sum", schedule="parallel", damping=settings.damping, max_iters=settings.sweeps, tol=0.0)
+    messages_counted = 2 * len(edges) * settings.sweeps
+
+    build_graph(edges, couplings, fields).infer("bp", **options)  # compiles the numba kernels (cached on disk)
+
+    def build_compile_infer():
+        graph = build_graph(edges, couplings, fields)
+        start = time.perf_counter()
+        graph.compile()
+        compiled = time.perf_counter()
+        result = graph.infer("bp", **options)
+        return compiled - start, time.perf_counter() - start, result
+
+    compile_times, total_times = [], []
+    for _ in range(settings.repeats):
+        compile_time, total_time, _ = build_compile_infer()
+        compile_times.append(compile_time)
+        total_times.append(total_time)
+
+    graph = build_graph(edges, couplings, fields)
+    graph.compile()
+    engine_best, engine_median, result = best_and_median(lambda: graph.infer("bp", **options), settings.repeats)
+    assert result.iterations == settings.sweeps, "the engine must run every sweep for the count to hold"
+    baseline_best, baseline_median, baseline_beliefs = best_and_median(
+        lambda: numpy_edge_list_bp(edges, couplings, fields, settings), settings.repeats
+    )
+    engine_beliefs = np.stack([result.marginal(f"s{i}") for i in range(len(fields))])
+    difference = float(np.max(np.abs(engine_beliefs - baseline_beliefs)))
+
+    report = {
+        "settings": asdict(settings),
+        "counted": "factor-to-variable messages: 2 per pairwise factor per sweep "
+        f"({2 * len(edges)} per sweep, {len(edges)} factors); fields are soft evidence, not factors",
+        "messages_counted": messages_counted,
+        "engine_infer_seconds_best": engine_best,
+        "engine_infer_seconds_median": engine_median,
+        "engine_messages_per_second_best": messages_counted / engine_best,
+        "engine_messages_per_second_median": messages_counted / engine_median,
+        "engine_compile_seconds_median": float(np.median(compile_times)),
+        "engine_compile_plus_infer_seconds_median": float(np.median(total_times)),
+        "engine_messages_per_second_including_compile_median": messages_counted / float(np.median(total_times)),
+        "baseline_seconds_best": baseline_best,
+        "baseline_seconds_median": baseline_median,
+        "baseline_messages_per_second_median": messages_counted / baseline_median,
+        "speedup_over_baseline_median": baseline_median / engine_median,
+        "max_belief_difference": difference,
+        "target_messages_per_second": 20e6,
+        "note": "engine_infer is graph.infer on a compiled graph: copying the tables into the batches, the "
+        "sweeps, and the read-out (beliefs, factor beliefs, Bethe free energy). compile (the flat layout, cached "
+        "until the structure changes) is timed separately; compile_plus_infer is a fresh graph's first infer, "
+        "which also builds the flat evidence vector and the schedule",
+    }
+    if difference > 1e-8:
+        raise AssertionError(f"engine and baseline beliefs differ by {difference:.3g}")
+    for key, value in report.items():
+        print(f"{key}: {value:.6g}" if isinstance(value, float) else f"{key}: {value}")
+    out = Path(__file__).parent / "results" / "ising_bp.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+if __name__ == "__main__":
+    main()

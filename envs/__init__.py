@@ -1,0 +1,74 @@
+"""Worlds of coloured rooms: layouts, named and random worlds, ground truth, the oracle, and environments.
+
+Independent of the agents. Importing this package registers two gymnasium environments::
+
+    gymnasium.make("aifgraph/Rooms-v0", world="grid_3x3")          # or layout="0 1\\n2 3"
+    gymnasium.make("aifgraph/MiniGridRooms-v0", world="grid_3x3")
+
+Conventions (cells, actions, room indices) are in `envs.world`; the environments' interface in
+`envs.room_level`.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from envs.generate import random_world
+from envs.layout import LayoutError, format_layout, parse_layout
+from envs.minigrid_rooms import MiniGridRooms
+from envs.minigrid_world import RoomFloor, RoomWorldMiniGrid
+from envs.named_worlds import WORLD_NAMES, named_world, resolve_world
+from envs.oracle import EXACT_ROOM_LIMIT, OracleResult, oracle
+from envs.palette import COLOUR_NAMES, colour_name, colour_rgb, palette
+from envs.rooms_env import RoomsEnv
+from envs.truth import room_graph, true_transitions
+from envs.world import ACTION_NAMES, DOWN, LEFT, MOVES, N_ACTIONS, RIGHT, STAY, UP, VOID, World
+
+ROOMS_ENV_ID = "aifgraph/Rooms-v0"
+MINIGRID_ROOMS_ENV_ID = "aifgraph/MiniGridRooms-v0"
+
+
+
+def _register_environments() -> None:
+    for env_id, entry_point in (
+        (ROOMS_ENV_ID, "envs.rooms_env:RoomsEnv"),
+        (MINIGRID_ROOMS_ENV_ID, "envs.minigrid_rooms:MiniGridRooms"),
+    ):
+        if env_id not in registry:  # importlib.reload must not register twice
+            register(id=env_id, entry_point=entry_point)
+
+
+_register_environments()
+
+__all__ = [
+    "ACTION_NAMES",
+    "COLOUR_NAMES",
+    "DOWN",
+    "EXACT_ROOM_LIMIT",
+    "LEFT",
+    "MINIGRID_ROOMS_ENV_ID",
+    "MOVES",
+    "N_ACTIONS",
+    "RIGHT",
+    "ROOMS_ENV_ID",
+    "STAY",
+    "UP",
+    "VOID",
+    "WORLD_NAMES",
+    "LayoutError",
+    "MiniGridRooms",
+    "OracleResult",
+    "RoomFloor",
+    "RoomWorldMiniGrid",
+    "RoomsEnv",
+    "World",
+    "colour_name",
+    "colour_rgb",
+    "format_layout",
+    "named_world",
+    "oracle",
+    "palette",
+    "parse_layout",
+    "random_world",
+    "resolve_world",
+    "room_graph",
+    "true_transitions",
+]

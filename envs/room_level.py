@@ -1,0 +1,135 @@
+"""The room-level interface every world environment offers (`RoomsEnv`, `MiniGridRooms`).
+
+- Actions: ``Discrete(5)``, ``LEFT=0, RIGHT=1, UP=2, DOWN=3, STAY=4`` on ``(row, col)`` poses, UP is row - 1.
+- Observation: ``{"colour": Discrete(n_colours), "doors": MultiBinary(4)}``; ``doors[m]`` is 1 when move ``m``
+  (LEFT, RIGHT, UP, DOWN in that order) goes through a door from the current room. With ``door_sense=False``
+  the observation has no ``"doors"`` key at all (so nothing can be read off it): walls are learnt by bumping.
+- ``info``: ``pose`` (true ``(row, col)`` after the step), ``moved`` (whether the action itself changed the
+  room: the agent's proprioception) and ``kidnapped`` (whether the agent was carried elsewhere this step).
+- Reward 0; ``terminated`` is always False (exploration has no terminal state); ``truncated`` once ``max_steps``
+  steps have been taken, if given.
+- ``reset(seed=, options={"start": (row, col)})``; without a start, a room drawn uniformly with the
+  environment's seeded ``np_random``.
+- Kidnapping: ``kidnap={"step": t, "to": (row, col)}`` (or a list of those): at the ``t``-th call of ``step``
+  after a reset (1-based), the action is carried out as usual, then the agent is moved to room ``to``; that
+  step's observation is of ``to``, ``moved`` still reports the action alone and ``kidnapped`` is True.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs.world import ACTION_NAMES, MOVES, N_ACTIONS, Cell, World
+
+
+class RoomLevelEnv(gym.Env, ABC):
+    """Base of the room-level environments: spaces, options, episode bookkeeping (module docstring).
+
+    A subclass says how the agent is placed, how an action moves it and what it perceives, through
+    `_start_at`, `_carry_to`, `_act`, `_pose` and `_perceive`.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        *,
+        door_sense: bool = True,
+        kidnap: dict | list[dict] | None = None,
+        max_steps: int | None = None,
+    ) -> None:
+        if not isinstance(door_sense, bool):
+            raise TypeError(f"door_sense must be a bool, got {door_sense!r}")
+        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1):
+            raise ValueError(f"max_steps must be None or an int >= 1, got {max_steps!r}")
+        self.world = world
+        self.door_sense = door_sense
+        self.max_steps = max_steps
+        self.kidnaps = _kidnap_schedule(kidnap, world)
+        observation = {"colour": spaces.Discrete(world.n_colours)}
+        if door_sense:
+            observation["doors"] = spaces.MultiBinary(len(MOVES))
+        self.observation_space = spaces.Dict(observation)
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        self._steps: int | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = {} if options is None else dict(options)
+        start = options.pop("start", None)
+        if options:
+            raise ValueError(f"options: unknown keys {sorted(options)} (expected only 'start')")
+        if start is None:
+            start = self.world.rooms[int(self.np_random.integers(self.world.n_rooms))]
+        self._start_at(self.world.check_room(start, "options['start']"))
+        self._steps = 0
+        return self._observation(), {"pose": self._pose(), "moved": False, "kidnapped": False}
+
+    def step(self, action: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        if self._steps is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be an int in 0..{N_ACTIONS - 1} {ACTION_NAMES}, got {action!r}")
+        before = self._pose()
+        self._act(int(action))
+        moved = self._pose() != before
+        self._steps += 1
+        kidnapped = self._steps in self.kidnaps
+        if kidnapped:
+            self._carry_to(self.kidnaps[self._steps])
+        truncated = self.max_steps is not None and self._steps >= self.max_steps
+        info = {"pose": self._pose(), "moved": moved, "kidnapped": kidnapped}
+        return self._observation(), 0.0, False, truncated, info
+
+    def _observation(self) -> dict[str, Any]:
+        colour, doors = self._perceive()
+        observation: dict[str, Any] = {"colour": colour}
+        if self.door_sense:
+            observation["doors"] = doors.astype(np.int8)
+        return observation
+
+    @abstractmethod
+    def _start_at(self, cell: Cell) -> None:
+        """Begin an episode with the agent in room ``cell``."""
+
+    @abstractmethod
+    def _carry_to(self, cell: Cell) -> None:
+        """Move the agent to room ``cell`` mid-episode (kidnapping)."""
+
+    @abstractmethod
+    def _act(self, action: int) -> None:
+        """Carry out one room-level action."""
+
+    @abstractmethod
+    def _pose(self) -> Cell:
+        """The agent's true room."""
+
+    @abstractmethod
+    def _perceive(self) -> tuple[int, np.ndarray]:
+        """The colour of the current room and the ``(4,)`` bool open-move mask (LEFT, RIGHT, UP, DOWN)."""
+
+
+def _kidnap_schedule(kidnap: object, world: World) -> dict[int, Cell]:
+    """``{step: room}`` from None, one ``{"step": t, "to": (row, col)}`` or a list of them."""
+    if kidnap is None:
+        return {}
+    events = [kidnap] if isinstance(kidnap, dict) else kidnap
+    if not isinstance(events, (list, tuple)):
+        raise TypeError(f"kidnap must be None, a dict or a list of dicts, got {type(kidnap).__name__}")
+    schedule: dict[int, Cell] = {}
+    for event in events:
+        if not isinstance(event, dict) or set(event) != {"step", "to"}:
+            raise ValueError(f"kidnap: each event must be a dict with keys 'step' and 'to', got {event!r}")
+        step = event["step"]
+        if isinstance(step, bool) or not isinstance(step, int) or step < 1:
+            raise ValueError(f"kidnap: 'step' must be an int >= 1 (1 = the first step after reset), got {step!r}")
+        if step in schedule:
+            raise ValueError(f"kidnap: two events at step {step}")
+        schedule[step] = world.check_room(event["to"], "kidnap 'to'")
+    return schedule

@@ -1,0 +1,158 @@
+"""Belief propagation: exact on forests (two passes), loopy with a schedule and damping.
+
+Both run the same two message updates (:mod:`factorgraph.messages`) in the order a schedule gives
+(:mod:`factorgraph.schedule`), from uniform factor-to-variable messages. Damping mixes each new
+normalised message with the previous one in linear space, ``m <- (1 - damping) m_new + damping m_old``,
+which keeps every fixed point. After the last sweep the beliefs are read out:
+
+- sum-product: marginals, factor beliefs, and ``log_z = -F_Bethe`` (exact on a forest);
+- max-product: max-marginals, factor max-beliefs, the MAP assignment (:mod:`factorgraph.decode`)
+  and ``log_z`` = the log of the unnormalised joint at that assignment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .decode import argmax_each, backtrack, log_joint
+from .free_energy import bethe_free_energy
+from .kernel import contract
+from .layout import Problem
+from .messages import accept_messages, factor_to_variable, normalise_messages, variable_to_factor
+from .result import InferenceResult
+from .schedule import SCHEDULES, BPStep, bp_sweep, forest, tree_sweep
+from .semiring import SUM, Semiring, as_semiring
+
+
+@dataclass(frozen=True)
+class ExactConfig:
+    """Options of exact belief propagation (``infer("exact")``, alias ``"tree"``).
+
+    Attributes:
+        semiring: ``"sum"`` (marginals, log Z) or ``"max"`` (max-marginals, MAP).
+    """
+
+    semiring: str | Semiring = "sum"
+
+    def __post_init__(self):
+        object.__setattr__(self, "semiring", as_semiring(self.semiring))
+
+
+@dataclass(frozen=True)
+class LoopyBPConfig:
+    """Options of loopy belief propagation (``infer("bp")``, alias ``"loopy"``).
+
+    Attributes:
+        semiring: ``"sum"`` or ``"max"``.
+        schedule: ``"parallel"`` (all messages at once, the fast one) or ``"serial"``
+            (Gauss-Seidel sweep over factors); see :mod:`factorgraph.schedule`.
+        damping: weight of the old message, in ``[0, 1)``; 0 is no damping.
+        max_iters: most sweeps to run, >= 1.
+        tol: stop when no normalised message changes by more than this in a sweep, >= 0.
+    """
+
+    semiring: str | Semiring = "sum"
+    schedule: str = "parallel"
+    damping: float = 0.0
+    max_iters: int = 100
+    tol: float = 1e-9
+
+    def __post_init__(self):
+        object.__setattr__(self, "semiring", as_semiring(self.semiring))
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+        if not isinstance(self.damping, (int, float)) or not 0.0 <= self.damping < 1.0:
+            raise ValueError(f"damping must be a number in [0, 1), got {self.damping!r}")
+        if isinstance(self.max_iters, bool) or not isinstance(self.max_iters, (int, np.integer)) or self.max_iters < 1:
+            raise ValueError(f"max_iters must be an integer >= 1, got {self.max_iters!r}")
+        if not isinstance(self.tol, (int, float)) or not 0.0 <= self.tol < np.inf:
+            raise ValueError(f"tol must be a finite number >= 0, got {self.tol!r}")
+
+
+class _Messages:
+    """The flat message and belief vectors of one run."""
+
+    def __init__(self, problem: Problem):
+        layout = problem.layout
+        self.to_variable = layout.uniform_messages()
+        self.to_factor = np.empty(layout.num_entries)
+        self.fresh = np.empty(layout.num_entries)
+        self.beliefs = np.empty(layout.num_belief_entries)
+
+
+def _sweep(problem: Problem, steps: tuple[BPStep, ...], semiring: Semiring, damping: float, state: _Messages) -> float:
+    """Run one sweep; return the largest change of a factor-to-variable message."""
+    change = 0.0
+    for step in steps:
+        variable_to_factor(
+            problem.layout, state.to_variable, problem.evidence, step.refresh, state.to_factor, state.beliefs
+        )
+        factor_to_variable(problem.layout, problem.tables, state.to_factor, step.messages, semiring, state.fresh)
+        change = max(change, accept_messages(state.to_variable, state.fresh, step.messages.entries, damping))
+    return change
+
+
+def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
+    """Exact belief propagation on a forest; ValueError if the graph has a cycle."""
+    state = _Messages(problem)
+    _sweep(problem, tree_sweep(problem.layout), config.semiring, 0.0, state)
+    return _read_out(problem, "exact", config.semiring, state, converged=True, iterations=1, max_change=0.0)
+
+
+def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
+    """Loopy belief propagation; stops after ``max_iters`` sweeps or when converged."""
+    state = _Messages(problem)
+    steps = bp_sweep(problem.layout, config.schedule)
+    change, iterations = np.inf, 0
+    while iterations < config.max_iters and change > config.tol:
+        change = _sweep(problem, steps, config.semiring, config.damping, state)
+        iterations += 1
+    return _read_out(
+        problem, "bp", config.semiring, state, converged=change <= config.tol, iterations=iterations, max_change=change
+    )
+
+
+def _read_out(
+    problem: Problem,
+    method: str,
+    semiring: Semiring,
+    state: _Messages,
+    converged: bool,
+    iterations: int,
+    max_change: float,
+) -> InferenceResult:
+    """Beliefs from the final factor-to-variable messages, then log Z (and the MAP under max)."""
+    layout = problem.layout
+    variable_to_factor(
+        layout, state.to_variable, problem.evidence, layout.all_variables, state.to_factor, state.beliefs
+    )
+    factor_beliefs = []
+    for group, table in zip(layout.groups, problem.tables):
+        messages = [group.block(state.to_factor, axis) for axis in range(group.arity)]
+        belief = contract(table, messages, tuple(range(group.arity)), semiring)
+        factor_beliefs.append(normalise_messages(belief.reshape(group.size, -1)).reshape(belief.shape))
+    factor_beliefs = tuple(factor_beliefs)
+    possible = bool(np.all(np.add.reduceat(state.beliefs, layout.var_offset[:-1]) > 0))
+    common = dict(
+        method=method,
+        semiring=semiring,
+        problem=problem,
+        beliefs=state.beliefs,
+        factor_beliefs=factor_beliefs,
+        converged=converged,
+        iterations=iterations,
+        max_change=float(max_change),
+        possible=possible,
+    )
+    if semiring is SUM:
+        energy = bethe_free_energy(problem, state.beliefs, factor_beliefs) if possible else np.inf
+        return InferenceResult(log_z=-energy, free_energy=energy, bethe_free_energy=energy, **common)
+    tree = forest(layout)
+    if tree is None:
+        assignment = argmax_each(layout, state.beliefs)
+    else:
+        assignment = backtrack(problem, tree, state.to_factor, state.beliefs)
+    log_z = log_joint(problem, assignment) if possible else -np.inf
+    return InferenceResult(log_z=log_z, assignment=assignment, **common)

@@ -1,0 +1,276 @@
+"""A discrete factor graph that can grow, with one entry point to every inference algorithm.
+
+Build it with :meth:`FactorGraph.add_variable`, :meth:`~FactorGraph.add_factor` and
+:meth:`~FactorGraph.add_conditional`; add evidence with :meth:`~FactorGraph.observe`; grow a
+variable with :meth:`~FactorGraph.grow`; run inference with :meth:`~FactorGraph.infer`.
+
+The graph is compiled into a :class:`~factorgraph.layout.FlatLayout` on first inference; the layout
+is cached and rebuilt after the structure changes (a variable or factor added, a variable grown).
+Tables are read at every ``infer``, so learning (``ConditionalFactor.learn``) between two calls is
+always seen; grow a variable through :meth:`FactorGraph.grow`, never through ``Factor.grow``. The
+flat evidence vector is cached until the evidence or the structure changes.
+
+Wherever a variable or factor is expected, its handle or its name is accepted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .evidence import as_evidence, flat_evidence
+from .factor import FILLS, ConditionalFactor, Factor
+from .inference import make_config, run
+from .layout import FlatLayout, Problem, compile_layout
+from .result import InferenceResult
+from .variable import Variable
+
+
+class FactorGraph:
+    """Variables, factors over them, and evidence."""
+
+    def __init__(self):
+        self._variables: list[Variable] = []
+        self._variable_by_name: dict[str, Variable] = {}
+        self._factors: list[Factor] = []
+        self._factor_by_name: dict[str, Factor] = {}
+        self._factors_of: list[list[Factor]] = []
+        self._evidence: dict[int, np.ndarray] = {}
+        self._layout: FlatLayout | None = None
+        self._flat_evidence: np.ndarray | None = None
+
+    @property
+    def variables(self) -> tuple[Variable, ...]:
+        """All variables, by index."""
+        return tuple(self._variables)
+
+    @property
+    def factors(self) -> tuple[Factor, ...]:
+        """All factors, in order of addition."""
+        return tuple(self._factors)
+
+    def add_variable(self, name: str, num_states: int) -> Variable:
+        """Add a variable with ``num_states >= 1`` states; ``name`` must be new. Returns its handle."""
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"name must be a non-empty string, got {name!r}")
+        if name in self._variable_by_name:
+            raise ValueError(f"name: a variable named {name!r} already exists")
+        if isinstance(num_states, (bool, np.bool_)) or not isinstance(num_states, (int, np.integer)):
+            raise TypeError(f"num_states must be an integer, got {num_states!r}")
+        if num_states < 1:
+            raise ValueError(f"num_states must be >= 1, got {num_states}")
+        variable = Variable(name, int(num_states), len(self._variables))
+        self._variables.append(variable)
+        self._variable_by_name[name] = variable
+        self._factors_of.append([])
+        self._structure_changed()
+        return variable
+
+    def add_factor(self, variables: Sequence[Variable | str], table, name: str | None = None) -> Factor:
+        """Add a factor over ``variables`` (axis ``i`` of ``table`` indexes ``variables[i]``).
+
+        ``table`` is non-negative, linear space, of shape ``tuple(v.num_states for v in variables)``.
+        ``name`` defaults to ``"f(x,y)"`` (with a ``#n`` suffix if taken).
+        """
+        if isinstance(variables, (Variable, str)) or not isinstance(variables, Sequence) or not variables:
+            raise TypeError(f"variables must be a non-empty sequence of Variables or names, got {variables!r}")
+        handles = tuple(self._resolve(v, "variables") for v in variables)
+        name = self._factor_name(name, "f(" + ",".join(v.name for v in handles) + ")")
+        return self._register(Factor(handles, table, name))
+
+    def add_conditional(
+        self,
+        child: Variable | str,
+        parents: Sequence[Variable | str],
+        table=None,
+        counts=None,
+        normalise: bool = False,
+        name: str | None = None,
+    ) -> ConditionalFactor:
+        """Add ``P(child | parents)``, axis order ``(child, *parents)``.
+
+        ``table``, ``counts`` and ``normalise`` are those of :class:`~factorgraph.factor.ConditionalFactor`.
+
+        ``name`` defaults to ``"P(x|y,z)"`` (with a ``#n`` suffix if taken).
+        """
+        if isinstance(parents, (Variable, str)) or not isinstance(parents, Sequence):
+            raise TypeError(f"parents must be a sequence of Variables or names, got {parents!r}")
+        child = self._resolve(child, "child")
+        parents = tuple(self._resolve(p, "parents") for p in parents)
+        given = "|" + ",".join(p.name for p in parents) if parents else ""
+        name = self._factor_name(name, f"P({child.name}{given})")
+        return self._register(ConditionalFactor(child, parents, table, counts, normalise, name))
+
+    def variable(self, name: str) -> Variable:
+        """The variable called ``name``."""
+        return self._resolve(name, "name")
+
+    def factor(self, name: str) -> Factor:
+        """The factor called ``name``."""
+        if name not in self._factor_by_name:
+            raise ValueError(f"name: no factor named {name!r}")
+        return self._factor_by_name[name]
+
+    def factors_of(self, variable: Variable | str) -> tuple[Factor, ...]:
+        """The factors that touch ``variable``, in order of addition."""
+        return tuple(self._factors_of[self._resolve(variable, "variable").index])
+
+    def observe(self, variable: Variable | str, value) -> None:
+        """Clamp ``variable`` to state ``value`` (an int), or give soft evidence (a likelihood vector).
+
+        A likelihood is non-negative, finite, not all zero, of shape ``(num_states,)``; its scale
+        enters ``log_z``. Replaces earlier evidence on the variable. See :mod:`factorgraph.evidence`.
+        """
+        variable = self._resolve(variable, "variable")
+        self._evidence[variable.index] = as_evidence(variable, value)
+        self._flat_evidence = None
+
+    def evidence(self, variable: Variable | str) -> np.ndarray | None:
+        """A copy of the evidence vector on ``variable``, or None when it is unobserved."""
+        vector = self._evidence.get(self._resolve(variable, "variable").index)
+        return None if vector is None else vector.copy()
+
+    def clear_evidence(self, variable: Variable | str | None = None) -> None:
+        """Remove the evidence on ``variable``, or on every variable when it is None."""
+        if variable is None:
+            self._evidence.clear()
+        else:
+            self._evidence.pop(self._resolve(variable, "variable").index, None)
+        self._flat_evidence = None
+
+    def grow(self, variable: Variable | str, k: int, fill="zero") -> None:
+        """Give ``variable`` ``k`` more states, padding every factor that touches it.
+
+        Args:
+            variable: the variable (its ``num_states`` grows by ``k``).
+            k: number of new states, >= 1.
+            fill: what the new table entries hold (see :mod:`factorgraph.factor`): ``"zero"`` (new
+                states carry no mass, every existing belief is unchanged), ``"uniform"``, an array
+                broadcastable to the new slab, or a dict ``{factor name: fill}`` for per-factor
+                fills, factors missing from it taking ``"zero"``.
+
+        Evidence on the variable is padded with zeros (:mod:`factorgraph.evidence`). Every fill is
+        checked before anything changes, so a bad fill leaves the graph as it was.
+        """
+        variable = self._resolve(variable, "variable")
+        if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
+            raise TypeError(f"k must be an integer number of states, got {k!r}")
+        if k < 1:
+            raise ValueError(f"k must be >= 1 (states to add), got {k}")
+        factors = self._factors_of[variable.index]
+        fills = self._fills(variable, factors, fill)
+        for factor in factors:
+            self._check_fill(factor, variable, k, fills[factor.name])
+        for factor in factors:
+            for axis in factor.axes_of(variable):
+                factor.grow(axis, k, fills[factor.name])
+        variable.num_states += k
+        if variable.index in self._evidence:
+            self._evidence[variable.index] = np.concatenate([self._evidence[variable.index], np.zeros(k)])
+        self._structure_changed()
+
+    def compile(self) -> FlatLayout:
+        """The flat layout of the current structure (cached until the structure changes)."""
+        if self._layout is None:
+            self._layout = compile_layout(self._variables, self._factors)
+        return self._layout
+
+    def infer(self, method: str, **options) -> InferenceResult:
+        """Run an inference algorithm and return its result.
+
+        Args:
+            method: ``"exact"`` / ``"tree"`` (two-pass belief propagation; ValueError on a graph with
+                a cycle), ``"bp"`` / ``"loopy"`` (loopy belief propagation), or ``"meanfield"``.
+            options: the fields of the method's options dataclass (:mod:`factorgraph.inference`):
+                ``semiring`` for exact; ``semiring``, ``schedule``, ``damping``, ``max_iters``, ``tol``
+                for loopy; ``max_iters``, ``tol``, ``log_floor`` for mean field.
+        """
+        config = make_config(method, options)
+        if not self._variables:
+            raise ValueError("the graph has no variables to infer")
+        layout = self.compile()
+        if self._flat_evidence is None:
+            self._flat_evidence = flat_evidence(layout, self._evidence)
+        problem = Problem(
+            layout=layout,
+            tables=layout.load_tables(),
+            evidence=self._flat_evidence,
+            variables=tuple(self._variables),
+            factors=tuple(self._factors),
+        )
+        return run(problem, config)
+
+    def _resolve(self, variable, argument: str) -> Variable:
+        if isinstance(variable, Variable):
+            index = variable.index
+            if index < len(self._variables) and self._variables[index] is variable:
+                return variable
+            raise ValueError(f"{argument}: {variable!r} is not a variable of this graph")
+        if isinstance(variable, str):
+            if variable in self._variable_by_name:
+                return self._variable_by_name[variable]
+            raise ValueError(f"{argument}: no variable named {variable!r}")
+        raise TypeError(f"{argument} must be a Variable or a variable name, got {type(variable).__name__}")
+
+    def _factor_name(self, name: str | None, default: str) -> str:
+        if name is None:
+            name, n = default, 1
+            while name in self._factor_by_name:
+                name, n = f"{default}#{n}", n + 1
+            return name
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"name must be a non-empty string, got {name!r}")
+        if name in self._factor_by_name:
+            raise ValueError(f"name: a factor named {name!r} already exists")
+        return name
+
+    def _register(self, factor: Factor) -> Factor:
+        self._factors.append(factor)
+        self._factor_by_name[factor.name] = factor
+        for v in dict.fromkeys(factor.variables):
+            self._factors_of[v.index].append(factor)
+        self._structure_changed()
+        return factor
+
+    def _structure_changed(self) -> None:
+        self._layout = None
+        self._flat_evidence = None
+
+    @staticmethod
+    def _fills(variable: Variable, factors: list[Factor], fill) -> dict[str, object]:
+        if not isinstance(fill, Mapping):
+            return {factor.name: fill for factor in factors}
+        touching = {factor.name for factor in factors}
+        unknown = sorted(set(fill) - touching)
+        if unknown:
+            raise ValueError(
+                f"fill names factors {unknown} that do not touch {variable.name}; they are {sorted(touching)}"
+            )
+        return {factor.name: fill.get(factor.name, "zero") for factor in factors}
+
+    @staticmethod
+    def _check_fill(factor: Factor, variable: Variable, k: int, fill) -> None:
+        if isinstance(fill, str):
+            if fill not in FILLS:
+                raise ValueError(f"fill for {factor.name} must be one of {FILLS} or an array, got {fill!r}")
+            return
+        values = np.asarray(fill)
+        if not (np.issubdtype(values.dtype, np.floating) or np.issubdtype(values.dtype, np.integer)):
+            raise TypeError(f"fill for {factor.name} must be {FILLS}, an array or a dict, got {fill!r}")
+        if not np.all(np.isfinite(values)) or np.any(values < 0):
+            raise ValueError(f"fill for {factor.name} must be finite and non-negative")
+        shape = list(factor.shape)
+        for axis in factor.axes_of(variable):
+            slab = shape.copy()
+            slab[axis] = k
+            try:
+                fits = np.broadcast_shapes(values.shape, tuple(slab)) == tuple(slab)
+            except ValueError:
+                fits = False
+            if not fits:
+                raise ValueError(
+                    f"fill for {factor.name} must broadcast to the new slab of shape {tuple(slab)}, "
+                    f"got shape {values.shape}"
+                )
+            shape[axis] += k

@@ -1,0 +1,100 @@
+"""What the engine tests compare against and build on: the brute-force joint, and small graphs.
+
+The joint is enumerated as one dense array over every variable (axis ``i`` = variable ``i``), the
+product of every table and every evidence vector, linear space, unnormalised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from factorgraph import FactorGraph
+
+_LETTERS = "abcdefghijklmnopqrstuvwxyz"
+SPINS = np.array([-1.0, 1.0])
+
+
+def joint(graph: FactorGraph) -> np.ndarray:
+    """The unnormalised joint, shape ``tuple(v.num_states for v in graph.variables)``."""
+    variables = graph.variables
+    everything = _LETTERS[: len(variables)]
+    result = np.ones(tuple(v.num_states for v in variables))
+    for factor in graph.factors:
+        axes = "".join(_LETTERS[v.index] for v in factor.variables)
+        result = np.einsum(f"{everything},{axes}->{everything}", result, factor.table)
+    for v in variables:
+        evidence = graph.evidence(v)
+        if evidence is not None:
+            result = np.einsum(f"{everything},{_LETTERS[v.index]}->{everything}", result, evidence)
+    return result
+
+
+def marginal(table: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    """The normalised marginal of ``table`` over ``axes`` (in that order)."""
+    others = tuple(i for i in range(table.ndim) if i not in axes)
+    kept = table.sum(axis=others)
+    order = np.argsort(np.argsort(axes))
+    return np.transpose(kept, order) / table.sum()
+
+
+def random_table(rng: np.random.Generator, shape: tuple[int, ...], zero_fraction: float) -> np.ndarray:
+    """Uniform(0, 1] entries, each set to 0 with probability ``zero_fraction``."""
+    values = 1.0 - rng.random(shape)
+    return values * (rng.random(shape) >= zero_fraction)
+
+
+@st.composite
+def tree_graphs(draw, max_variables: int = 8, evidence: bool = True):
+    """A random forest of up to ``max_variables`` variables with 2-4 states.
+
+    Each variable after the first joins an earlier one through a pairwise factor, or with the next
+    variable through a ternary factor; axis orders are shuffled; some variables get a unary factor,
+    some a clamp or soft evidence. Tables have zeros (with zero_fraction 0.3). Some variables may
+    start a new tree.
+    """
+    n = draw(st.integers(1, max_variables))
+    seed = draw(st.integers(0, 2**32 - 1))
+    zero_fraction = draw(st.sampled_from([0.0, 0.3]))
+    rng = np.random.default_rng(seed)
+    graph = FactorGraph()
+    variables = [graph.add_variable(f"x{i}", int(rng.integers(2, 5))) for i in range(n)]
+    i = 1
+    while i < n:
+        if rng.random() < 0.1:
+            i += 1
+            continue
+        parent = variables[rng.integers(i)]
+        scope = [parent, variables[i]]
+        if i + 1 < n and rng.random() < 0.3:
+            scope.append(variables[i + 1])
+        scope = [scope[j] for j in rng.permutation(len(scope))]
+        graph.add_factor(scope, random_table(rng, tuple(v.num_states for v in scope), zero_fraction))
+        i += len(scope) - 1
+    for v in variables:
+        if rng.random() < 0.4:
+            graph.add_factor([v], random_table(rng, (v.num_states,), zero_fraction))
+    if evidence:
+        for v in variables:
+            kind = rng.random()
+            if kind < 0.15:
+                graph.observe(v, int(rng.integers(v.num_states)))
+            elif kind < 0.3:
+                graph.observe(v, 0.1 + rng.random(v.num_states) * 3.0)
+    return graph
+
+
+def ising_grid(rows: int, cols: int, seed: int, coupling_scale: float = 0.5) -> FactorGraph:
+    """A binary Ising grid: unary factors ``exp(h s)``, pairwise ``exp(J s s')``, ``h ~ N(0, 1)``,
+    ``J ~ N(0, coupling_scale^2)``, seeded."""
+    rng = np.random.default_rng(seed)
+    graph = FactorGraph()
+    nodes = {(r, c): graph.add_variable(f"s{r}{c}", 2) for r in range(rows) for c in range(cols)}
+    for node in nodes.values():
+        graph.add_factor((node,), np.exp(rng.normal() * SPINS))
+    for (r, c), node in nodes.items():
+        for neighbour in ((r + 1, c), (r, c + 1)):
+            if neighbour in nodes:
+                coupling = coupling_scale * rng.normal()
+                graph.add_factor((node, nodes[neighbour]), np.exp(coupling * np.outer(SPINS, SPINS)))
+    return graph

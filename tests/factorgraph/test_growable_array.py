@@ -1,0 +1,58 @@
+"""``GrowableArray``: growth keeps contents, fills the new entries, and amortises reallocation."""
+
+import numpy as np
+import pytest
+
+from factorgraph import GrowableArray
+
+
+def test_growth_keeps_the_existing_entries_and_fills_the_new_ones():
+    values = np.arange(6.0).reshape(2, 3)
+    grown = GrowableArray(values)
+    grown.grow(1, 2, fill=7.0)
+    np.testing.assert_array_equal(grown.array, [[0, 1, 2, 7, 7], [3, 4, 5, 7, 7]])
+    assert grown.shape == (2, 5)
+
+
+def test_array_fill_is_broadcast_over_the_new_slab():
+    grown = GrowableArray(np.zeros((2, 2)))
+    grown.grow(0, 1, fill=np.array([[1.0, 2.0]]))
+    np.testing.assert_array_equal(grown.array, [[0, 0], [0, 0], [1, 2]])
+
+
+def test_the_constructor_copies_its_input():
+    values = np.ones(3)
+    grown = GrowableArray(values)
+    values[0] = 5.0
+    assert grown.array[0] == 1.0
+
+
+def test_array_is_a_writable_view():
+    grown = GrowableArray(np.zeros(3))
+    grown.array[1] = 4.0
+    assert grown.array[1] == 4.0
+
+
+def test_capacity_at_least_doubles_when_full_so_growth_is_amortised():
+    grown = GrowableArray(np.zeros((4, 2)))
+    grown.grow(0, 1)
+    assert grown.capacity[0] >= 8
+    reallocations, capacity = 0, grown.capacity[0]
+    for _ in range(1000):
+        grown.grow(0, 1)
+        if grown.capacity[0] != capacity:
+            reallocations, capacity = reallocations + 1, grown.capacity[0]
+    assert reallocations <= 8, "1005 rows from 8 need at most 7 doublings"
+
+
+def test_growth_within_capacity_writes_into_the_same_memory():
+    grown = GrowableArray(np.zeros(4))
+    grown.grow(0, 1)
+    before = grown.array
+    grown.grow(0, 1)
+    assert np.shares_memory(before, grown.array)
+
+
+def test_growth_on_a_missing_axis_is_refused():
+    with pytest.raises(ValueError, match="axis must be in"):
+        GrowableArray(np.zeros((2, 2))).grow(2, 1)

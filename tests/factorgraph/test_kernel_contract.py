@@ -1,0 +1,77 @@
+"""``kernel.contract`` against an explicit loop over every table entry.
+
+The reference multiplies each entry by its messages and accumulates it (sum or max) into the
+output cell of its kept indices. 1e-12: the same products, summed in another order.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from factorgraph import MAX, SUM, contract
+
+
+def reference(table, messages, keep, semiring):
+    kept = () if keep is None else ((keep,) if isinstance(keep, int) else tuple(keep))
+    batch, shape = table.shape[0], table.shape[1:]
+    out = np.zeros((batch,) + tuple(shape[i] for i in kept))
+    for b in range(batch):
+        for index in itertools.product(*(range(d) for d in shape)):
+            value = table[(b,) + index]
+            for axis, message in enumerate(messages):
+                if message is not None:
+                    value *= message[b, index[axis]]
+            cell = (b,) + tuple(index[i] for i in kept)
+            out[cell] = out[cell] + value if semiring is SUM else max(out[cell], value)
+    return out
+
+
+def random_case(shape, present, seed=0, batch=3):
+    rng = np.random.default_rng(seed)
+    table = rng.random((batch,) + shape) * (rng.random((batch,) + shape) > 0.2)
+    messages = [rng.random((batch, d)) if p else None for d, p in zip(shape, present)]
+    return table, messages
+
+
+KEEPS = [
+    ((3,), (True,), 0),
+    ((3,), (True,), None),
+    ((2, 3), (False, True), 0),
+    ((2, 3), (True, False), 1),
+    ((2, 3), (True, True), (0, 1)),
+    ((2, 3), (True, True), (1, 0)),
+    ((2, 3), (True, True), None),
+    ((2, 3), (False, False), 1),
+    ((2, 3, 4), (True, False, True), 1),
+    ((2, 3, 4), (True, True, False), (2, 0)),
+    ((2, 3, 4), (True, True, True), None),
+]
+
+
+@pytest.mark.parametrize("semiring", [SUM, MAX], ids=["sum", "max"])
+@pytest.mark.parametrize("shape, present, keep", KEEPS)
+def test_contract_equals_an_explicit_loop(shape, present, keep, semiring):
+    table, messages = random_case(shape, present)
+    expected = reference(table, messages, keep, semiring)
+    np.testing.assert_allclose(contract(table, messages, keep, semiring), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("semiring", [SUM, MAX], ids=["sum", "max"])
+def test_pairwise_message_path_equals_the_general_path_on_a_large_batch(semiring):
+    """The compiled pairwise loop (one message, other axis kept) against the same call with the
+    message given as a full array on a length-one extra axis, which takes the einsum path."""
+    table, messages = random_case((4, 5), (False, True), seed=1, batch=200)
+    fast = contract(table, messages, 0, semiring)
+    general = contract(table[..., None], messages + [np.ones((200, 1))], 0, semiring)
+    np.testing.assert_allclose(fast, general, atol=1e-12)
+
+
+def test_contract_refuses_a_wrong_number_of_messages():
+    with pytest.raises(ValueError, match="one entry per factor axis"):
+        contract(np.ones((1, 2, 2)), [None], 0)
+
+
+def test_contract_refuses_a_message_of_the_wrong_shape():
+    with pytest.raises(ValueError, match=r"expected \(1, 2\)"):
+        contract(np.ones((1, 2, 2)), [None, np.ones((1, 3))], 0)
