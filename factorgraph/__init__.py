@@ -12,6 +12,7 @@ from .layout import FlatLayout
 from .meanfield import MeanFieldConfig
 from .result import InferenceResult
 from .semiring import MAX, SUM, Semiring, as_semiring
+from .sparse import SparseConditionalFactor
 from .storage import GrowableArray
 from .variable import Variable
 
@@ -29,6 +30,7 @@ __all__ = [
     "MeanFieldConfig",
     "SUM",
     "Semiring",
+    "SparseConditionalFactor",
     "Variable",
     "as_semiring",
     "contract",

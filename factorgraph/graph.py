@@ -24,6 +24,7 @@ from .factor import FILLS, ConditionalFactor, Factor
 from .inference import make_config, run
 from .layout import FlatLayout, Problem, compile_layout
 from .result import InferenceResult
+from .sparse import SparseConditionalFactor
 from .variable import Variable
 
 
@@ -102,6 +103,23 @@ class FactorGraph:
         name = self._factor_name(name, f"P({child.name}{given})")
         return self._register(ConditionalFactor(child, parents, table, counts, normalise, name))
 
+    def add(self, factor: Factor | SparseConditionalFactor) -> Factor | SparseConditionalFactor:
+        """Add a factor built outside the graph (e.g. a :class:`~factorgraph.sparse.SparseConditionalFactor`
+        restored from saved slots) over this graph's variables; its name must be new. Returns it.
+
+        A sparse factor grows with its variables like any factor; message passing (:meth:`infer`) needs
+        dense tables and refuses a graph that holds one.
+        """
+        if not isinstance(factor, (Factor, SparseConditionalFactor)):
+            raise TypeError(f"factor must be a Factor or SparseConditionalFactor, got {type(factor).__name__}")
+        for v in factor.variables:
+            self._resolve(v, "factor.variables")
+        expected = tuple(v.num_states for v in factor.variables)
+        if factor.shape != expected:
+            raise ValueError(f"factor {factor.name!r} has shape {factor.shape}, its variables have {expected}")
+        self._factor_name(factor.name, factor.name)
+        return self._register(factor)
+
     def variable(self, name: str) -> Variable:
         """The variable called ``name``."""
         return self._resolve(name, "name")
@@ -173,6 +191,9 @@ class FactorGraph:
     def compile(self) -> FlatLayout:
         """The flat layout of the current structure (cached until the structure changes)."""
         if self._layout is None:
+            sparse = [f.name for f in self._factors if not isinstance(f, Factor)]
+            if sparse:
+                raise ValueError(f"message passing needs dense tables; sparse factors {sparse} are in the graph")
             self._layout = compile_layout(self._variables, self._factors)
         return self._layout
 
@@ -225,7 +246,7 @@ class FactorGraph:
             raise ValueError(f"name: a factor named {name!r} already exists")
         return name
 
-    def _register(self, factor: Factor) -> Factor:
+    def _register(self, factor: Factor | SparseConditionalFactor):
         self._factors.append(factor)
         self._factor_by_name[factor.name] = factor
         for v in dict.fromkeys(factor.variables):

@@ -32,7 +32,8 @@ def contract(
     """Multiply ``table`` by one message per axis and eliminate every axis not in ``keep``.
 
     Args:
-        table: shape ``(B, d_0, ..., d_{k-1})``: ``B`` factors over ``k`` variables each.
+        table: shape ``(B, d_0, ..., d_{k-1})``: ``B`` factors over ``k`` variables each; or
+            ``(1, d_0, ..., d_{k-1})``, one table shared by a batch of messages (``B`` taken from them).
         messages: ``k`` entries; entry ``i`` is ``None`` (no message, i.e. all ones) or an array of
             shape ``(B, d_i)`` multiplied along axis ``i``.
         keep: the factor axis (or tuple of axes, in the order wanted) left in the result; ``None``
@@ -47,6 +48,9 @@ def contract(
     if len(messages) != k:
         raise ValueError(f"messages must have one entry per factor axis ({k}), got {len(messages)}")
     kept = () if keep is None else ((keep,) if isinstance(keep, (int, np.integer)) else tuple(keep))
+    batch = next((m.shape[0] for m in messages if m is not None), table.shape[0])
+    if table.shape[0] == 1 and batch != 1:
+        return _contract_shared(table[0], messages, kept, semiring, batch)
     if k == 2 and len(kept) == 1 and kept[0] in (0, 1) and messages[kept[0]] is None:
         other = 1 - int(kept[0])
         if messages[other] is not None:
@@ -65,8 +69,14 @@ def contract(
                 operands.append(m)
                 subscripts.append("z" + axes[i])
         out = "z" + "".join(axes[i] for i in kept)
-        result = np.einsum(",".join(subscripts) + "->" + out, *operands, optimize=len(operands) > 2)
+        result = _einsum(",".join(subscripts) + "->" + out, operands)
         return result.copy() if np.may_share_memory(result, table) else result
+    return _max_product(table, messages, kept)
+
+
+def _max_product(table, messages, kept):
+    """The max-semiring contraction: broadcast product, max over the eliminated axes."""
+    k = table.ndim - 1
     product = table
     for i, m in enumerate(messages):
         if m is not None:
@@ -74,12 +84,49 @@ def contract(
             shape[i + 1] = m.shape[1]
             product = product * m.reshape(shape)
     eliminated = tuple(1 + i for i in range(k) if i not in kept)
-    reduced = semiring.eliminate(product, eliminated) if eliminated else product
+    reduced = np.max(product, axis=eliminated) if eliminated else product
     if reduced is table:
         reduced = table.copy()
     remaining = [i for i in range(k) if i in kept]
     order = [0] + [1 + remaining.index(i) for i in kept]
     return np.transpose(reduced, order) if order != sorted(order) else reduced
+
+
+def _contract_shared(table, messages, kept, semiring, batch):
+    """:func:`contract` with one table ``(d_0, ..., d_{k-1})`` shared by ``batch`` sets of messages.
+
+    A pairwise table with one message is a matrix product (BLAS); other sum contractions are one
+    ``einsum`` with the table unbatched; max contractions broadcast the table."""
+    k = table.ndim
+    given = [i for i, m in enumerate(messages) if m is not None]
+    for i in given:
+        if messages[i].shape != (batch, table.shape[i]):
+            raise ValueError(f"message on axis {i} has shape {messages[i].shape}, expected {(batch, table.shape[i])}")
+    if semiring.code == 1:
+        return _max_product(np.broadcast_to(table, (batch, *table.shape)), messages, kept)
+    if k == 2 and len(given) == 1 and kept == (1 - given[0],):
+        message = np.asarray(messages[given[0]], dtype=np.float64)
+        return message @ table.T if given[0] == 1 else message @ table
+    axes = _LETTERS[:k]
+    operands = [table] + [messages[i] for i in given]
+    subscripts = [axes] + ["z" + axes[i] for i in given]
+    out = "z" + "".join(axes[i] for i in kept)
+    return _einsum(",".join(subscripts) + "->" + out, operands)
+
+
+_EINSUM_PATHS: dict = {}
+
+
+def _einsum(subscripts: str, operands: list) -> np.ndarray:
+    """``np.einsum`` with the contraction order planned once per (subscripts, shapes) and cached."""
+    if len(operands) <= 2:
+        return np.einsum(subscripts, *operands)
+    key = (subscripts, tuple(o.shape for o in operands))
+    path = _EINSUM_PATHS.get(key)
+    if path is None:
+        path = np.einsum_path(subscripts, *operands, optimize="greedy")[0]
+        _EINSUM_PATHS[key] = path
+    return np.einsum(subscripts, *operands, optimize=path)
 
 
 @njit(cache=True)

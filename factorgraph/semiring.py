@@ -14,8 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 
 @dataclass(frozen=True)
 class Semiring:
@@ -28,12 +26,6 @@ class Semiring:
 
     name: str
     code: int
-
-    def eliminate(self, values: np.ndarray, axis) -> np.ndarray:
-        """Eliminate ``axis`` (an int or a tuple of ints) of ``values`` by this semiring's addition."""
-        if self.code == 0:
-            return np.sum(values, axis=axis)
-        return np.max(values, axis=axis)
 
 
 SUM = Semiring("sum", 0)

@@ -67,6 +67,27 @@ def test_pairwise_message_path_equals_the_general_path_on_a_large_batch(semiring
     np.testing.assert_allclose(fast, general, atol=1e-12)
 
 
+@pytest.mark.parametrize("semiring", [SUM, MAX], ids=["sum", "max"])
+@pytest.mark.parametrize("shape, present, keep", KEEPS)
+def test_a_shared_table_equals_the_same_table_repeated_over_the_batch(shape, present, keep, semiring):
+    """A table of batch 1 against messages of batch 4 (the BLAS / unbatched-einsum path) must equal
+    the table repeated 4 times. 1e-12: the same products, summed in another order."""
+    if not any(present):
+        pytest.skip("with no message the batch size comes from the table")
+    table, messages = random_case(shape, present, seed=2, batch=4)
+    shared = table[:1]
+    repeated = np.repeat(shared, 4, axis=0)
+    np.testing.assert_allclose(contract(shared, messages, keep, semiring),
+                               contract(repeated, messages, keep, semiring), atol=1e-12)
+
+
+def test_contract_never_returns_a_view_of_the_table():
+    table = np.ones((1, 2, 2))
+    for semiring in (SUM, MAX):
+        contract(table, [None, None], (0, 1), semiring)[...] = 5.0
+    assert (table == 1.0).all()
+
+
 def test_contract_refuses_a_wrong_number_of_messages():
     with pytest.raises(ValueError, match="one entry per factor axis"):
         contract(np.ones((1, 2, 2)), [None], 0)

@@ -1,0 +1,84 @@
+"""The acceptance table: the pose-state-observation agent on the paper's seven worlds, 10 seeded starts each.
+
+For each configuration (the paper's, and the ones beyond it) and world: mean and std of the steps until the
+structure is learned and until every room is visited, failures, and the exact oracle over the same starts.
+Prints markdown and writes ``benchmarks/results/agent_sweep.json``.
+
+    python benchmarks/agent_sweep.py [--seeds 10] [--configs paper,explorer,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+
+from envs import RoomsEnv, named_world, oracle
+from experiments.episode import run_episode
+from experiments.summary import markdown_table, summarise
+from models.navigation.agent import NavigationAgent
+from models.navigation.config import EXPLORER, PAPER
+
+WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias", "grid_donut")
+PAPER_STRUCTURE = dict(zip(WORLDS, (16.8, 20.7, 35.5, 45.9, 13.2, 14.6, 19.8)))
+"""The paper's fixed-point means (steps until the structure is learned)."""
+PAPER_DISCOVERY = dict(zip(WORLDS, (13.3, 12.5, 25.3, 24.9, 10.5, 10.8, 13.0)))
+
+CONFIGS = {
+    "paper": PAPER,
+    "paper-mmp": replace(PAPER, inference="mmp"),
+    "paper-trust-imagined": replace(PAPER, lr_imagined=20.0, lr_imagined_reverse=15.0),
+    "explorer": EXPLORER,
+    "explorer-tree": replace(EXPLORER, planner="tree"),
+    "explorer-trust-imagined": replace(EXPLORER, lr_imagined=20.0, lr_imagined_reverse=15.0),
+}
+
+
+def start_of(world, seed: int):
+    """The start room of run ``seed``: drawn with its own generator (the same for every agent)."""
+    return world.rooms[int(np.random.default_rng(seed).integers(world.n_rooms))]
+
+
+def run(world_name: str, config_name: str, seed: int) -> dict:
+    world = named_world(world_name)
+    start = start_of(world, seed)
+    max_steps = 400 if "3x3" in world_name else 600
+    agent = NavigationAgent(CONFIGS[config_name], seed=seed)
+    trace = run_episode(RoomsEnv(world), agent, max_steps=max_steps, start=start)
+    return {"world": world_name, "agent": config_name, "seed": seed, "start": list(start),
+            "oracle": oracle(world, start).value, **trace.summary()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--configs", default=",".join(CONFIGS))
+    args = parser.parse_args()
+    names = args.configs.split(",")
+    runs = [run(w, c, s) for c in names for w in WORLDS for s in range(args.seeds)]
+    cells = summarise(runs)
+    table = markdown_table(cells)
+    ratios = ["### Rooms discovered / oracle (same starts)", "", "| agent | " + " | ".join(WORLDS) + " |",
+              "|---|" + "---|" * len(WORLDS)]
+    for c in names:
+        row = [f"{next(x.discovery_mean / x.oracle_mean for x in cells if x.world == w and x.agent == c):.2f}"
+               for w in WORLDS]
+        ratios.append(f"| {c} | " + " | ".join(row) + " |")
+    ratios.append("| paper's agent | " + " | ".join(
+        f"{PAPER_DISCOVERY[w] / next(x.oracle_mean for x in cells if x.world == w):.2f}" for w in WORLDS) + " |")
+    paper = ["### The paper's fixed-point agent (their notebook)", "", "| | " + " | ".join(WORLDS) + " |",
+             "|---|" + "---|" * len(WORLDS),
+             "| structure | " + " | ".join(str(PAPER_STRUCTURE[w]) for w in WORLDS) + " |",
+             "| discovery | " + " | ".join(str(PAPER_DISCOVERY[w]) for w in WORLDS) + " |"]
+    text = "\n".join([table, *ratios, "", *paper])
+    print(text)
+    out = Path(__file__).parent / "results" / "agent_sweep.json"
+    out.write_text(json.dumps({"configs": {c: asdict(CONFIGS[c]) for c in names}, "seeds": args.seeds,
+                               "summary": [asdict(c) for c in cells], "runs": runs, "markdown": text}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

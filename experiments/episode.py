@@ -1,0 +1,130 @@
+"""Run one episode of an agent in a room-level environment, record its trace, and score it.
+
+Any environment with the interface of `envs.room_level` (``RoomsEnv``, ``MiniGridRooms``) and any agent
+with ``step(observation) -> action`` work. The observation handed to the agent is the environment's, plus
+``"moved"`` from ``info`` (proprioception). Scoring is `experiments.scoring`'s (PAPER_METHOD.md section 5):
+steps count actions, step ``t`` being the moment after the ``t``-th action, once the agent has taken in
+the observation of step ``t``.
+
+The agent is read, for the trace and the score, through: ``last_plan`` (its ``first_action_neg_efe``),
+``belief_entropy()``, ``model.num_states``, ``map_states()`` (pose in its own frame, the start at
+``(0, 0)``, -> state), ``model.transition_tensor()`` (``B[next, prev, action]``) and, when it has one,
+``status`` (e.g. the navigation agent's tracking / lost / relocalised).
+
+The environment may kidnap the agent (``envs.room_level``'s ``kidnap`` option): the trace's poses are the
+true ones, so a kidnapping shows as a jump; the agent is told nothing of it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from envs.truth import true_transitions
+from experiments.scoring import UNMAPPED, first_step_all_visited, structure_learned
+
+
+@dataclass
+class EpisodeTrace:
+    """One episode, step by step (index ``t`` = step ``t``; ``actions[t]`` is taken at step ``t``).
+
+    Attributes:
+        poses: true ``(row, col)`` at each step.
+        colours: colour observed at each step.
+        actions: action chosen at each step.
+        belief_entropy: ``H[q(s)]`` (nats) after inference at each step.
+        map_size: the agent's number of states at each step.
+        first_action_neg_efe: ``(5,)`` per step, the best ``neg_efe`` of the policies starting with each
+            action (nan where none).
+        step_seconds: wall time of ``agent.step`` at each step.
+        status: the agent's ``status`` after each step, or None for an agent without one.
+        steps_discovery: first step at which every room had been visited, or None.
+        steps_structure: first step at which every room had been visited and the structure was learned,
+            or None.
+    """
+
+    poses: list[tuple[int, int]] = field(default_factory=list)
+    colours: list[int] = field(default_factory=list)
+    actions: list[int] = field(default_factory=list)
+    belief_entropy: list[float] = field(default_factory=list)
+    map_size: list[int] = field(default_factory=list)
+    first_action_neg_efe: list[list[float]] = field(default_factory=list)
+    step_seconds: list[float] = field(default_factory=list)
+    status: list[str | None] = field(default_factory=list)
+    steps_discovery: int | None = None
+    steps_structure: int | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.steps_structure is not None
+
+    def summary(self) -> dict:
+        """JSON-able scores of the episode (the fields of a sweep record)."""
+        return {
+            "success": self.success,
+            "steps_structure": self.steps_structure,
+            "steps_discovery": self.steps_discovery,
+            "steps": len(self.actions),
+            "final_map_size": self.map_size[-1] if self.map_size else 0,
+            "median_step_ms": float(np.median(self.step_seconds) * 1e3) if self.step_seconds else None,
+        }
+
+
+def cell_to_state(agent, world, start) -> np.ndarray:
+    """``(n_rooms,)`` the agent's state for each room (row-major), through its poses; -1 where none."""
+    poses = agent.map_states()
+    mapping = np.full(world.n_rooms, UNMAPPED, dtype=np.int64)
+    for i, (row, col) in enumerate(world.rooms):
+        mapping[i] = poses.get((row - start[0], col - start[1]), UNMAPPED)
+    return mapping
+
+
+def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=None,
+                stop_when_learned: bool = True, score_structure: bool = True) -> EpisodeTrace:
+    """Run ``agent`` in ``env`` for at most ``max_steps`` actions.
+
+    Args:
+        env: a room-level environment (``env.unwrapped.world`` is its world).
+        agent: ``step(observation) -> action`` and the read-outs of the module docstring.
+        max_steps: the step limit.
+        seed: passed to ``env.reset`` (it draws the start when ``start`` is None).
+        start: the start room ``(row, col)``, or None.
+        stop_when_learned: stop at the step the structure is learned (or, for an agent with ``done``, when
+            it is done).
+        score_structure: check the structure (needs a dense export of ``B`` each step after discovery).
+    """
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
+        raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
+    world = env.unwrapped.world
+    B_true, _ = true_transitions(world)
+    observation, info = env.reset(seed=seed, options=None if start is None else {"start": tuple(start)})
+    origin = tuple(info["pose"])
+    trace = EpisodeTrace()
+    cells = []
+    for t in range(max_steps + 1):
+        trace.poses.append(tuple(int(v) for v in info["pose"]))
+        trace.colours.append(int(observation["colour"]))
+        cells.append(world.index(trace.poses[-1]))
+        began = time.perf_counter()
+        action = agent.step({**observation, "moved": bool(info["moved"])})
+        trace.step_seconds.append(time.perf_counter() - began)
+        trace.actions.append(int(action))
+        trace.belief_entropy.append(agent.belief_entropy())
+        trace.map_size.append(agent.model.num_states)
+        trace.status.append(getattr(agent, "status", None))
+        plan = agent.last_plan
+        trace.first_action_neg_efe.append([float(v) for v in plan.first_action_neg_efe])
+        if trace.steps_discovery is None and first_step_all_visited(np.array(cells), world.n_rooms) is not None:
+            trace.steps_discovery = t
+        if score_structure and trace.steps_discovery is not None and trace.steps_structure is None:
+            mapping = cell_to_state(agent, world, origin)
+            if structure_learned(agent.model.transition_tensor(), mapping, B_true):
+                trace.steps_structure = t
+        if stop_when_learned and (trace.steps_structure is not None or getattr(agent, "done", False)):
+            break
+        if t == max_steps:
+            break
+        observation, _, _, _, info = env.step(action)
+    return trace

@@ -1,0 +1,441 @@
+"""Exact inference on a chain of hidden states driven by actions: HMMs, POMDP windows, CSCGs.
+
+A chain of ``T`` steps over ``N`` hidden states, with one of ``A`` actions taken at every step.
+
+Conventions (every function here):
+
+- Linear space (probabilities, not logs), float64.
+- ``transitions[a, prev, next] = p(z_{t+1} = next | z_t = prev, a_t = a)``, shape ``(A, N, N)``.
+  Every row ``transitions[a, prev, :]`` sums to 1 over ``next``, or is all zero (a state the action
+  cannot leave). This is the HMM / CSCG convention; pymdp's ``B[next, prev, action]`` is
+  ``transitions = B.transpose(2, 1, 0)``.
+- ``actions``: integers, length ``T`` (it fixes the number of steps). ``actions[t]`` is the action
+  taken at step ``t``, moving ``z_t`` to ``z_{t+1}``; the last one is not used, so a recorded sequence
+  of (observation, action) pairs is passed as it is, but it must still be a valid action.
+- ``initial``: ``(N,)``, ``p(z_0)``, sums to 1.
+- Evidence, either, both or neither of:
+
+  - ``likelihoods``: ``(T, N)``, non-negative, ``likelihoods[t, z] = p(x_t | z_t = z)`` (not
+    normalised over anything).
+  - ``blocks``: integers ``(T, 2)``: at step ``t`` only the states ``blocks[t, 0] <= z < blocks[t, 1]``
+    are allowed, with likelihood 1 (or ``likelihoods[t, z]`` when both are given; entries outside
+    the block are then ignored). This is the clone-structured cognitive graph (CSCG), whose clones
+    of each observation are contiguous: only the block of the transitions between the allowed states
+    of consecutive steps is ever read.
+
+- Per-step results are :class:`BlockVectors`, a vector over the block of each step. Without
+  ``blocks`` every block is ``[0, N)`` and :meth:`BlockVectors.dense` is a ``(T, N)`` view.
+
+Semirings (:mod:`factorgraph.semiring`): under ``SUM`` the forward pass is filtering and
+``log_normalisers[t] = log p(x_t | x_{0:t-1})``, whose sum is the log-likelihood
+``log p(x_{0:T-1} | a)``; under ``MAX`` it is the max-product (Viterbi) pass and the sum of the log
+normalisers is ``log max_z p(z_{0:T-1}, x_{0:T-1} | a)``. Messages are normalised at every step (to
+sum 1 under ``SUM``, to a maximum of 1 under ``MAX``), so long chains do not underflow; a step whose
+likelihoods are so small that the normaliser underflows to 0 is reported as impossible (rescale each
+row of ``likelihoods``: marginals do not change, the log-likelihood shifts by the log of the scale).
+
+All the loops are compiled (:mod:`factorgraph.chain_kernels`). The forward pass, the backward pass
+and the max-product (Viterbi) pass share one step routine,
+:func:`factorgraph.chain_kernels.contract_step`, which branches on ``semiring.code``: it is the chain
+specialisation of :func:`factorgraph.kernel.contract` (a pairwise table, a message on one axis, the
+other axis kept). Pairwise marginals and expected counts are its "keep both axes" case.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from . import chain_kernels
+from .semiring import MAX, SUM, Semiring, as_semiring
+
+PROBABILITY_SUM_TOLERANCE = 1e-8
+"""How far from 1 the sum of ``initial`` or of a transition row may be (as for conditional factors)."""
+
+
+@dataclass(frozen=True)
+class BlockVectors:
+    """One vector per step, each over that step's block of allowed states.
+
+    Attributes:
+        values: flat, length ``offsets[-1]``; the vector of step ``t`` is
+            ``values[offsets[t]:offsets[t + 1]]`` and its entry ``k`` is state ``blocks[t, 0] + k``.
+        blocks: ``(T, 2)`` int64, ``[start, stop)`` of the allowed states of each step.
+        offsets: ``(T + 1,)`` int64, ``offsets[0] = 0``, ``offsets[t + 1] - offsets[t]`` the size of block ``t``.
+        num_states: ``N``.
+    """
+
+    values: np.ndarray
+    blocks: np.ndarray
+    offsets: np.ndarray
+    num_states: int
+
+    @property
+    def num_steps(self) -> int:
+        return self.blocks.shape[0]
+
+    def at(self, t: int) -> np.ndarray:
+        """View of the vector of step ``t``, over states ``blocks[t, 0]`` to ``blocks[t, 1] - 1``."""
+        return self.values[self.offsets[t]:self.offsets[t + 1]]
+
+    def dense(self) -> np.ndarray:
+        """``(T, N)``, zero outside the blocks: a view of ``values`` when every block is ``[0, N)``."""
+        if self.values.size == self.num_steps * self.num_states:
+            return self.values.reshape(self.num_steps, self.num_states)
+        out = np.zeros((self.num_steps, self.num_states))
+        for t, (start, stop) in enumerate(self.blocks):
+            out[t, start:stop] = self.at(t)
+        return out
+
+
+@dataclass(frozen=True)
+class ForwardResult:
+    """The forward pass.
+
+    Attributes:
+        messages: under ``SUM`` the filtered beliefs ``p(z_t | x_{0:t})`` (each sums to 1 over its
+            block); under ``MAX`` ``max_{z_{0:t-1}} p(z_{0:t}, x_{0:t})`` scaled to a maximum of 1.
+        log_normalisers: ``(T,)``, the log of the sum (or max) of each step's message before it was
+            normalised.
+        semiring: the semiring of the pass.
+    """
+
+    messages: BlockVectors
+    log_normalisers: np.ndarray
+    semiring: Semiring
+
+    @property
+    def log_likelihood(self) -> float:
+        """Sum of the log normalisers: ``log p(x | a)`` under ``SUM``, the log of the best path's
+        ``p(z, x | a)`` under ``MAX``."""
+        return float(self.log_normalisers.sum())
+
+
+@dataclass(frozen=True)
+class _Chain:
+    """Validated inputs, in the layout the compiled kernels take (see :mod:`factorgraph.chain_kernels`)."""
+
+    transitions: np.ndarray
+    actions: np.ndarray
+    initial: np.ndarray | None
+    likelihoods: np.ndarray
+    blocks: np.ndarray
+    offsets: np.ndarray
+
+    @property
+    def num_steps(self) -> int:
+        return self.actions.shape[0]
+
+    @property
+    def num_states(self) -> int:
+        return self.transitions.shape[1]
+
+    def empty_vectors(self) -> BlockVectors:
+        return BlockVectors(np.empty(self.offsets[-1]), self.blocks, self.offsets, self.num_states)
+
+
+@dataclass(frozen=True)
+class Smoothed:
+    """Forward-backward smoothing.
+
+    Attributes:
+        marginals: under ``SUM`` ``q(z_t) = p(z_t | x_{0:T-1}, a)`` (each sums to 1 over its block);
+            under ``MAX`` the max-marginals ``max_{z: z_t} p(z, x)`` divided by the best path's value
+            (so the maximum of each step is 1).
+        forward: the forward pass.
+        backward: backward messages scaled by the forward normalisers, so that
+            ``marginals = forward.messages * backward`` elementwise.
+
+    It also keeps the (validated) inputs, without copying them, for :func:`pairwise_marginals` and
+    :func:`expected_transition_counts`: do not modify them in place before calling those.
+    """
+
+    marginals: BlockVectors
+    forward: ForwardResult
+    backward: BlockVectors
+    _chain: _Chain = field(repr=False)
+
+    @property
+    def log_likelihood(self) -> float:
+        return self.forward.log_likelihood
+
+
+class ViterbiPath(NamedTuple):
+    """The most probable state path.
+
+    Attributes:
+        path: ``(T,)`` int64 states (each inside its step's block).
+        log_max: ``log p(path, x | a)``, the maximum over paths.
+    """
+
+    path: np.ndarray
+    log_max: float
+
+
+def forward(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM) -> ForwardResult:
+    """Forward pass (filtering under ``SUM``, max-product under ``MAX``); see the module conventions.
+
+    Raises:
+        ValueError: on invalid input, or naming the first step ``t`` that the evidence makes
+            impossible (normaliser 0).
+    """
+    chain = _prepare(transitions, actions, initial, likelihoods, blocks)
+    return _forward(chain, as_semiring(semiring))
+
+
+def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=None, semiring=SUM) -> BlockVectors:
+    """Backward messages, scaled by the forward pass's normalisers.
+
+    ``beta_{T-1} = 1`` and ``beta_t[prev] = (+)_next transitions[a_t, prev, next]
+    * likelihoods[t + 1, next] * beta_{t+1}[next] / c_{t+1}``, so that
+    ``forward.messages * beta`` is the smoothed marginal (``SUM``) or the scaled max-marginal (``MAX``).
+
+    Args:
+        log_normalisers: ``(T,)``, :attr:`ForwardResult.log_normalisers` of the forward pass with the
+            same inputs and semiring.
+    """
+    chain = _prepare(transitions, actions, None, likelihoods, blocks)
+    log_normalisers = _check_log_normalisers(log_normalisers, chain.num_steps)
+    return _backward(chain, log_normalisers, _transposed(chain.transitions), as_semiring(semiring))
+
+
+def smooth(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM) -> Smoothed:
+    """Forward pass, backward pass and unary marginals (max-marginals under ``MAX``).
+
+    Raises:
+        ValueError: as :func:`forward`.
+    """
+    chain = _prepare(transitions, actions, initial, likelihoods, blocks)
+    semiring = as_semiring(semiring)
+    fw = _forward(chain, semiring)
+    bw = _backward(chain, fw.log_normalisers, _transposed(chain.transitions), semiring)
+    marginals = BlockVectors(fw.messages.values * bw.values, chain.blocks, chain.offsets, chain.num_states)
+    return Smoothed(marginals, fw, bw, chain)
+
+
+def pairwise_marginals(smoothed: Smoothed) -> np.ndarray:
+    """``xi[t, i, j] = q(z_t = i, z_{t+1} = j)``, shape ``(T - 1, N, N)``, zero outside the blocks.
+
+    Each ``xi[t]`` sums to 1 under ``SUM``; under ``MAX`` it is the pairwise max-marginal divided by
+    the best path's value. Dense in ``N``: for short sequences and checks; learning wants
+    :func:`expected_transition_counts`.
+    """
+    chain = _smoothed_chain(smoothed)
+    steps = chain.num_steps - 1
+    out = np.zeros((steps, chain.num_states, chain.num_states))
+    _pairwise(smoothed, np.arange(steps, dtype=np.int64), chain.actions[:steps], out)
+    return out
+
+
+def expected_transition_counts(smoothed: Smoothed) -> np.ndarray:
+    """``counts[a, i, j] = sum_{t: a_t = a} q(z_t = i, z_{t+1} = j)``, shape ``(A, N, N)``.
+
+    The E-step statistics of the transitions (Baum-Welch, CSCG learning), without a per-step array:
+    each step adds into the block of its two steps' allowed states only. Sums to ``T - 1``. Needs a
+    ``SUM`` smoothing.
+    """
+    chain = _smoothed_chain(smoothed)
+    if smoothed.forward.semiring != SUM:
+        raise ValueError(f"expected transition counts need a sum-product smoothing, got {smoothed.forward.semiring.name!r}")
+    out = np.zeros(chain.transitions.shape)
+    _pairwise(smoothed, chain.actions[:chain.num_steps - 1], np.arange(out.shape[0], dtype=np.int64), out)
+    return out
+
+
+def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=None) -> ViterbiPath:
+    """The most probable path: max-product forward pass and backtrace.
+
+    Ties: at the last step and at every step of the backtrace, the states whose scores are exactly
+    equal to the maximum are the candidates (all lie on a best path). With ``rng`` (a
+    ``numpy.random.Generator`` or an int seed) one is drawn uniformly, from one ``rng.random()`` per
+    step drawn up front, so the same seed gives the same path; with ``rng=None`` the lowest state
+    index is taken. No global random state is used.
+
+    Raises:
+        ValueError: as :func:`forward`.
+        TypeError: ``rng`` is not a Generator, an int or None.
+    """
+    chain = _prepare(transitions, actions, initial, likelihoods, blocks)
+    uniforms = _tie_breaking_uniforms(rng, chain.num_steps)
+    fw = _forward(chain, MAX)
+    path = np.empty(chain.num_steps, dtype=np.int64)
+    chain_kernels.viterbi_backtrace(chain.transitions, chain.actions, chain.blocks, chain.offsets,
+                                    fw.messages.values, uniforms, path)
+    return ViterbiPath(path, fw.log_likelihood)
+
+
+def _forward(chain: _Chain, semiring: Semiring) -> ForwardResult:
+    messages = chain.empty_vectors()
+    log_normalisers = np.empty(chain.num_steps)
+    failed = chain_kernels.forward_pass(chain.transitions, chain.actions, chain.initial, chain.likelihoods,
+                                        chain.blocks, chain.offsets, semiring.code, messages.values,
+                                        log_normalisers)
+    if failed >= 0:
+        raise ValueError(_impossible_step_message(chain, failed))
+    return ForwardResult(messages, log_normalisers, semiring)
+
+
+def _backward(chain: _Chain, log_normalisers: np.ndarray, transposed: np.ndarray, semiring: Semiring) -> BlockVectors:
+    messages = chain.empty_vectors()
+    chain_kernels.backward_pass(transposed, chain.actions, chain.likelihoods, chain.blocks, chain.offsets,
+                                log_normalisers, semiring.code, messages.values)
+    return messages
+
+
+def _pairwise(smoothed: Smoothed, targets: np.ndarray, target_actions: np.ndarray, out: np.ndarray) -> None:
+    """Sum the pairwise marginals of step ``t`` into ``out[targets[t]]`` (see ``chain_kernels.pairwise_pass``)."""
+    chain = smoothed._chain
+    steps = chain.num_steps - 1
+    slab_and_blocks = (targets * chain.num_states + chain.blocks[:steps, 0]) * chain.num_states + chain.blocks[1:, 0]
+    order = np.argsort(slab_and_blocks, kind="stable")
+    chain_kernels.pairwise_pass(chain.transitions, chain.likelihoods, chain.blocks, chain.offsets,
+                                smoothed.forward.log_normalisers, smoothed.forward.messages.values,
+                                smoothed.backward.values, order, targets, target_actions, out)
+
+
+def _smoothed_chain(smoothed) -> _Chain:
+    if not isinstance(smoothed, Smoothed):
+        raise TypeError(f"smoothed must be the result of smooth(), got {type(smoothed).__name__}")
+    return smoothed._chain
+
+
+def _transposed(transitions: np.ndarray) -> np.ndarray:
+    """``(A, next, prev)`` C-contiguous copy, so the backward pass also sweeps contiguous rows."""
+    return np.ascontiguousarray(transitions.transpose(0, 2, 1))
+
+
+def _impossible_step_message(chain: _Chain, t: int) -> str:
+    start, stop = chain.blocks[t]
+    if t == 0:
+        cause = "the initial distribution gives zero probability to the evidence at step 0"
+    else:
+        cause = (f"no allowed state at step {t} (states {start}..{stop - 1}) with non-zero likelihood is "
+                 f"reachable from step {t - 1} under action {chain.actions[t - 1]}")
+    return f"step t={t} is impossible: {cause} (the forward normaliser is 0)"
+
+
+def _tie_breaking_uniforms(rng, num_steps: int) -> np.ndarray:
+    if rng is None:
+        return np.zeros(num_steps)
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        rng = np.random.default_rng(rng)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, an int seed or None, got {type(rng).__name__}")
+    return rng.random(num_steps)
+
+
+def _prepare(transitions, actions, initial, likelihoods, blocks) -> _Chain:
+    """Validate the inputs where they enter; ``initial=None`` is for the backward pass, which has none."""
+    transitions = _check_transitions(transitions)
+    num_actions, num_states = transitions.shape[0], transitions.shape[1]
+    actions = _integer_array(actions, "actions")
+    if actions.ndim != 1 or actions.shape[0] == 0:
+        raise ValueError(f"actions must be a non-empty 1-D array (one action per step), got shape {actions.shape}")
+    if actions.min() < 0 or actions.max() >= num_actions:
+        bad = int(np.flatnonzero((actions < 0) | (actions >= num_actions))[0])
+        raise ValueError(f"actions[{bad}] = {actions[bad]} is out of range: transitions has {num_actions} actions")
+    num_steps = actions.shape[0]
+    if initial is not None:
+        initial = _check_distribution(initial, num_states, "initial")
+    if likelihoods is None:
+        likelihoods = np.empty((0, num_states))
+    else:
+        likelihoods = _check_likelihoods(likelihoods, num_steps, num_states)
+    if blocks is None:
+        blocks = np.tile(np.array([0, num_states], dtype=np.int64), (num_steps, 1))
+    else:
+        blocks = _check_blocks(blocks, num_steps, num_states)
+    offsets = np.zeros(num_steps + 1, dtype=np.int64)
+    np.cumsum(blocks[:, 1] - blocks[:, 0], out=offsets[1:])
+    return _Chain(transitions, actions, initial, likelihoods, blocks, offsets)
+
+
+def _real_array(value, name: str) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype == bool or not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+        raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def _integer_array(value, name: str) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype == bool or not np.issubdtype(array.dtype, np.integer):
+        raise TypeError(f"{name} must hold integers, got dtype {array.dtype}")
+    return np.ascontiguousarray(array, dtype=np.int64)
+
+
+def _check_non_negative(array: np.ndarray, name: str) -> None:
+    """Finite and >= 0; ``min`` and ``max`` propagate NaN, so two reductions check everything."""
+    if array.size == 0:
+        return
+    lowest, highest = array.min(), array.max()
+    if np.isnan(lowest):
+        where = tuple(int(i) for i in np.argwhere(np.isnan(array))[0])
+        raise ValueError(f"{name} contains NaN (at index {where})")
+    if lowest < 0:
+        where = tuple(int(i) for i in np.argwhere(array < 0)[0])
+        raise ValueError(f"{name} must be non-negative (linear-space probabilities), got {array[where]} at index {where}")
+    if not np.isfinite(highest):
+        where = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        raise ValueError(f"{name} must be finite, got {array[where]} at index {where}")
+
+
+def _check_transitions(transitions) -> np.ndarray:
+    transitions = _real_array(transitions, "transitions")
+    if transitions.ndim != 3 or transitions.shape[1] != transitions.shape[2] or transitions.shape[1] == 0 \
+            or transitions.shape[0] == 0:
+        raise ValueError(f"transitions must have shape (n_actions, N, N) with n_actions, N >= 1 "
+                         f"(transitions[a, prev, next]), got {transitions.shape}")
+    _check_non_negative(transitions, "transitions")
+    sums = transitions.sum(axis=2)
+    bad = ~((np.abs(sums - 1.0) <= PROBABILITY_SUM_TOLERANCE) | (sums == 0.0))
+    if bad.any():
+        a, prev = (int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"transitions[{a}, {prev}, :] sums to {sums[a, prev]:.6g}: each row must sum to 1 "
+                         f"over next (or be all zero); pymdp's B[next, prev, action] is B.transpose(2, 1, 0)")
+    return transitions
+
+
+def _check_distribution(values, num_states: int, name: str) -> np.ndarray:
+    values = _real_array(values, name)
+    if values.shape != (num_states,):
+        raise ValueError(f"{name} must have shape ({num_states},) to match transitions, got {values.shape}")
+    _check_non_negative(values, name)
+    total = values.sum()
+    if abs(total - 1.0) > PROBABILITY_SUM_TOLERANCE:
+        raise ValueError(f"{name} must sum to 1, got {total:.6g}")
+    return values
+
+
+def _check_likelihoods(likelihoods, num_steps: int, num_states: int) -> np.ndarray:
+    likelihoods = _real_array(likelihoods, "likelihoods")
+    if likelihoods.shape != (num_steps, num_states):
+        raise ValueError(f"likelihoods must have shape (T, N) = ({num_steps}, {num_states}) "
+                         f"(T from actions, N from transitions), got {likelihoods.shape}")
+    _check_non_negative(likelihoods, "likelihoods")
+    return likelihoods
+
+
+def _check_blocks(blocks, num_steps: int, num_states: int) -> np.ndarray:
+    blocks = _integer_array(blocks, "blocks")
+    if blocks.shape != (num_steps, 2):
+        raise ValueError(f"blocks must have shape (T, 2) = ({num_steps}, 2) of [start, stop) state ranges "
+                         f"(T from actions), got {blocks.shape}")
+    bad = (blocks[:, 0] < 0) | (blocks[:, 1] > num_states) | (blocks[:, 0] >= blocks[:, 1])
+    if bad.any():
+        t = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"blocks[{t}] = [{blocks[t, 0]}, {blocks[t, 1]}) must be a non-empty range of states "
+                         f"within [0, {num_states})")
+    return blocks
+
+
+def _check_log_normalisers(log_normalisers, num_steps: int) -> np.ndarray:
+    log_normalisers = _real_array(log_normalisers, "log_normalisers")
+    if log_normalisers.shape != (num_steps,):
+        raise ValueError(f"log_normalisers must have shape ({num_steps},) (one per step, from forward()), "
+                         f"got {log_normalisers.shape}")
+    if not np.isfinite(log_normalisers).all():
+        raise ValueError("log_normalisers must be finite (the forward pass's log_normalisers)")
+    return log_normalisers

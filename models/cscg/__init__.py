@@ -1,0 +1,6 @@
+"""The clone-structured cognitive graph (CSCG) on the engine, and the paper's CSCG baseline agents."""
+
+from .model import CSCG
+from .planning import Bridge
+
+__all__ = ["Bridge", "CSCG"]

@@ -1,0 +1,345 @@
+"""The clone-structured cognitive graph (George et al., Nature Communications 2021): the model and its storage.
+
+An HMM over ``N = n_clones.sum()`` hidden states, the *clones*. Clones are laid out contiguously per
+observation, in observation order: observation ``o`` owns the clones ``offsets[o] .. offsets[o+1] - 1``
+and each clone emits only its own observation. Transitions depend on the action taken:
+
+- ``counts[a, i, j]``: Dirichlet-like counts of moving from clone ``i`` to clone ``j`` under action ``a``.
+- ``T[a, i, j] = (counts[a, i, j] + pseudocount) / sum_j (counts[a, i, j] + pseudocount)``: linear space,
+  each row ``T[a, i, :]`` normalised over ``j`` (a row with no mass and no pseudocount stays zero). This is
+  the reference implementation's ``T`` convention; :meth:`CSCG.transition_tensor` exports it in the
+  engine's (pymdp) order ``B[next, prev, action]``.
+- The initial state distribution is uniform over all ``N`` clones.
+- ``x[t]`` is the observation at step ``t``; ``a[t]`` the action taken *after* it, so ``a[t]`` moves
+  ``t -> t + 1`` and the last action of a sequence is not used.
+
+Storage follows the blocks the data uses: counts live in one engine
+:class:`~factorgraph.storage.GrowableArray` of shape ``(n_actions, M_prev, M_next)`` per pair of
+observations ``(prev, next)`` that has any mass; a pair without a block has zero counts. Growing the clones
+of an observation grows the blocks in its row and column (the engine's growth, no copy of the rest).
+:meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions` are the dense views for export.
+
+The inference algorithms (forward, backward, EM, Viterbi training, decoding, emission re-learning) are in
+:mod:`models.cscg.learning`, all on the engine's chain kernel; ``bridge`` planning is in
+:mod:`models.cscg.planning`. This class exposes them as methods.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from factorgraph.storage import GrowableArray
+
+from . import learning, planning
+
+
+def _check_positive_int(value, name: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"{name} must be >= 1, got {value}")
+    return int(value)
+
+
+def _check_pseudocount(pseudocount) -> float:
+    pseudocount = float(pseudocount)
+    if not np.isfinite(pseudocount) or pseudocount < 0:
+        raise ValueError(f"pseudocount must be finite and >= 0, got {pseudocount}")
+    return pseudocount
+
+
+def _check_n_clones(n_clones) -> np.ndarray:
+    clones = np.asarray(n_clones)
+    if clones.ndim != 1 or clones.size == 0 or not np.issubdtype(clones.dtype, np.integer):
+        raise ValueError(f"n_clones must be a non-empty 1-D array of ints, got dtype {clones.dtype} shape {clones.shape}")
+    if (clones < 1).any():
+        raise ValueError(f"n_clones must be >= 1 for every observation, got {clones.min()} clones")
+    return clones.astype(np.int64)
+
+
+class CSCG:
+    """A clone-structured cognitive graph with action-conditioned transitions.
+
+    Args:
+        n_clones: ``(n_observations,)`` ints >= 1, the number of clones of each observation.
+        n_actions: number of actions.
+        pseudocount: added to every count before normalising (``T = normalise_j(counts + pseudocount)``).
+        init_counts: optional initial counts, shape ``(n_actions, N, N)``, ``[action, prev, next]``,
+            non-negative; lets a run start from exactly the inputs another implementation used.
+        rng: a seeded ``numpy.random.Generator``; used for the initial counts when ``init_counts`` is not
+            given (uniform on ``[0, 1)``, like the reference), and for tie-breaking and sampling. Defaults to
+            ``default_rng(0)`` so that an unseeded model is still reproducible.
+
+    Raises:
+        TypeError / ValueError: bad ``n_clones``, ``n_actions``, ``pseudocount`` or ``init_counts``.
+    """
+
+    def __init__(self, n_clones, n_actions: int, pseudocount: float = 0.0, init_counts=None, rng=None):
+        clones = _check_n_clones(n_clones)
+        self.n_actions = _check_positive_int(n_actions, "n_actions")
+        self._pseudocount = _check_pseudocount(pseudocount)
+        if rng is not None and not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.rng = np.random.default_rng(0) if rng is None else rng
+        self._n_clones = [int(c) for c in clones]
+        self._blocks: dict[tuple[int, int], GrowableArray] = {}
+        n = self.n_states
+        if init_counts is None:
+            init_counts = self.rng.random((self.n_actions, n, n))
+        self.set_counts(init_counts)
+
+    @property
+    def pseudocount(self) -> float:
+        """Added to every count before normalising; may be changed between training phases."""
+        return self._pseudocount
+
+    @pseudocount.setter
+    def pseudocount(self, value: float) -> None:
+        self._pseudocount = _check_pseudocount(value)
+
+    # ----------------------------------------------------------------------------------------- layout
+
+    @property
+    def n_clones(self) -> np.ndarray:
+        """``(n_observations,)`` clones per observation (a copy)."""
+        return np.array(self._n_clones, dtype=np.int64)
+
+    @property
+    def n_observations(self) -> int:
+        return len(self._n_clones)
+
+    @property
+    def n_states(self) -> int:
+        """``N``, the total number of clones."""
+        return int(sum(self._n_clones))
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """``(n_observations + 1,)``: observation ``o`` owns clones ``offsets[o] .. offsets[o + 1] - 1``."""
+        return np.concatenate(([0], np.cumsum(self._n_clones))).astype(np.int64)
+
+    def observation_of(self, clones) -> np.ndarray:
+        """The observation each clone index emits."""
+        clones = np.asarray(clones, dtype=np.int64)
+        if clones.size and (clones.min() < 0 or clones.max() >= self.n_states):
+            raise ValueError(f"clones must be in [0, {self.n_states}), got {clones.min()}..{clones.max()}")
+        return np.searchsorted(self.offsets, clones, side="right") - 1
+
+    def check_sequence(self, x, a) -> tuple[np.ndarray, np.ndarray]:
+        """Validate observations ``x`` and actions ``a`` (both ``(T,)`` ints) and return them as int64.
+
+        Raises:
+            ValueError: empty, not 1-D, of different lengths, or an entry outside its range (naming the
+                first offending step).
+        """
+        x = self._check_indices(x, "x", self.n_observations, "observations")
+        a = self._check_indices(a, "a", self.n_actions, "actions")
+        if x.shape != a.shape:
+            raise ValueError(f"x and a must have the same length, got {x.size} observations and {a.size} actions")
+        return x, a
+
+    @staticmethod
+    def _check_indices(values, name: str, bound: int, what: str) -> np.ndarray:
+        array = np.asarray(values)
+        if array.ndim != 1:
+            raise ValueError(f"{name} must be a 1-D sequence, got shape {array.shape}")
+        if array.size == 0:
+            raise ValueError(f"{name} is empty; a sequence needs at least one step")
+        if not np.issubdtype(array.dtype, np.integer):
+            raise ValueError(f"{name} must hold integers, got dtype {array.dtype}")
+        bad = np.flatnonzero((array < 0) | (array >= bound))
+        if bad.size:
+            t = int(bad[0])
+            raise ValueError(f"{name}[{t}] = {array[t]} is outside the {bound} {what} (expected 0..{bound - 1})")
+        return array.astype(np.int64)
+
+    def state_blocks(self, x: np.ndarray) -> np.ndarray:
+        """``(T, 2)`` ``[start, stop)`` clone range allowed at each step: the clones of ``x[t]``."""
+        offsets = self.offsets
+        return np.stack((offsets[x], offsets[x + 1]), axis=1)
+
+    # ----------------------------------------------------------------------------------------- counts
+
+    def block(self, prev: int, next_: int) -> np.ndarray | None:
+        """View of the counts from observation ``prev`` to ``next_``: ``(n_actions, M_prev, M_next)``, or None."""
+        stored = self._blocks.get((prev, next_))
+        return None if stored is None else stored.array
+
+    @property
+    def block_pairs(self) -> list[tuple[int, int]]:
+        """The ``(prev, next)`` observation pairs that hold counts, sorted."""
+        return sorted(self._blocks)
+
+    def set_counts(self, counts) -> None:
+        """Replace all counts by a dense ``(n_actions, N, N)`` array; only blocks with mass are stored."""
+        counts = self._check_dense_counts(counts, "counts")
+        offsets = self.offsets
+        self._blocks = {}
+        for i in range(self.n_observations):
+            for j in range(self.n_observations):
+                block = counts[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]]
+                if block.any():
+                    self._blocks[(i, j)] = GrowableArray(block)
+
+    def set_block_counts(self, blocks: dict[tuple[int, int], np.ndarray]) -> None:
+        """Replace all counts by ``{(prev, next): (n_actions, M_prev, M_next)}``; missing pairs are zero."""
+        stored = {}
+        for (i, j), block in blocks.items():
+            block = np.asarray(block, dtype=np.float64)
+            expected = (self.n_actions, self._n_clones[i], self._n_clones[j])
+            if block.shape != expected:
+                raise ValueError(f"counts block {(i, j)} has shape {block.shape}, expected {expected}")
+            if not np.isfinite(block).all() or (block < 0).any():
+                raise ValueError(f"counts block {(i, j)} must be finite and non-negative")
+            stored[(int(i), int(j))] = GrowableArray(block)
+        self._blocks = stored
+
+    def _check_dense_counts(self, counts, name: str) -> np.ndarray:
+        counts = np.asarray(counts)
+        if not (np.issubdtype(counts.dtype, np.floating) or np.issubdtype(counts.dtype, np.integer)):
+            raise TypeError(f"{name} must hold real numbers, got dtype {counts.dtype}")
+        expected = (self.n_actions, self.n_states, self.n_states)
+        if counts.shape != expected:
+            raise ValueError(f"{name} has shape {counts.shape}, expected (n_actions, N, N) = {expected}")
+        counts = counts.astype(np.float64)
+        if not np.isfinite(counts).all() or (counts < 0).any():
+            raise ValueError(f"{name} must be finite and non-negative")
+        return counts
+
+    def dense_counts(self) -> np.ndarray:
+        """All counts as a dense ``(n_actions, N, N)`` array, ``[action, prev, next]`` (a copy)."""
+        offsets = self.offsets
+        dense = np.zeros((self.n_actions, self.n_states, self.n_states))
+        for (i, j), block in self._blocks.items():
+            dense[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]] = block.array
+        return dense
+
+    def row_totals(self, pseudocount: float | None = None) -> np.ndarray:
+        """``(n_actions, N)``: ``sum_j (counts[a, i, j] + pseudocount)``, the normaliser of each row of ``T``."""
+        pseudocount = self.pseudocount if pseudocount is None else _check_pseudocount(pseudocount)
+        offsets = self.offsets
+        totals = np.full((self.n_actions, self.n_states), pseudocount * self.n_states)
+        for (i, _), block in self._blocks.items():
+            totals[:, offsets[i] : offsets[i + 1]] += block.array.sum(axis=2)
+        return totals
+
+    def dense_transitions(self, pseudocount: float | None = None) -> np.ndarray:
+        """``T[a, i, j]`` dense, ``(n_actions, N, N)``, each row normalised over ``j`` (or zero).
+
+        Args:
+            pseudocount: overrides the model's (``0`` gives the transitions of the counts alone, the graph
+                the data supports, as :func:`~models.cscg.planning.bridge` uses).
+        """
+        pseudocount = self.pseudocount if pseudocount is None else _check_pseudocount(pseudocount)
+        totals = self.row_totals(pseudocount)
+        totals = np.where(totals > 0, totals, 1.0)
+        return (self.dense_counts() + pseudocount) / totals[:, :, None]
+
+    def transition_tensor(self, pseudocount: float | None = None) -> np.ndarray:
+        """The transitions in the engine's order ``B[next, prev, action]`` (columns normalised over ``next``)."""
+        return np.transpose(self.dense_transitions(pseudocount), (2, 1, 0))
+
+    # ----------------------------------------------------------------------------------------- growth
+
+    def add_clones(self, observation: int, k: int) -> None:
+        """Give ``observation`` ``k`` more clones, with zero counts (clone indices after it shift by ``k``)."""
+        if not 0 <= observation < self.n_observations:
+            raise ValueError(f"observation must be in [0, {self.n_observations}), got {observation}")
+        k = _check_positive_int(k, "k")
+        for (i, j), block in self._blocks.items():
+            if i == observation:
+                block.grow(1, k, 0.0)
+            if j == observation:
+                block.grow(2, k, 0.0)
+        self._n_clones[observation] += k
+
+    def add_observations(self, n_clones) -> None:
+        """Append new observations with ``n_clones`` clones each (ints >= 1) and zero counts."""
+        self._n_clones.extend(int(c) for c in _check_n_clones(np.atleast_1d(n_clones)))
+
+    def add_actions(self, k: int) -> None:
+        """Append ``k`` actions with zero counts."""
+        k = _check_positive_int(k, "k")
+        for block in self._blocks.values():
+            block.grow(0, k, 0.0)
+        self.n_actions += k
+
+    # ----------------------------------------------------------------------------------------- sampling
+
+    def sample(self, length: int, actions=None) -> tuple[np.ndarray, np.ndarray]:
+        """Draw observations and actions from the model (ancestral sampling with ``self.rng``).
+
+        Args:
+            length: number of steps, >= 1.
+            actions: optional ``(length,)`` actions to condition on; uniform random actions otherwise.
+
+        Returns:
+            ``(x, a)``, both ``(length,)`` int64.
+        """
+        length = _check_positive_int(length, "length")
+        if actions is None:
+            actions = self.rng.integers(self.n_actions, size=length)
+        else:
+            actions = self._check_indices(actions, "actions", self.n_actions, "actions")
+            if actions.size != length:
+                raise ValueError(f"actions must have {length} entries, got {actions.size}")
+        T = self.dense_transitions()
+        clone_obs = self.observation_of(np.arange(self.n_states))
+        state = int(self.rng.integers(self.n_states))
+        x = np.empty(length, dtype=np.int64)
+        for t in range(length):
+            x[t] = clone_obs[state]
+            if t + 1 < length:
+                row = T[actions[t], state]
+                if row.sum() <= 0:
+                    raise ValueError(f"sampling met clone {state} with no outgoing mass under action {actions[t]}")
+                state = int(self.rng.choice(self.n_states, p=row / row.sum()))
+        return x, np.asarray(actions, dtype=np.int64)
+
+    # ----------------------------------------------------------------------------------------- algorithms
+
+    def step_bits(self, x, a) -> np.ndarray:
+        """``(T,)``: ``-log2 p(x_t | x_{<t}, a_{<t})``; see :func:`models.cscg.learning.step_bits`."""
+        return learning.step_bits(self, x, a)
+
+    def bits_per_step(self, x, a) -> float:
+        """Mean of :meth:`step_bits`: ``-log2 p(x | a) / T``."""
+        return float(self.step_bits(x, a).mean())
+
+    def log_likelihood(self, x, a) -> float:
+        """``ln p(x | a)``."""
+        return learning.log_likelihood(self, x, a)
+
+    def filtered_belief(self, x, a) -> np.ndarray:
+        """``(N,)``: the belief over clones after the last observation, ``p(z_{T-1} | x, a)``."""
+        return learning.filtered_belief(self, x, a)
+
+    def expected_counts(self, x, a) -> np.ndarray:
+        """E-step statistics, dense ``(n_actions, N, N)`` ``[action, prev, next]``; they sum to ``T - 1``."""
+        return learning.expected_counts(self, x, a)[0]
+
+    def learn_em(self, x, a, n_iter: int = 100, early_stop: bool = True) -> list[float]:
+        """Soft EM on the transitions; returns the bits per step of the model before each update."""
+        return learning.learn_em(self, x, a, n_iter, early_stop)
+
+    def learn_viterbi(self, x, a, n_iter: int = 100, early_stop: bool = True) -> list[float]:
+        """Viterbi training (hard counts of the decoded path); returns max-product bits per step before each update."""
+        return learning.learn_viterbi(self, x, a, n_iter, early_stop)
+
+    def decode(self, x, a) -> np.ndarray:
+        """``(T,)`` clone index at each step of the most probable clone path (ties by ``self.rng``)."""
+        return learning.decode(self, x, a)
+
+    def learn_emissions(self, x, a, n_iter: int = 100) -> tuple[list[float], np.ndarray]:
+        """Re-learn emissions with the transitions fixed; returns ``(history, E[clone, observation])``."""
+        return learning.learn_emissions(self, x, a, n_iter)
+
+    def bridge(self, belief, targets, max_steps: int = 100) -> planning.Bridge | None:
+        """Most probable action sequence from ``belief`` to any of ``targets``, ignoring pseudocount mass."""
+        return planning.bridge(self, belief, targets, max_steps)
+
+    def __repr__(self) -> str:
+        return (
+            f"CSCG({self.n_observations} observations, {self.n_states} clones, {self.n_actions} actions, "
+            f"pseudocount={self.pseudocount:g}, {len(self._blocks)} blocks)"
+        )

@@ -1,0 +1,345 @@
+"""The paper's agent: each step infer the state, learn, grow the map by imagination, plan, act.
+
+``agent.step(observation) -> action``. An observation is a mapping with
+
+- ``"colour"``: the room's colour (int);
+- ``"doors"``: ``(4,)`` 0/1 (or bools), whether LEFT, RIGHT, UP, DOWN go through a door (the door sense,
+  as `envs.room_level` gives it); not needed when ``config.door_sense`` is False;
+- ``"moved"`` (optional): whether the last action moved the agent (proprioception, the env's
+  ``info["moved"]``). Without it the agent assumes a move moved it (with the door sense it only takes
+  open moves).
+
+One step, after the first:
+
+1. dead reckoning: the pose moves by the last action if the agent moved;
+2. where am I (`models.navigation.localisation`): the posterior over states from the colour and door
+   evidence and a prior that is the dead-reckoned prediction at the pose, mixed with a small
+   displacement prior over the visited states (without a pose: the prediction by ``B`` alone);
+3. confidence: the margin between the two largest entries of that posterior. The step's ``status``:
+
+   - ``"tracking"``: confident, on the state at the dead-reckoned pose. The paper's step: the posterior
+     ``q(s_t) = softmax(ln A_o[o_t] + ln A_p[p_t] + ln(B[:, :, a] q(s_t-1)))`` by the POMDP's fixed-point
+     iteration (or MMP over the last steps) and the model learns (colour counts, the experienced move and
+     its reverse, walls, then growth by imagination);
+   - ``"lost"``: not confident (the observations stopped matching, e.g. after a kidnapping): no pose,
+     nothing learnt, no growth; the next steps re-localise from colour, doors and the learnt ``B``;
+   - ``"relocalised"``: confident on a state away from the dead-reckoned pose, or confident again after
+     being lost: the pose is set from the belief (the pose of the state it believes in), nothing is learnt
+     at this step, tracking resumes at the next;
+
+4. planning on the model restricted to what the plan can reach, among the allowed actions (open moves
+   and STAY; every action in bump mode). Without a pose the agent plans by information gain alone, the
+   colour's (it does not observe its pose), to re-localise.
+
+The agent can start from a learnt map (``model=``, e.g. `models.navigation.persistence.load_map`), at a
+given pose of it or lost (re-localising from its first observations).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.pomdp.inference import fixed_point_iteration, marginal_message_passing
+from planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, corner_policies
+from planners.protocol import Plan
+
+from .config import NavigationConfig
+from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
+                           tracking_prior)
+from .model import MOVES, NUM_ACTIONS, STAY, PoseStateModel, moved
+from .planning import ScoreTerms, local_view, reachable_states
+
+
+def make_planner(config: NavigationConfig):
+    """The planner named by ``config.planner``, with the config's precisions and depth."""
+    if config.planner == "policies":
+        return PolicySetPlanner(corner_policies(config.lookahead), gamma=config.gamma, alpha=config.alpha)
+    if config.planner == "tree":
+        return TreeSearchPlanner(depth=config.lookahead, node_budget=config.tree_node_budget,
+                                 prune_margin=config.tree_prune_margin, gamma=config.gamma, alpha=config.alpha)
+    return RandomPlanner()
+
+
+@dataclass(frozen=True)
+class _Step:
+    """What MMP needs of a past tracked step: its outcomes and the action that led to it (None at the
+    window's first step when nothing led to it: the start, or a re-localisation)."""
+
+    colour: int
+    pose: tuple[int, int]
+    action: int | None
+
+
+TRACKING, LOST, RELOCALISED = "tracking", "lost", "relocalised"
+"""The values of ``NavigationAgent.status`` (see the module docstring)."""
+
+
+class NavigationAgent:
+    """The pose-state-observation agent (PAPER_METHOD.md section 2) with an EFE planner.
+
+    Args:
+        config: hyper-parameters; the default is the paper's agent.
+        seed: an int or a ``numpy.random.Generator`` for action sampling; no global RNG is used.
+        model: a map to start from, or None to start with an empty one. The agent uses it (and learns
+            on it) with its own ``config``.
+        pose: with ``model``, the pose (the map's frame) of the room the agent starts in, or None: it then
+            starts lost and re-localises from its observations.
+
+    Attributes (after the first step):
+        model: the :class:`~models.navigation.model.PoseStateModel`.
+        belief: ``(num_states,)`` posterior over states at the current step.
+        pose: the agent's pose in its own frame (None while lost).
+        status: ``"tracking"``, ``"lost"`` or ``"relocalised"`` (module docstring).
+        margin: the margin between the two largest entries of the step's posterior.
+        confident: ``margin >= config.confidence_margin``.
+        last_plan: the planner's :class:`~planners.protocol.Plan` of the last step.
+        done: goal mode only: the agent chose STAY in a room of the goal colour.
+    """
+
+    def __init__(self, config: NavigationConfig = NavigationConfig(), seed=None, *,
+                 model: PoseStateModel | None = None, pose: tuple[int, int] | None = None):
+        if not isinstance(config, NavigationConfig):
+            raise TypeError(f"config must be a NavigationConfig, got {type(config).__name__}")
+        self.config = config
+        self.rng = np.random.default_rng(seed)
+        self.planner = make_planner(config)
+        self.model: PoseStateModel | None = None
+        self.belief: np.ndarray | None = None
+        self.pose: tuple[int, int] | None = (0, 0)
+        self.status = TRACKING
+        self.margin = 1.0
+        self.confident = True
+        self.last_action: int | None = None
+        self.last_plan: Plan | None = None
+        self.done = False
+        self._history: deque[_Step] = deque(maxlen=config.mmp_window)
+        self._window_prior: deque[np.ndarray] = deque(maxlen=config.mmp_window)
+        if model is not None:
+            self._start_from(model, pose)
+        elif pose is not None:
+            raise ValueError("pose is only given with a model (an empty map starts at (0, 0))")
+
+    def _start_from(self, model: PoseStateModel, pose) -> None:
+        """Start on a given map: at ``pose`` (its state certain) or lost (the displacement prior)."""
+        if not isinstance(model, PoseStateModel):
+            raise TypeError(f"model must be a PoseStateModel, got {type(model).__name__}")
+        model.config = self.config
+        self.model = model
+        self.last_action = STAY
+        if pose is None:
+            self.pose = None
+            self.belief = displacement_prior(model)
+            return
+        pose = tuple(int(v) for v in pose)
+        state = model.state_at(pose)
+        if state is None:
+            raise ValueError(f"pose {pose} has no state in the model (its poses: {model.poses[:8]}...)")
+        self.pose = pose
+        self.belief = np.eye(model.num_states)[state]
+
+    # --- the step ----------------------------------------------------------------------------------------
+
+    def step(self, observation) -> int:
+        """Take in one observation (see the module docstring) and return the next action."""
+        colour, open_moves, moved_flag = self._parse(observation)
+        if self.model is None:
+            self._begin(colour, open_moves)
+            return self._act(colour, open_moves)
+        model, config = self.model, self.config
+        action = self.last_action
+        did_move = action != STAY and (moved_flag if moved_flag is not None else True)
+        previous = self._padded(self.belief)
+        if self.pose is not None and did_move:
+            self.pose = moved(self.pose, action)
+        likelihood = evidence(model, colour, open_moves, config)
+        if self.pose is not None:
+            prior = tracking_prior(model, previous, action, self.pose, config)
+        else:
+            prior = lost_prior(model, previous, action, did_move, config)
+        belief = posterior(likelihood, prior, config)
+        self.margin = belief_margin(belief)
+        self.confident = self.margin >= config.confidence_margin
+        state = int(np.argmax(belief))
+        at_pose = self.pose is not None and model.state_pose[state] == model.pose_index(self.pose)
+        if self.confident and at_pose:
+            self._track(previous, colour, open_moves, action, did_move)
+        elif self.confident:
+            self._relocalise(state, colour)
+        else:
+            self._lose(belief)
+        return self._act(colour, open_moves)
+
+    def _begin(self, colour: int, open_moves) -> None:
+        """The first step on an empty map: the start state, its walls and imagined neighbours."""
+        self.model = PoseStateModel(self.config, colour)
+        self.belief = np.ones(1)
+        self._history.append(_Step(colour, self.pose, None))
+        self._window_prior.append(self.belief)
+        self._after_inference(open_moves)
+
+    def _track(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
+        """The paper's step at the dead-reckoned pose: infer, then learn and grow."""
+        model = self.model
+        self._history.append(_Step(colour, self.pose, action))
+        self._window_prior.append(previous)
+        belief = self._infer(model.likelihood_of_colour(colour), model.predict(previous, action))
+        if belief_margin(belief) < self.config.confidence_margin:
+            self._lose(belief)
+            return
+        self.status = TRACKING
+        self.belief = belief
+        self.pose = model.poses[int(model.state_pose[int(np.argmax(belief))])]
+        self._learn_step(previous, belief, model.colour_outcome(colour), action, did_move)
+        self._after_inference(open_moves)
+
+    def _relocalise(self, state: int, colour: int) -> None:
+        """Confident on ``state`` away from dead reckoning: take its pose; learn nothing this step."""
+        model = self.model
+        self.status = RELOCALISED
+        self.pose = model.poses[int(model.state_pose[state])]
+        self.belief = np.eye(model.num_states)[state]
+        self._history.clear()
+        self._window_prior.clear()
+        self._history.append(_Step(colour, self.pose, None))
+        self._window_prior.append(self.belief)
+
+    def _lose(self, belief: np.ndarray) -> None:
+        """Not confident: no pose, nothing learnt; the belief is carried on by ``B`` and the evidence."""
+        self.status = LOST
+        self.pose = None
+        self.belief = belief
+        self._history.clear()
+        self._window_prior.clear()
+
+    def _parse(self, observation):
+        try:
+            colour = observation["colour"]
+        except (TypeError, KeyError):
+            raise ValueError(f"observation must be a mapping with a 'colour' entry, got {observation!r}") from None
+        if isinstance(colour, (bool, np.bool_)) or not isinstance(colour, (int, np.integer)) or colour < 0:
+            raise ValueError(f"observation['colour'] must be an int >= 0, got {colour!r}")
+        open_moves = None
+        if self.config.door_sense:
+            if "doors" not in observation:
+                raise ValueError("observation needs 'doors' (4 values 0/1) when config.door_sense is True")
+            doors = np.asarray(observation["doors"])
+            if doors.shape != (len(MOVES),) or not np.isin(doors, (0, 1)).all():
+                raise ValueError(f"observation['doors'] must be (4,) values 0/1, got {doors!r}")
+            open_moves = doors.astype(bool)
+        moved_flag = observation.get("moved") if hasattr(observation, "get") else None
+        if moved_flag is not None:
+            moved_flag = bool(moved_flag)
+        return int(colour), open_moves, moved_flag
+
+    def _padded(self, belief: np.ndarray) -> np.ndarray:
+        """``belief`` with zeros for the states added since it was computed."""
+        return np.pad(belief, (0, self.model.num_states - belief.size))
+
+    def _infer(self, colour_likelihood: np.ndarray, prior: np.ndarray) -> np.ndarray:
+        """The paper's posterior at the current pose (FPI, or MMP over the window), pruned below
+        ``support_floor``.
+
+        Args:
+            colour_likelihood: ``P(o_t | s)``, ``(num_states,)``.
+            prior: ``B[:, :, a] q(s_t-1)``, ``(num_states,)``.
+        """
+        model = self.model
+        if self.config.inference == "mmp" and len(self._history) > 1:
+            belief = self._infer_window()
+        else:
+            log_likelihood = [LOG.log(colour_likelihood)[None, :], LOG.log(model.pose_likelihood(self.pose))[None, :]]
+            belief = fixed_point_iteration(log_likelihood, [[0], [0]], [LOG.log(prior)], 1)[0]
+        belief = np.where(belief >= self.config.support_floor, belief, 0.0)
+        return belief / belief.sum()
+
+    def _infer_window(self) -> np.ndarray:
+        """MMP over the last ``mmp_window`` steps, on the states the window's beliefs can reach."""
+        model = self.model
+        steps = list(self._history)
+        start = self._padded(self._window_prior[0])
+        states = reachable_states(model, np.flatnonzero(start), len(steps))
+        log_likelihood_o, log_likelihood_p = [], []
+        for step in steps:
+            log_likelihood_o.append(LOG.log(model.likelihood_of_colour(step.colour)[states]))
+            log_likelihood_p.append(LOG.log(model.pose_likelihood(step.pose)[states]))
+        first = steps[0].action
+        prior = start[states] if first is None else model.B.dense_block(states, states, [first])[:, :, 0] @ start[states]
+        transitions = model.B.dense_block(states, states, [s.action for s in steps[1:]])
+        transitions = np.moveaxis(transitions, 2, 0)
+        marginals = marginal_message_passing(
+            [np.array(log_likelihood_o), np.array(log_likelihood_p)], [transitions], [[0], [0]], [[0]],
+            [LOG.log(prior)], self.config.mmp_iterations, self.config.mmp_tau, 0.0, LOG)
+        belief = np.zeros(model.num_states)
+        belief[states] = marginals[0][-1]
+        return belief
+
+    def _learn_step(self, previous: np.ndarray, belief: np.ndarray, outcome: int, action: int,
+                    did_move: bool) -> None:
+        model = self.model
+        model.learn_colour(belief, outcome)
+        if action == STAY:
+            return
+        if did_move:
+            changed = int(np.argmax(previous)) != int(np.argmax(belief))
+            model.learn_move(previous, belief, action, changed)
+        else:
+            model.learn_walls(belief, [action])
+
+    def _after_inference(self, open_moves) -> None:
+        """Walls from the door sense and growth by imagination from the current (confident) state."""
+        model = self.model
+        state = int(np.argmax(self.belief))
+        model.mark_visited(state)
+        if open_moves is not None:
+            model.learn_walls(self.belief, np.flatnonzero(~open_moves))
+            candidates = np.flatnonzero(open_moves)
+        else:
+            candidates = np.array(MOVES)
+        model.imagine(state, candidates)
+        self.belief = self._padded(self.belief)
+
+    def _act(self, colour: int, open_moves) -> int:
+        model = self.model
+        belief = self._padded(self.belief)
+        self.belief = belief
+        view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
+                                  observe_pose=self.pose is not None)
+        allowed = np.ones(NUM_ACTIONS, dtype=bool)
+        if open_moves is not None:
+            allowed[list(MOVES)] = open_moves
+        plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
+        self.last_plan = plan
+        self.last_action = plan.action
+        if self.config.goal_colour is not None and plan.action == STAY and colour == self.config.goal_colour:
+            self.done = True
+        return plan.action
+
+    def score_terms(self) -> ScoreTerms:
+        """Exploration: information gain (and novelty if configured), no utility; goal mode: utility only,
+        no information gain of either kind. Without a pose (lost): the state information gain alone, the
+        agent only seeks to re-localise (it learns nothing, so novelty would lure it to rooms it cannot
+        learn)."""
+        config = self.config
+        if self.pose is None:
+            return ScoreTerms(info_gain=True)
+        if config.goal_colour is None:
+            return ScoreTerms(info_gain=True, novelty=config.use_param_info_gain)
+        preferences = np.zeros(self.model.num_colours)
+        if config.goal_colour in self.model.colours:
+            preferences[self.model.colours.index(config.goal_colour)] = config.goal_preference
+        return ScoreTerms(info_gain=False, preferences=preferences)
+
+    # --- read-outs ---------------------------------------------------------------------------------------
+
+    def map_states(self) -> dict[tuple[int, int], int]:
+        """Pose (agent frame, the start is ``(0, 0)``) -> the model's state for it."""
+        model = self.model
+        return {model.poses[int(p)]: s for s, p in enumerate(model.state_pose)}
+
+    def belief_entropy(self) -> float:
+        """``H[q(s)]`` in nats."""
+        b = self.belief[self.belief > 0]
+        return float(-(b * np.log(b)).sum())

@@ -1,0 +1,161 @@
+"""Every hyper-parameter of the pose-state-observation agent, in one frozen dataclass.
+
+The defaults are the paper's (PAPER_METHOD.md sections 2 and 3, the values its authors' code runs with);
+``NavigationConfig()`` is the paper's agent. Anything beyond the paper is a field here with its default
+stated, so that the paper's configuration always exists and is measured beside any other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+INFERENCE_METHODS = ("fpi", "mmp")
+PLANNERS = ("policies", "tree", "random")
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    """Hyper-parameters of :class:`~models.navigation.agent.NavigationAgent`.
+
+    Learning rates (Dirichlet counts added per step; experienced transitions are learnt more strongly than
+    imagined ones):
+
+    Attributes:
+        lr_move: experienced move, previous state -> current state (10).
+        lr_move_reverse: the reverse of an experienced move, when the state changed (7).
+        lr_wall: self-loop of a blocked move at the current room, every visit (10).
+        lr_imagined: imagined move, current state -> a state created for an unvisited pose (5).
+        lr_imagined_reverse: the reverse of an imagined move (3).
+        lr_observation: colour counts, ``pA += lr * onehot(o) (x) q(s)`` (1).
+        transition_prior: Dirichlet count put on the self-loop of every move of a new state: until a
+            move is learnt it is as good as blocked, and a learnt move keeps this much doubt (1).
+        colour_prior: Dirichlet count per colour of a new state's colour column (uniform: the agent knows
+            where the room is, not what it looks like); also given to new colours in unvisited states. Small,
+            so that one visit makes the colour nearly certain (0.01).
+        imagine_known_links: also imagine (at ``lr_imagined``, once per state and move) an open move whose
+            target pose already has a state (True). PAPER_METHOD.md section 2 only speaks of moves to new
+            poses; without this a door between two rooms both imagined from elsewhere is believed a wall
+            until traversed, and the structure is often never learnt.
+
+    State inference:
+
+    Attributes:
+        inference: ``"fpi"`` (one-step fixed point, exact for one factor) or ``"mmp"`` (marginal message
+            passing over the last ``mmp_window`` steps).
+        mmp_window: steps of the MMP window (6).
+        mmp_iterations: at most this many MMP iterations (16, pymdp's default).
+        mmp_tau: MMP step size in log space (0.25, pymdp's default).
+        support_floor: posterior entries below this are set to 0 (and the rest renormalised), so that
+            learning touches only the states the belief is really on (1e-9).
+        confidence_margin: the belief is confident when its two largest entries differ by at least this
+            (0.7); only then is the pose set from the belief and the model updated.
+
+    Confidence and kidnapping (beyond the authors' code, which never implements it; see
+    `models.navigation.localisation`):
+
+    Attributes:
+        displacement_weight: prior probability, each step, that the agent was carried to a room it knows
+            rather than where its last action took it: the state prior is ``(1 - this)`` times the
+            dead-reckoned prediction plus ``this`` spread evenly over the visited states. 0 is the paper's
+            model: a kidnapping is then noticed only when the colour seen has probability exactly 0 at
+            the dead-reckoned state (pymdp's log floor then leaves the evidence to decide). The default (5e-3) is small enough that no step of
+            ``benchmarks/agent_sweep.py`` (every configuration, world and seed) loses confidence, its
+            smallest margin 0.87, so every run is the one the paper's model gives; and large enough that
+            being carried into a visited room of another colour or other doors than the dead-reckoned
+            room, itself visited, is noticed (on grid_3x3 and grid_4x4, every such kidnapping tried).
+        door_noise: probability that the door sense misreads one door, in the evidence the doors give
+            about the state (0.05). It bounds how strongly one door mask can contradict a state.
+
+    Planning:
+
+    Attributes:
+        planner: ``"policies"`` (the paper's 145 policies of length ``lookahead``), ``"tree"`` (tree
+            search to depth ``lookahead``) or ``"random"``.
+        lookahead: policy length / search depth (6).
+        gamma: policy precision, ``q(pi) = softmax(gamma * neg_efe)`` (16).
+        alpha: action precision, ``P(a) ~ q(a) ** alpha`` over the allowed actions (16).
+        tree_node_budget: beliefs the tree search may predict per step (2048).
+        tree_prune_margin: nats of ``neg_efe`` below the best of its level at which a branch is not
+            expanded (4).
+        use_param_info_gain: score the novelty of the colour counts ``pA`` too (off, as the paper).
+        goal_colour: ``None`` explores (information gain, no utility); a colour switches to goal mode:
+            utility on that colour, information gain (of states and of parameters) off, done when the
+            agent chooses STAY in a room of it.
+        goal_preference: log-preference of the goal colour over the others, ``C[goal] = this`` (4).
+
+    Senses:
+
+    Attributes:
+        door_sense: walls from the door sense (the paper, True), or learnt by bumping (False): a tried
+            move that did not move the agent teaches the wall.
+    """
+
+    lr_move: float = 10.0
+    lr_move_reverse: float = 7.0
+    lr_wall: float = 10.0
+    lr_imagined: float = 5.0
+    lr_imagined_reverse: float = 3.0
+    lr_observation: float = 1.0
+    transition_prior: float = 1.0
+    colour_prior: float = 0.01
+    imagine_known_links: bool = True
+
+    inference: str = "fpi"
+    mmp_window: int = 6
+    mmp_iterations: int = 16
+    mmp_tau: float = 0.25
+    support_floor: float = 1e-9
+    confidence_margin: float = 0.7
+    displacement_weight: float = 5e-3
+    door_noise: float = 0.05
+
+    planner: str = "policies"
+    lookahead: int = 6
+    gamma: float = 16.0
+    alpha: float = 16.0
+    tree_node_budget: int = 2048
+    tree_prune_margin: float = 4.0
+    use_param_info_gain: bool = False
+    goal_colour: int | None = None
+    goal_preference: float = 4.0
+
+    door_sense: bool = True
+
+    def __post_init__(self):
+        for name in ("lr_move", "lr_move_reverse", "lr_wall", "lr_imagined", "lr_imagined_reverse",
+                     "lr_observation", "colour_prior", "gamma", "alpha", "tree_prune_margin",
+                     "transition_prior", "mmp_tau"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0 and value < float("inf")):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.inference not in INFERENCE_METHODS:
+            raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got {self.inference!r}")
+        if self.planner not in PLANNERS:
+            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
+        for name in ("mmp_window", "mmp_iterations", "lookahead", "tree_node_budget"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+        if self.tree_node_budget < self.lookahead:
+            raise ValueError(f"tree_node_budget ({self.tree_node_budget}) must be >= lookahead ({self.lookahead})")
+        if not 0 <= self.support_floor < 1:
+            raise ValueError(f"support_floor must be in [0, 1), got {self.support_floor!r}")
+        if not 0 < self.confidence_margin <= 1:
+            raise ValueError(f"confidence_margin must be in (0, 1], got {self.confidence_margin!r}")
+        if not 0 <= self.displacement_weight < 1:
+            raise ValueError(f"displacement_weight must be in [0, 1), got {self.displacement_weight!r}")
+        if not 0 < self.door_noise < 0.5:
+            raise ValueError(f"door_noise must be in (0, 0.5), got {self.door_noise!r}")
+        if self.goal_colour is not None and (isinstance(self.goal_colour, bool)
+                                             or not isinstance(self.goal_colour, int) or self.goal_colour < 0):
+            raise ValueError(f"goal_colour must be None or an int >= 0, got {self.goal_colour!r}")
+        if not self.goal_preference > 0:
+            raise ValueError(f"goal_preference must be > 0, got {self.goal_preference!r}")
+
+
+PAPER = NavigationConfig()
+"""The paper's agent: its rates, precisions, lookahead, the 145 policies, fixed-point inference."""
+
+EXPLORER = NavigationConfig(use_param_info_gain=True)
+"""Beyond the paper: the novelty of the colour counts is scored too, so that a room whose colour is unknown
+draws the agent more than a transition it has only imagined. Everything else is the paper's."""

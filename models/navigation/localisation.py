@@ -1,0 +1,104 @@
+"""Where am I: what one observation says about every state, and the hypothesis that the agent was displaced.
+
+Beyond the authors' code (PAPER_METHOD.md section 2, "Confidence and kidnapping"). Every array here is over
+the model's states, ``(num_states,)``, in linear space.
+
+Evidence of an observation, :func:`evidence`: ``E(s) = P(colour | s) P(doors | s)``.
+
+- colour: ``A_o[colour, s]`` (`PoseStateModel.likelihood_of_colour`, also for a colour never seen);
+- doors (with the door sense): ``prod_m P(doors[m] | s)`` over LEFT, RIGHT, UP, DOWN. At a visited state
+  the door ``m`` is open with probability ``1 - B[s, s, m]`` (a move the model expects to leave it where it
+  is, is a wall), read wrongly with probability ``door_noise``; at an unvisited state nothing is known of its
+  doors, each is open or shut with probability 1/2.
+
+Prior of the state at step ``t``, with ``kappa = displacement_weight`` and ``u`` uniform over the visited
+states ("carried to a room it knows"):
+
+- tracking (the agent has a pose ``p``): :func:`tracking_prior`,
+  ``(1 - kappa) B[:, :, a] q(s_t-1) A_p[p, :] + kappa u``: either where dead reckoning puts it, or
+  displaced, in which case its pose says nothing;
+- lost (no pose): :func:`lost_prior`, ``(1 - kappa) P(s_t | s_t-1, a, moved) q(s_t-1) + kappa u``, the
+  prediction by the learnt ``B`` given what proprioception felt (`PoseStateModel.predict_felt`).
+
+Posterior, :func:`posterior`: ``q(s) = softmax(ln E + ln prior)`` (one fixed-point update, the POMDP's,
+with pymdp legacy's log floor), entries below ``support_floor`` set to 0.
+
+With ``kappa = 0`` a tracking posterior is the paper's: ``A_p`` is certain, so the pose leaves one state and
+the evidence cannot move the belief off it, unless the evidence there is exactly 0 (a colour never seen in
+that visited room), when only the log floors remain and the evidence decides.
+
+What can and cannot be noticed: being carried while the dead-reckoned room is a visited one contradicts what
+the agent expects to see there (its colour, its doors) and is noticed. Being carried while walking into a
+room never visited is not, at first: the agent expects nothing of that room, and seeing there the colour and
+doors of a room it knows is also what a world with repeated colours shows. It is noticed once the
+dead-reckoned path enters a visited room (by then it has learnt the wrong room for one or more steps).
+Between two visited rooms of the same colour whose doors differ by one, the evidence (one misread door,
+``door_noise``) may not outweigh the displacement prior: in worlds with repeated colours such a kidnapping can
+go unnoticed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.pomdp.conventions import PYMDP_LEGACY
+from models.pomdp.inference import fixed_point_iteration
+
+from .config import NavigationConfig
+from .model import PoseStateModel, Pose
+
+LOG = PYMDP_LEGACY.log
+"""Log floor of inference: pymdp legacy's ``log(x + 1e-16)``."""
+
+UNKNOWN_DOOR = 0.5
+"""Probability that a door of an unvisited room is open."""
+
+
+def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, config: NavigationConfig) -> np.ndarray:
+    """``E(s) = P(colour | s) P(doors | s)``; ``doors`` ``(4,)`` bools, or None without the door sense."""
+    likelihood = model.likelihood_of_colour(colour).copy()
+    if doors is None:
+        return likelihood
+    states = np.flatnonzero(likelihood)  # the doors of the others do not matter: their evidence is 0
+    open_probability = np.where(model.visited[states, None], 1.0 - model.blocked_probabilities(states),
+                                UNKNOWN_DOOR)
+    noise = config.door_noise
+    read_open = noise + (1.0 - 2.0 * noise) * open_probability
+    likelihood[states] *= np.where(doors[None, :], read_open, 1.0 - read_open).prod(axis=1)
+    return likelihood
+
+
+def displacement_prior(model: PoseStateModel) -> np.ndarray:
+    """``u``: uniform over the visited states."""
+    visited = model.visited.astype(np.float64)
+    return visited / visited.sum()
+
+
+def tracking_prior(model: PoseStateModel, previous: np.ndarray, action: int, pose: Pose,
+                   config: NavigationConfig) -> np.ndarray:
+    """``(1 - kappa) B[:, :, action] q(s_t-1) A_p[pose, :] + kappa u``."""
+    predicted = model.predict(previous, action) * model.pose_likelihood(pose)
+    kappa = config.displacement_weight
+    return (1.0 - kappa) * predicted + kappa * displacement_prior(model)
+
+
+def lost_prior(model: PoseStateModel, previous: np.ndarray, action: int, did_move: bool,
+               config: NavigationConfig) -> np.ndarray:
+    """``(1 - kappa) P(s_t | s_t-1, action, did_move) q(s_t-1) + kappa u``."""
+    kappa = config.displacement_weight
+    return (1.0 - kappa) * model.predict_felt(previous, action, did_move) + kappa * displacement_prior(model)
+
+
+def posterior(evidence_: np.ndarray, prior: np.ndarray, config: NavigationConfig) -> np.ndarray:
+    """``softmax(ln E + ln prior)``, pruned below ``support_floor`` and renormalised."""
+    belief = fixed_point_iteration([LOG.log(evidence_)[None, :]], [[0]], [LOG.log(prior)], 1)[0]
+    belief = np.where(belief >= config.support_floor, belief, 0.0)
+    return belief / belief.sum()
+
+
+def belief_margin(belief: np.ndarray) -> float:
+    """Largest minus second-largest entry (1 for a one-state belief)."""
+    if belief.size < 2:
+        return 1.0
+    top = np.partition(belief, belief.size - 2)[-2:]
+    return float(top[1] - top[0])

@@ -1,0 +1,161 @@
+"""The navigation model as a planner sees it: dense, restricted to the states a plan can reach.
+
+A plan of ``depth`` steps from a belief can only put mass on states within ``depth`` transitions of the
+belief's support, so the planner is given the model restricted to those states (:func:`local_view`), a
+few dozen whatever the size of the map. The restriction is exact for plans of at most ``depth`` steps.
+
+:class:`DensePlanningModel` implements :class:`~planners.protocol.PlanningModel` on dense tables:
+
+- ``predict_states``: ``q' = B[:, :, a] q`` per row.
+- ``score``: per step ``neg_efe = I(o, p; s) + utility + novelty``:
+
+  * ``I(o, p; s) = H[q(o, p)] - E_q(s) H[P(o, p | s)]`` with ``P(o, p | s) = A_o[o, s] A_p[p, s]``, the joint
+    colour-and-pose mutual information. When every ``A_p`` column is one-hot and no two states share a pose,
+    ``p`` identifies ``s`` and the mutual information is exactly ``H[q(s)]`` (used then; the general
+    formula otherwise).
+  * utility ``q(o) . ln softmax(C)`` (pymdp legacy's form).
+  * novelty of ``pA_o``: ``q(o) . (W q(s))`` with ``W = 1/a - 1/a0`` where ``a > 0`` (pymdp legacy).
+
+Entropies use ``0 ln 0 = 0`` (no floor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import entr
+
+from .model import NUM_ACTIONS, REVERSE, STAY, PoseStateModel
+
+
+def _log_softmax(c: np.ndarray) -> np.ndarray:
+    z = c - c.max()
+    return z - np.log(np.exp(z).sum())
+
+
+@dataclass(frozen=True)
+class ScoreTerms:
+    """Which terms a step's ``neg_efe`` has.
+
+    Attributes:
+        info_gain: the joint colour-and-pose mutual information.
+        preferences: ``C`` over colour outcomes (log-preferences, softmaxed), or None for no utility.
+        novelty: the ``pA_o`` novelty.
+    """
+
+    info_gain: bool = True
+    preferences: np.ndarray | None = None
+    novelty: bool = False
+
+
+class DensePlanningModel:
+    """A pose-state-observation model on dense tables, for planners.
+
+    Args:
+        B: ``(m, m, 5)`` transitions ``[next, prev, action]``, STAY the identity.
+        A_o: ``(num_colours, m)`` colour likelihood.
+        A_p: ``(num_poses, m)`` pose likelihood.
+        terms: the score's terms.
+        colour_counts: ``(num_colours, m)`` Dirichlet counts of ``A_o`` (needed for novelty).
+    """
+
+    stay_action = STAY
+    reverse_actions = REVERSE
+
+    def __init__(self, B: np.ndarray, A_o: np.ndarray, A_p: np.ndarray, terms: ScoreTerms = ScoreTerms(),
+                 colour_counts: np.ndarray | None = None):
+        m = B.shape[1]
+        if B.shape != (m, m, NUM_ACTIONS) or A_o.shape[1] != m or A_p.shape[1] != m:
+            raise ValueError(f"B must be (m, m, {NUM_ACTIONS}) and A_o, A_p (., m); got {B.shape}, {A_o.shape}, {A_p.shape}")
+        if terms.novelty and colour_counts is None:
+            raise ValueError("colour_counts are needed to score novelty")
+        self.num_states = m
+        self.num_actions = NUM_ACTIONS
+        self.terms = terms
+        self.B = B
+        self.A_o = A_o
+        self.A_p = A_p
+        self._transposed = [np.ascontiguousarray(B[:, :, a].T) for a in range(NUM_ACTIONS)]
+        one_hot = np.all((A_p == 0) | (A_p == 1), axis=0) & (A_p.sum(axis=0) == 1)
+        self.poses_identify_states = bool(one_hot.all() and np.all(A_p.sum(axis=1) <= 1))
+        if terms.info_gain and not self.poses_identify_states:
+            joint = (A_o[:, None, :] * A_p[None, :, :]).reshape(-1, m)
+            keep = joint.any(axis=1)
+            self._joint = joint[keep]
+            self._ambiguity = entr(self._joint).sum(axis=0)
+        if terms.preferences is not None:
+            self._log_preferences = _log_softmax(np.asarray(terms.preferences, dtype=np.float64))
+        if terms.novelty:
+            a = np.asarray(colour_counts, dtype=np.float64)
+            a0 = a.sum(axis=0, keepdims=True)
+            self._novelty = np.where(a > 0, 1.0 / np.where(a > 0, a, 1.0) - 1.0 / np.where(a0 > 0, a0, 1.0), 0.0)
+
+    def predict_states(self, beliefs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        out = np.empty_like(beliefs)
+        for a in np.unique(actions):
+            rows = actions == a
+            out[rows] = beliefs[rows] @ self._transposed[a]
+        return out
+
+    def predict_outcomes(self, beliefs: np.ndarray):
+        """``q(o)`` ``(N, num_colours)`` when utility or novelty is scored, else None."""
+        if self.terms.preferences is None and not self.terms.novelty:
+            return None
+        return beliefs @ self.A_o.T
+
+    def score(self, beliefs: np.ndarray, outcomes) -> np.ndarray:
+        total = np.zeros(beliefs.shape[0])
+        if self.terms.info_gain:
+            total += self.info_gain(beliefs)
+        if self.terms.preferences is not None:
+            total += outcomes @ self._log_preferences
+        if self.terms.novelty:
+            total += (outcomes * (beliefs @ self._novelty.T)).sum(axis=1)
+        return total
+
+    def info_gain(self, beliefs: np.ndarray) -> np.ndarray:
+        """``I(o, p; s)`` per row of ``beliefs`` ``(N, m)``."""
+        if self.poses_identify_states:
+            return entr(beliefs).sum(axis=1)
+        joint = beliefs @ self._joint.T
+        return entr(joint).sum(axis=1) - beliefs @ self._ambiguity
+
+
+def reachable_states(model: PoseStateModel, support: np.ndarray, depth: int) -> np.ndarray:
+    """The states within ``depth`` transitions (non-zero ``B`` entries) of ``support``, sorted."""
+    reached = np.zeros(model.num_states, dtype=bool)
+    reached[support] = True
+    frontier = np.asarray(support, dtype=np.int64)
+    rows, probs = model.B.rows, model.B.probs
+    for _ in range(depth):
+        successors = rows[frontier]
+        successors = successors[probs[frontier] > 0]
+        fresh = np.unique(successors[~reached[successors]])
+        if not fresh.size:
+            break
+        reached[fresh] = True
+        frontier = fresh
+    return np.flatnonzero(reached)
+
+
+def local_view(model: PoseStateModel, belief: np.ndarray, depth: int, terms: ScoreTerms,
+               observe_pose: bool = True) -> tuple[DensePlanningModel, np.ndarray]:
+    """``model`` restricted to the states a ``depth``-step plan from ``belief`` can reach.
+
+    Args:
+        observe_pose: whether the agent will observe its pose (False while it is lost: ``A_p`` is then one
+            outcome certain at every state, and the information gain is the colour's alone).
+
+    Returns:
+        The dense planning model and ``states`` ``(m,)``: local state ``i`` is model state ``states[i]``.
+    """
+    states = reachable_states(model, np.flatnonzero(belief), depth)
+    B = model.B.dense_block(states, states, np.arange(NUM_ACTIONS))
+    if observe_pose:
+        A_p = model.A_p.dense_block(np.unique(model.state_pose[states]), states)
+    else:
+        A_p = np.ones((1, states.size))
+    A_o = model.A_o.table[:, states]
+    counts = model.A_o.counts[:, states] if terms.novelty else None
+    return DensePlanningModel(B, A_o, A_p, terms, counts), states

@@ -1,0 +1,30 @@
+"""The general discrete POMDP on the factor-graph engine, in pymdp's vocabulary.
+
+- :class:`POMDP` (:mod:`models.pomdp.model`): the matrices as engine factors, growth, and every
+  computation as a method.
+- :mod:`models.pomdp.inference`: fixed-point iteration, marginal message passing, free energy.
+- :mod:`models.pomdp.prediction`: next states under actions, outcomes of states.
+- :mod:`models.pomdp.efe`: utility, state information gain, novelty, one step at a time.
+- :mod:`models.pomdp.policies`: policy construction, prefix trees, policy posterior, action selection.
+- :mod:`models.pomdp.conventions`: pymdp JAX's and legacy pymdp's numerical conventions.
+- :mod:`models.pomdp.pymdp_convert`: reading pymdp agents.
+- :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a one-factor POMDP as the planners see it.
+"""
+
+from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions, LogFloor
+from .efe import EFETerms
+from .model import POMDP
+from .planning_model import POMDPPlanningModel
+from .policies import PolicyTree, construct_policies
+
+__all__ = [
+    "Conventions",
+    "EFETerms",
+    "LogFloor",
+    "POMDP",
+    "POMDPPlanningModel",
+    "PYMDP_JAX",
+    "PYMDP_LEGACY",
+    "PolicyTree",
+    "construct_policies",
+]

@@ -1,0 +1,195 @@
+"""State inference: fixed-point iteration (one step) and marginal message passing (a window), and the
+variational free energy of the result.
+
+Conventions: beliefs are linear-space distributions, one array per state factor; a window of ``T``
+steps is ``(T, num_states[f])``. Log-likelihoods are ``ln A[m][o_m]`` for the observed outcome,
+``(T, *[num_states[d] for d in A_dependencies[m]])``. Every expectation of a log table under beliefs
+goes through :func:`factorgraph.kernel.contract` with time (or the batch) as the leading axis.
+
+Fixed-point iteration (pymdp's ``fpi``): the mean-field posterior at one time step,
+``ln q(s_f) = ln prior_f + sum_m E_q(other factors)[ln A_m(o_m | s)]``, all factors updated together from
+the previous iterate, starting uniform, for a fixed number of iterations; with one factor the
+posterior is exact after one update (closed form).
+
+Marginal message passing (pymdp's ``mmp``, SPM's ``spm_MDP_VB_X`` scheme): over a window of
+observations and the actions between them, every marginal ``q(s_f,t)`` is driven to
+
+    ln q(s_f,t) = E[ln A(o_t|s)] + w_t ln(B[f][a_{t-1}] q(s_{t-1}))  (w_t ln D_f at t = 0)
+                  + sum_{children i} 1/2 ln(B~[i][a_t]^T q(s_i,t+1))  (t < T - 1)
+
+with ``w_t = 1/2`` when a transition leaves ``t`` and 1 at the last step, ``B~`` the transition
+marginalised over the child's other parents and normalised over the parent ``f``. All marginals are
+updated together, ``ln q <- ln q + tau (target - ln q)``, until no entry moves by more than ``tolerance``
+or ``num_iter`` iterations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from factorgraph.kernel import contract
+
+from .conventions import EPS, LogFloor
+from .maths import softmax
+
+MMP_HALF_WEIGHT = 0.5
+"""Weight of each transition's forward and backward message in MMP, so that each is counted once."""
+
+
+def expected_log_likelihood(
+    log_likelihood: Sequence[np.ndarray],
+    A_dependencies: Sequence[Sequence[int]],
+    qs: Sequence[np.ndarray],
+    f: int,
+) -> np.ndarray:
+    """``sum_m E_q(other factors of m)[ln A_m(o_m | s)]`` as a function of ``s_f``, ``(T, num_states[f])``.
+
+    Args:
+        log_likelihood: ``ln A[m][o_m]`` per modality, ``(T, *deps of m)``.
+        A_dependencies: the state factors of each modality.
+        qs: beliefs, one ``(T, num_states[d])`` array per factor.
+        f: the factor kept.
+    """
+    total = np.zeros_like(qs[f])
+    for ll, deps in zip(log_likelihood, A_dependencies):
+        if len(deps) == 1 and deps[0] == f:
+            total += ll  # nothing to average over
+        elif f in deps:
+            keep = deps.index(f)
+            total += contract(ll, [None if i == keep else qs[d] for i, d in enumerate(deps)], keep=keep)
+    return total
+
+
+def fixed_point_iteration(
+    log_likelihood: Sequence[np.ndarray],
+    A_dependencies: Sequence[Sequence[int]],
+    log_prior: Sequence[np.ndarray],
+    num_iter: int,
+) -> list[np.ndarray]:
+    """Mean-field posterior over the state factors at one time step (pymdp's ``run_factorized_fpi``).
+
+    Args:
+        log_likelihood: ``ln A[m][o_m]`` per modality, ``(1, *deps of m)``.
+        A_dependencies: the state factors of each modality.
+        log_prior: ``ln`` prior per factor, ``(num_states[f],)``.
+        num_iter: number of iterations with several factors (ignored with one: closed form).
+
+    Returns:
+        One ``(num_states[f],)`` posterior per factor.
+    """
+    num_factors = len(log_prior)
+    if num_factors == 1:
+        # every modality reads factor 0 (or nothing): the log posterior is a sum, no expectation
+        return [softmax(sum((ll[0] for ll in log_likelihood), log_prior[0]))]
+    qs = [np.full((1, p.size), 1.0 / p.size) for p in log_prior]
+    for _ in range(num_iter):
+        qs = [
+            softmax(log_prior[f] + expected_log_likelihood(log_likelihood, A_dependencies, qs, f))
+            for f in range(num_factors)
+        ]
+    return [q[0] for q in qs]
+
+
+def marginal_message_passing(
+    log_likelihood: Sequence[np.ndarray],
+    transitions: Sequence[np.ndarray],
+    A_dependencies: Sequence[Sequence[int]],
+    B_dependencies: Sequence[Sequence[int]],
+    log_prior: Sequence[np.ndarray],
+    num_iter: int,
+    tau: float,
+    tolerance: float,
+    log: LogFloor,
+) -> list[np.ndarray]:
+    """Marginals over a window of ``T`` steps (see the module docstring for the fixed point).
+
+    Args:
+        log_likelihood: ``ln A[m][o_m,t]`` per modality, ``(T, *deps of m)``.
+        transitions: ``B[f][..., a_f,t]`` per factor for the ``T - 1`` transitions,
+            ``(T - 1, num_states[f], *parents)``, linear space.
+        A_dependencies, B_dependencies: the dependency lists.
+        log_prior: ``ln`` prior over the states at the first step, per factor.
+        num_iter: maximum number of iterations.
+        tau: step size in log space (1 = plain fixed-point iteration).
+        tolerance: stop when no marginal entry changes by more than this.
+        log: floor of the logs of messages and marginals.
+
+    Returns:
+        One ``(T, num_states[f])`` array of marginals per factor.
+    """
+    num_steps = log_likelihood[0].shape[0]
+    num_factors = len(log_prior)
+    children = [[i for i, deps in enumerate(B_dependencies) if f in deps] for f in range(num_factors)]
+    forward_weight = np.where(np.arange(num_steps) < num_steps - 1, MMP_HALF_WEIGHT, 1.0)[:, None]
+    qs = [np.full((num_steps, p.size), 1.0 / p.size) for p in log_prior]
+    for _ in range(num_iter):
+        updated = []
+        for f in range(num_factors):
+            target = expected_log_likelihood(log_likelihood, A_dependencies, qs, f)
+            forward = np.empty_like(target)
+            forward[0] = log_prior[f]
+            if num_steps > 1:
+                parents = [qs[d][:-1] for d in B_dependencies[f]]
+                forward[1:] = log.log(contract(transitions[f], [None] + parents, keep=0))
+                for i in children[f]:
+                    target[:-1] += MMP_HALF_WEIGHT * log.log(_backward_message(transitions[i], B_dependencies[i], qs, f, i))
+            target += forward_weight * forward
+            log_q = log.log(qs[f])
+            updated.append(softmax(log_q + tau * (target - log_q)))
+        change = max(float(np.abs(u - q).max()) for u, q in zip(updated, qs))
+        qs = updated
+        if change <= tolerance:
+            break
+    return qs
+
+
+def _backward_message(transition: np.ndarray, deps: Sequence[int], qs, f: int, child: int) -> np.ndarray:
+    """``sum_{s'} q(s_child,t+1 = s') B~(s' | s_f,t)``, ``(T - 1, num_states[f])``.
+
+    ``B~`` is the child's transition with its other parents averaged under their beliefs at ``t`` and
+    normalised over ``s_f`` (pymdp's ``get_mmp_messages``).
+    """
+    axis = 1 + deps.index(f)
+    messages = [None] + [None if d == f else qs[d][:-1] for d in deps]
+    marginal = contract(transition, messages, keep=(0, axis))
+    normalised = marginal / np.maximum(marginal.sum(axis=2, keepdims=True), EPS)
+    return contract(normalised, [qs[child][1:], None], keep=1)
+
+
+def free_energy(
+    qs: Sequence[np.ndarray],
+    log_prior: Sequence[np.ndarray],
+    log_likelihood: Sequence[np.ndarray],
+    A_dependencies: Sequence[Sequence[int]],
+    log: LogFloor,
+    log_transitions: Sequence[np.ndarray] | None = None,
+    B_dependencies: Sequence[Sequence[int]] | None = None,
+) -> float:
+    """Variational free energy of mean-field beliefs over a window of ``T`` steps (``T = 1``: one step).
+
+    ``F = sum_t sum_f E[ln q(s_f,t)] - sum_f E[ln D_f(s_f,0)] - sum_t>0 sum_f E[ln B[f](s_f,t | s_t-1, a)]
+    - sum_t sum_m E[ln A_m(o_m,t | s_t)]``, expectations under the product of the marginals (pymdp's
+    ``calc_vfe``).
+
+    Args:
+        qs: one ``(T, num_states[f])`` array per factor.
+        log_prior: ``ln`` prior over the first step, per factor.
+        log_likelihood: ``ln A[m][o_m,t]``, ``(T, *deps of m)``.
+        A_dependencies: the state factors of each modality.
+        log: floor of ``ln q``.
+        log_transitions: ``ln B[f][..., a_f,t]`` for the ``T - 1`` transitions, ``(T - 1, num_states[f],
+            *parents)``; needed when ``T > 1``.
+        B_dependencies: the state factors of each factor's transition.
+    """
+    value = 0.0
+    for q, lp in zip(qs, log_prior):
+        value += float((q * log.log(q)).sum() - q[0] @ lp)
+    for ll, deps in zip(log_likelihood, A_dependencies):
+        value -= float(contract(ll, [qs[d] for d in deps], keep=None).sum())
+    if qs[0].shape[0] > 1:
+        for f, lb in enumerate(log_transitions):
+            messages = [qs[f][1:]] + [qs[d][:-1] for d in B_dependencies[f]]
+            value -= float(contract(lb, messages, keep=None).sum())
+    return value

@@ -1,0 +1,152 @@
+"""Expected free energy over a fixed set of policies, each shared prefix predicted and scored once.
+
+The paper's set (PAPER_METHOD.md section 3): paths of length ``L`` with at most one turn, toward the four
+``(+-L, +-L)`` corners, every prefix also padded with STAY, plus all-STAY: ``4 L**2 + 1`` policies (145 for
+``L = 6``). A move is never followed by its reverse, and STAY is only ever padding.
+
+``neg_efe(pi) = sum_{t=1..L} score(q(s_t | pi))`` where ``q(s_t | pi)`` is predicted from the current belief
+by the model (:class:`~planners.protocol.PlanningModel`); the prefixes form a tree, evaluated level by level
+in one batch per level, so a policy costs only its unshared suffix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .protocol import Plan, PlanningModel, check_plan_inputs
+from .selection import choose
+
+LEFT, RIGHT, UP, DOWN, STAY = 0, 1, 2, 3, 4
+"""The action order of the room worlds."""
+
+
+def corner_policies(length: int = 6, moves: tuple[int, int, int, int] = (LEFT, RIGHT, UP, DOWN),
+                    stay: int = STAY) -> np.ndarray:
+    """The paper's policies, ``(4 * length**2 + 1, length)`` ints, all-STAY first.
+
+    Every sequence ``x^i y^j STAY^(length - i - j)`` with ``x`` a move, ``y`` a move perpendicular to it,
+    ``i >= 1``, ``j >= 0``, ``i + j <= length``, and the all-STAY sequence. ``moves`` gives (LEFT, RIGHT, UP,
+    DOWN): LEFT/RIGHT are one axis, UP/DOWN the other.
+    """
+    if isinstance(length, bool) or not isinstance(length, (int, np.integer)) or length < 1:
+        raise ValueError(f"length must be an int >= 1, got {length!r}")
+    left, right, up, down = moves
+    perpendicular = {left: (up, down), right: (up, down), up: (left, right), down: (left, right)}
+    policies = [[stay] * length]
+    for x in moves:
+        for i in range(1, length + 1):
+            policies.append([x] * i + [stay] * (length - i))
+        for y in perpendicular[x]:
+            for i in range(1, length):
+                for j in range(1, length - i + 1):
+                    policies.append([x] * i + [y] * j + [stay] * (length - i - j))
+    return np.array(policies, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class PrefixTree:
+    """The prefixes of a policy set as a tree, one level per step.
+
+    Attributes:
+        parents: per step ``t``, ``(N_t,)`` the node of step ``t - 1`` each node extends (step 0: the root, 0).
+        actions: per step ``t``, ``(N_t,)`` the action of each node.
+        nodes: per step ``t``, ``(P,)`` the node of each policy.
+    """
+
+    parents: tuple[np.ndarray, ...]
+    actions: tuple[np.ndarray, ...]
+    nodes: tuple[np.ndarray, ...]
+
+    @classmethod
+    def from_policies(cls, policies: np.ndarray) -> "PrefixTree":
+        policies = np.asarray(policies)
+        if policies.ndim != 2 or not np.issubdtype(policies.dtype, np.integer) or policies.min() < 0:
+            raise ValueError(f"policies must be a 2-D array of non-negative ints, got {policies.dtype} {policies.shape}")
+        span = int(policies.max()) + 1
+        parents, actions, nodes = [], [], []
+        previous = np.zeros(policies.shape[0], dtype=np.int64)
+        for t in range(policies.shape[1]):
+            key = previous * span + policies[:, t]
+            _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+            parents.append(previous[first])
+            actions.append(policies[first, t])
+            nodes.append(inverse.ravel())
+            previous = inverse.ravel()
+        return cls(tuple(parents), tuple(actions), tuple(nodes))
+
+    @property
+    def num_nodes(self) -> int:
+        return sum(a.size for a in self.actions)
+
+
+def expand(model: PlanningModel, beliefs: np.ndarray, scores: np.ndarray | None, root_score,
+           parents: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Predict and score one level of nodes: the children ``(parents[i], actions[i])`` of ``beliefs``.
+
+    A STAY child (when the model's STAY is the identity) copies its parent's belief and score instead of
+    predicting; ``scores`` are the parents' scores (``None`` at the root, whose score ``root_score()`` is then
+    computed only if needed).
+
+    Returns:
+        ``(N, num_states)`` child beliefs and ``(N,)`` child scores.
+    """
+    stay = np.zeros(actions.size, dtype=bool) if model.stay_action is None else actions == model.stay_action
+    move = ~stay
+    children = np.empty((actions.size, beliefs.shape[1]))
+    child_scores = np.empty(actions.size)
+    if move.any():
+        predicted = model.predict_states(beliefs[parents[move]], actions[move])
+        children[move] = predicted
+        child_scores[move] = model.score(predicted, model.predict_outcomes(predicted))
+    if stay.any():
+        children[stay] = beliefs[parents[stay]]
+        child_scores[stay] = root_score() if scores is None else scores[parents[stay]]
+    return children, child_scores
+
+
+def policy_neg_efe(model: PlanningModel, belief: np.ndarray, tree: PrefixTree) -> np.ndarray:
+    """``neg_efe`` of every policy of ``tree`` from ``belief`` ``(num_states,)``: ``(P,)``."""
+    root = belief[None, :]
+    beliefs, scores = root, None
+    cache: dict[str, float] = {}
+
+    def root_score() -> float:
+        if "root" not in cache:
+            cache["root"] = float(model.score(root, model.predict_outcomes(root))[0])
+        return cache["root"]
+
+    total = np.zeros(tree.nodes[0].size)
+    for parents, actions, nodes in zip(tree.parents, tree.actions, tree.nodes):
+        beliefs, scores = expand(model, beliefs, scores, root_score, parents, actions)
+        total += scores[nodes]
+    return total
+
+
+class PolicySetPlanner:
+    """Chooses an action by expected free energy over a fixed policy set (default: the paper's 145).
+
+    Args:
+        policies: ``(P, L)`` action sequences; default :func:`corner_policies` of length 6.
+        gamma: policy precision, ``q(pi) = softmax(gamma * neg_efe)``.
+        alpha: action precision, ``P(a) ~ m(a) ** alpha``.
+    """
+
+    def __init__(self, policies: np.ndarray | None = None, gamma: float = 16.0, alpha: float = 16.0):
+        self.policies = corner_policies() if policies is None else np.asarray(policies)
+        self.tree = PrefixTree.from_policies(self.policies)
+        self.gamma = float(gamma)
+        self.alpha = float(alpha)
+
+    def neg_efe(self, model: PlanningModel, belief: np.ndarray) -> np.ndarray:
+        """``(P,)`` negative expected free energy of every policy."""
+        return policy_neg_efe(model, belief, self.tree)
+
+    def plan(self, model: PlanningModel, belief: np.ndarray, allowed: np.ndarray,
+             rng: np.random.Generator) -> Plan:
+        belief, allowed = check_plan_inputs(model, belief, allowed)
+        if self.policies.max() >= model.num_actions:
+            raise ValueError(f"policies use action {self.policies.max()}, the model has {model.num_actions}")
+        neg_efe = self.neg_efe(model, belief)
+        return choose(neg_efe, self.policies[:, 0], allowed, self.gamma, self.alpha, rng, self.tree.num_nodes)

@@ -1,0 +1,94 @@
+"""The narrow protocol between planners and models: predict a belief under an action, predict outcomes, score them.
+
+A planner never sees a model's tables. It holds beliefs as a batch ``(N, num_states)`` (linear space, each
+row normalised over states) and asks the model three things:
+
+- ``predict_states(beliefs, actions)``: the belief one step later under ``actions[i]`` for row ``i``;
+- ``predict_outcomes(beliefs)``: whatever the model needs to score those beliefs (predicted outcomes);
+- ``score(beliefs, outcomes)``: the negative expected free energy of one step, ``(N,)`` (larger is better;
+  pymdp's ``neg_efe``: utility plus information gain).
+
+Two optional facts let a planner skip useless sequences; a model that cannot state them gives ``None`` / -1:
+
+- ``stay_action``: an action whose prediction is the identity (the belief does not change), or ``None``.
+- ``reverse_actions[a]``: the action that undoes ``a`` (so ``a`` then ``reverse_actions[a]`` returns to the
+  same belief when the move was certain), or ``-1``.
+
+Planners return a :class:`Plan`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class PlanningModel(Protocol):
+    """What a planner sees of a model (see the module docstring)."""
+
+    num_states: int
+    num_actions: int
+    stay_action: int | None
+    reverse_actions: tuple[int, ...]
+
+    def predict_states(self, beliefs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``(N, num_states)`` beliefs and ``(N,)`` actions -> ``(N, num_states)`` predicted beliefs."""
+        ...
+
+    def predict_outcomes(self, beliefs: np.ndarray):
+        """The predicted outcomes of ``(N, num_states)`` beliefs, in a form :meth:`score` accepts."""
+        ...
+
+    def score(self, beliefs: np.ndarray, outcomes) -> np.ndarray:
+        """Negative expected free energy of one step for each belief, ``(N,)``."""
+        ...
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planner's decision and what led to it.
+
+    Attributes:
+        action: the chosen action.
+        action_probabilities: ``(num_actions,)`` the distribution the action was drawn from.
+        action_marginal: ``(num_actions,)`` posterior probability of each first action (sum over the
+            policies that start with it of ``q(pi)``), before sharpening and masking.
+        first_action_neg_efe: ``(num_actions,)`` the best ``neg_efe`` of the policies starting with each
+            action; ``nan`` where no policy starts with it.
+        num_policies: how many policies were scored.
+        num_nodes: how many beliefs were predicted and scored (shared prefixes counted once).
+    """
+
+    action: int
+    action_probabilities: np.ndarray
+    action_marginal: np.ndarray
+    first_action_neg_efe: np.ndarray
+    num_policies: int
+    num_nodes: int
+
+
+class Planner(Protocol):
+    """Chooses an action for a model and a current belief."""
+
+    def plan(self, model: PlanningModel, belief: np.ndarray, allowed: np.ndarray,
+             rng: np.random.Generator) -> Plan:
+        """Choose among the actions where ``allowed`` (``(num_actions,)`` bools) is True."""
+        ...
+
+
+def check_plan_inputs(model: PlanningModel, belief, allowed) -> tuple[np.ndarray, np.ndarray]:
+    """``belief`` as a normalised ``(num_states,)`` float array and ``allowed`` as ``(num_actions,)`` bools."""
+    belief = np.asarray(belief, dtype=np.float64)
+    if belief.shape != (model.num_states,):
+        raise ValueError(f"belief must have shape ({model.num_states},), got {belief.shape}")
+    if np.isnan(belief).any() or (belief < 0).any() or abs(belief.sum() - 1.0) > 1e-8:
+        raise ValueError("belief must be non-negative and sum to 1")
+    allowed = np.asarray(allowed)
+    if allowed.shape != (model.num_actions,) or allowed.dtype != bool:
+        raise ValueError(f"allowed must be ({model.num_actions},) bools, got {allowed.dtype} {allowed.shape}")
+    if not allowed.any():
+        raise ValueError("allowed must permit at least one action")
+    return belief, allowed

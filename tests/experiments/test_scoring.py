@@ -1,0 +1,103 @@
+"""The scoring of PAPER_METHOD.md section 5, on hand-made worlds and models."""
+
+import numpy as np
+import pytest
+
+from experiments.scoring import (
+    ScoringConfig,
+    first_step_all_visited,
+    most_frequent_state,
+    reorder_to_cells,
+    structure_learned,
+    true_transition_probabilities,
+)
+
+LEFT, RIGHT, STAY = 0, 1, 2
+
+
+def corridor_true_transitions() -> np.ndarray:
+    """Two cells side by side, actions LEFT, RIGHT, STAY: ``B[next, cell, action]``."""
+    B = np.zeros((2, 2, 3))
+    B[0, 0, LEFT] = B[0, 1, LEFT] = 1.0  # LEFT from cell 0 bumps the wall
+    B[1, 0, RIGHT] = B[1, 1, RIGHT] = 1.0  # RIGHT from cell 1 bumps the wall
+    B[0, 0, STAY] = B[1, 1, STAY] = 1.0
+    return B
+
+
+def perfect_model(cell_to_state, n_states: int) -> np.ndarray:
+    """A model over ``n_states`` that holds the corridor exactly on the states of ``cell_to_state``."""
+    B_true = corridor_true_transitions()
+    B = np.full((n_states, n_states, 3), 1.0 / n_states)
+    for cell, state in enumerate(cell_to_state):
+        for action in range(3):
+            B[:, state, action] = 0.0
+            B[cell_to_state[B_true[:, cell, action].argmax()], state, action] = 1.0
+    return B
+
+
+CELL_TO_STATE = np.array([2, 0])
+
+
+def test_a_perfect_model_on_permuted_states_has_learned_the_structure():
+    assert structure_learned(perfect_model(CELL_TO_STATE, 3), CELL_TO_STATE, corridor_true_transitions())
+
+
+def test_reordering_into_cell_order_recovers_the_true_tensor():
+    reordered = reorder_to_cells(perfect_model(CELL_TO_STATE, 3), CELL_TO_STATE)
+    np.testing.assert_array_equal(reordered, corridor_true_transitions())
+
+
+def test_one_transition_below_the_threshold_fails():
+    B = perfect_model(CELL_TO_STATE, 3)
+    # the wall self-loop LEFT at cell 0 (state 2) gets 0.55 < 0.6, the rest of its column elsewhere
+    B[:, 2, LEFT] = [0.45, 0.0, 0.55]
+    assert not structure_learned(B, CELL_TO_STATE, corridor_true_transitions())
+    probabilities = true_transition_probabilities(B, CELL_TO_STATE, corridor_true_transitions())
+    assert probabilities[0, LEFT] == pytest.approx(0.55)
+    assert (np.delete(probabilities.ravel(), LEFT) == 1.0).all()
+
+
+def test_the_threshold_is_inclusive():
+    B = perfect_model(CELL_TO_STATE, 3)
+    B[:, 2, LEFT] = [0.4, 0.0, 0.6]
+    assert structure_learned(B, CELL_TO_STATE, corridor_true_transitions(), ScoringConfig(threshold=0.6))
+
+
+def test_a_wrong_cell_mapping_fails():
+    assert not structure_learned(perfect_model(CELL_TO_STATE, 3), np.array([0, 2]), corridor_true_transitions())
+
+
+def test_two_cells_on_one_state_fail_even_when_its_transitions_look_right():
+    B = np.zeros((1, 1, 3))
+    B[0, 0, :] = 1.0  # one state looping on itself under every action
+    assert not structure_learned(B, np.array([0, 0]), corridor_true_transitions())
+
+
+def test_an_unvisited_cell_fails():
+    assert not structure_learned(perfect_model(CELL_TO_STATE, 3), np.array([2, -1]), corridor_true_transitions())
+
+
+def test_most_frequent_state_takes_the_majority_and_breaks_ties_low():
+    cells = np.array([0, 0, 0, 1, 1, 2])
+    states = np.array([5, 3, 5, 4, 1, 7])
+    np.testing.assert_array_equal(most_frequent_state(cells, states, n_cells=4), [5, 1, 7, -1])
+
+
+def test_rooms_discovered_is_the_step_of_the_last_first_visit():
+    assert first_step_all_visited(np.array([0, 0, 1, 0, 2, 1]), n_cells=3) == 4
+    assert first_step_all_visited(np.array([0, 1, 1]), n_cells=3) is None
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: structure_learned(np.ones((3, 3, 2)), CELL_TO_STATE, corridor_true_transitions()), "actions"),
+        (lambda: structure_learned(np.ones((3, 3, 3)), np.array([0, 5]), corridor_true_transitions()), "cell_to_state"),
+        (lambda: structure_learned(np.ones((3, 3, 3)), CELL_TO_STATE, np.full((2, 2, 3), 0.5)), "deterministic"),
+        (lambda: most_frequent_state(np.array([0, 1]), np.array([0]), 2), "same length"),
+        (lambda: first_step_all_visited(np.array([0, 3]), 2), "cells"),
+    ],
+)
+def test_bad_inputs_raise_naming_the_argument(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()

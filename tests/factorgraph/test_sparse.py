@@ -1,0 +1,182 @@
+"""SparseConditionalFactor: the dense ConditionalFactor's learning semantics in column slots."""
+
+import numpy as np
+import pytest
+
+from factorgraph.factor import ConditionalFactor
+from factorgraph.sparse import EMPTY, SparseConditionalFactor
+from factorgraph.variable import Variable
+
+
+def transition_pair(n=4, actions=3):
+    state = Variable("s", n, 0)
+    action = Variable("a", actions, 1)
+    sparse = SparseConditionalFactor(state, [state, action], capacity=1, name="B")
+    dense = ConditionalFactor(state, [state, action], counts=np.zeros((n, n, actions)), name="B")
+    return sparse, dense
+
+
+def test_learning_entries_matches_the_dense_factor_learning_the_same_statistics():
+    rng = np.random.default_rng(0)
+    sparse, dense = transition_pair()
+    for _ in range(20):
+        child, prev, a = rng.integers(4), rng.integers(4), rng.integers(3)
+        value, lr = rng.random(), rng.uniform(0.5, 10)
+        sparse.learn_entries(child, [prev, a], value, lr=lr)
+        stats = np.zeros((4, 4, 3))
+        stats[child, prev, a] = value
+        dense.learn(stats, lr=lr)
+    np.testing.assert_allclose(sparse.dense(), dense.table, rtol=0, atol=1e-15)
+
+
+def test_learn_outer_matches_the_dense_learn_outer():
+    sparse, dense = transition_pair()
+    q_next = np.array([0.0, 0.3, 0.7, 0.0])
+    q_prev = np.array([0.5, 0.0, 0.0, 0.5])
+    action = np.array([0.0, 1.0, 0.0])
+    sparse.learn_outer(q_next, q_prev, action, lr=2.0)
+    dense.learn_outer(q_next, q_prev, action, lr=2.0)
+    np.testing.assert_allclose(sparse.dense(), dense.table, atol=1e-15)
+
+
+def test_duplicate_entries_in_one_call_add_up_in_one_slot():
+    sparse, _ = transition_pair()
+    sparse.learn_entries([2, 2], [[0, 0], [1, 1]], [1.0, 3.0])
+    rows, probs = sparse.column(0, 1)
+    assert rows.tolist() == [2] and probs.tolist() == [1.0]
+    assert sparse.counts[0, 1, 0] == 4.0
+
+
+def test_capacity_doubles_when_a_column_needs_more_slots():
+    sparse, _ = transition_pair()
+    assert sparse.capacity == 1
+    sparse.learn_entries([0, 1, 2], [[3, 3, 3], [0, 0, 0]], 1.0)
+    assert sparse.capacity >= 3
+    np.testing.assert_allclose(sparse.dense()[:, 3, 0], [1 / 3, 1 / 3, 1 / 3, 0])
+
+
+def test_untouched_columns_stay_all_zero_as_in_the_dense_factor():
+    sparse, _ = transition_pair()
+    sparse.learn_entries(1, [0, 0], 1.0)
+    table = sparse.dense()
+    assert table[:, 0, 0].sum() == 1.0
+    assert table.sum() == 1.0
+
+
+def test_predict_equals_the_dense_contraction():
+    rng = np.random.default_rng(1)
+    sparse, _ = transition_pair()
+    sparse.learn_entries(rng.integers(4, size=30), [rng.integers(4, size=30), rng.integers(3, size=30)],
+                         rng.random(30))
+    belief = rng.dirichlet(np.ones(4))
+    for a in range(3):
+        np.testing.assert_allclose(sparse.predict(belief, a), sparse.dense()[:, :, a] @ belief, atol=1e-15)
+
+
+def test_likelihood_is_the_dense_row():
+    rng = np.random.default_rng(2)
+    sparse, _ = transition_pair()
+    sparse.learn_entries(rng.integers(4, size=30), [rng.integers(4, size=30), rng.integers(3, size=30)],
+                         rng.random(30))
+    for child in range(4):
+        np.testing.assert_allclose(sparse.likelihood(child), sparse.dense()[child], atol=1e-15)
+
+
+def test_dense_block_restricts_rows_and_columns():
+    sparse, _ = transition_pair()
+    sparse.learn_entries([1, 2], [[0, 0], [2, 2]], [1.0, 3.0])
+    block = sparse.dense_block(np.array([2, 1]), np.array([0]), np.array([2]))
+    np.testing.assert_allclose(block[:, 0, 0], [0.75, 0.25])
+
+
+def test_growth_adds_empty_columns_and_keeps_old_entries():
+    sparse, _ = transition_pair()
+    sparse.learn_entries(1, [0, 0], 1.0)
+    before = sparse.dense()
+    for axis in (0, 1):
+        sparse.grow(axis, 2)
+    sparse.variables[0].num_states += 2
+    after = sparse.dense()
+    assert after.shape == (6, 6, 3)
+    np.testing.assert_array_equal(after[:4, :4], before)
+    assert after[4:].sum() == 0 and after[:, 4:].sum() == 0
+    assert (sparse.rows[4:] == EMPTY).all()
+
+
+def test_growth_with_a_non_zero_fill_is_refused():
+    sparse, _ = transition_pair()
+    with pytest.raises(ValueError, match="fill must be 'zero'"):
+        sparse.grow(1, 1, fill="uniform")
+
+
+def test_memory_is_linear_in_the_number_of_columns():
+    small, _ = transition_pair(n=100)
+    large, _ = transition_pair(n=1000)
+    assert large.nbytes == pytest.approx(10 * small.nbytes, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    "child, parents, values, match",
+    [
+        (4, [0, 0], 1.0, "axis 0"),
+        (0, [0, 3], 1.0, "axis 2"),
+        (0, [0, 0], -1.0, "non-negative"),
+        (0, [0, 0], np.nan, "non-negative"),
+        (0.5, [0, 0], 1.0, "integers"),
+    ],
+)
+def test_bad_entries_are_refused_naming_the_problem(child, parents, values, match):
+    sparse, _ = transition_pair()
+    with pytest.raises((ValueError, TypeError), match=match):
+        sparse.learn_entries(child, parents, values)
+
+
+def test_a_factor_rebuilt_from_its_slots_is_the_same_factor():
+    rng = np.random.default_rng(3)
+    sparse, _ = transition_pair()
+    sparse.learn_entries(rng.integers(4, size=30), [rng.integers(4, size=30), rng.integers(3, size=30)],
+                         rng.random(30))
+    rebuilt = SparseConditionalFactor.from_slots(sparse.child, sparse.parents, sparse.rows, sparse.counts, name="B")
+    for name in ("rows", "counts", "probs"):
+        assert np.array_equal(getattr(rebuilt, name), getattr(sparse, name)), name
+    rebuilt.learn_entries(1, [2, 0], 1.0)
+    sparse.learn_entries(1, [2, 0], 1.0)
+    np.testing.assert_array_equal(rebuilt.dense(), sparse.dense())
+
+
+@pytest.mark.parametrize("rows, counts, match", [
+    (np.full((4, 3, 2), EMPTY), np.zeros((4, 3, 1)), "shape"),
+    (np.full((4, 2, 2), EMPTY), np.zeros((4, 2, 2)), "shape"),
+    (np.full((4, 3, 2), 4), np.ones((4, 3, 2)), "rows must be in"),
+    (np.stack([np.full((4, 3), EMPTY), np.zeros((4, 3), dtype=int)], axis=-1), np.zeros((4, 3, 2)), "come first"),
+    (np.zeros((4, 3, 2), dtype=int), np.ones((4, 3, 2)), "same child state"),
+    (np.full((4, 3, 1), EMPTY), np.ones((4, 3, 1)), "count 0"),
+    (np.zeros((4, 3, 1), dtype=int), -np.ones((4, 3, 1)), "non-negative"),
+])
+def test_slots_that_no_learning_could_leave_are_refused(rows, counts, match):
+    sparse, _ = transition_pair()
+    with pytest.raises(ValueError, match=match):
+        SparseConditionalFactor.from_slots(sparse.child, sparse.parents, rows, counts, name="B")
+
+
+def test_a_sparse_factor_added_to_a_graph_grows_with_its_variables_and_blocks_message_passing():
+    from factorgraph import FactorGraph
+
+    graph = FactorGraph()
+    s = graph.add_variable("s", 2)
+    a = graph.add_variable("a", 3)
+    factor = graph.add(SparseConditionalFactor(s, [s, a], name="B"))
+    graph.grow(s, 2)
+    assert factor.shape == (4, 4, 3)
+    with pytest.raises(ValueError, match="sparse factors"):
+        graph.infer("exact")
+
+
+def test_adding_a_factor_over_another_graphs_variable_is_refused():
+    from factorgraph import FactorGraph
+
+    mine, other = FactorGraph(), FactorGraph()
+    mine.add_variable("s", 2)
+    stranger = other.add_variable("t", 2)
+    with pytest.raises(ValueError, match="not a variable of this graph"):
+        mine.add(SparseConditionalFactor(stranger, [stranger], name="B"))
