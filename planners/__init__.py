@@ -3,7 +3,8 @@
 Planners see a model only through :class:`~planners.protocol.PlanningModel`.
 """
 
-from .efe_policies import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
+from .efe_policies import PolicySetPlanner, corner_policies, policy_neg_efe
+from .prefix_tree import PrefixTree
 from .efe_tree import TreeSearchPlanner
 from .protocol import Plan, Planner, PlanningModel
 from .random import RandomPlanner

@@ -11,10 +11,9 @@ in one batch per level, so a policy costs only its unshared suffix.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from .prefix_tree import PrefixTree
 from .protocol import Plan, PlanningModel, check_plan_inputs
 from .selection import choose
 
@@ -43,42 +42,6 @@ def corner_policies(length: int = 6, moves: tuple[int, int, int, int] = (LEFT, R
                 for j in range(1, length - i + 1):
                     policies.append([x] * i + [y] * j + [stay] * (length - i - j))
     return np.array(policies, dtype=np.int64)
-
-
-@dataclass(frozen=True)
-class PrefixTree:
-    """The prefixes of a policy set as a tree, one level per step.
-
-    Attributes:
-        parents: per step ``t``, ``(N_t,)`` the node of step ``t - 1`` each node extends (step 0: the root, 0).
-        actions: per step ``t``, ``(N_t,)`` the action of each node.
-        nodes: per step ``t``, ``(P,)`` the node of each policy.
-    """
-
-    parents: tuple[np.ndarray, ...]
-    actions: tuple[np.ndarray, ...]
-    nodes: tuple[np.ndarray, ...]
-
-    @classmethod
-    def from_policies(cls, policies: np.ndarray) -> "PrefixTree":
-        policies = np.asarray(policies)
-        if policies.ndim != 2 or not np.issubdtype(policies.dtype, np.integer) or policies.min() < 0:
-            raise ValueError(f"policies must be a 2-D array of non-negative ints, got {policies.dtype} {policies.shape}")
-        span = int(policies.max()) + 1
-        parents, actions, nodes = [], [], []
-        previous = np.zeros(policies.shape[0], dtype=np.int64)
-        for t in range(policies.shape[1]):
-            key = previous * span + policies[:, t]
-            _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-            parents.append(previous[first])
-            actions.append(policies[first, t])
-            nodes.append(inverse.ravel())
-            previous = inverse.ravel()
-        return cls(tuple(parents), tuple(actions), tuple(nodes))
-
-    @property
-    def num_nodes(self) -> int:
-        return sum(a.size for a in self.actions)
 
 
 def expand(model: PlanningModel, beliefs: np.ndarray, scores: np.ndarray | None, root_score,

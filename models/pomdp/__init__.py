@@ -5,7 +5,7 @@
 - :mod:`models.pomdp.inference`: fixed-point iteration, marginal message passing, free energy.
 - :mod:`models.pomdp.prediction`: next states under actions, outcomes of states.
 - :mod:`models.pomdp.efe`: utility, state information gain, novelty, one step at a time.
-- :mod:`models.pomdp.policies`: policy construction, prefix trees, policy posterior, action selection.
+- :mod:`models.pomdp.policies`: policy construction, policy posterior, action selection.
 - :mod:`models.pomdp.conventions`: pymdp JAX's and legacy pymdp's numerical conventions.
 - :mod:`models.pomdp.pymdp_convert`: reading pymdp agents.
 - :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a one-factor POMDP as the planners see it.
@@ -15,7 +15,7 @@ from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions, LogFloor
 from .efe import EFETerms
 from .model import POMDP
 from .planning_model import POMDPPlanningModel
-from .policies import PolicyTree, construct_policies
+from .policies import construct_policies
 
 __all__ = [
     "Conventions",
@@ -25,6 +25,5 @@ __all__ = [
     "POMDPPlanningModel",
     "PYMDP_JAX",
     "PYMDP_LEGACY",
-    "PolicyTree",
     "construct_policies",
 ]

@@ -189,7 +189,7 @@ def policy_neg_efe(observations, transitions, qs: list[np.ndarray], tree, terms:
     Args:
         observations, transitions: the model's derived tables.
         qs: current beliefs, one ``(num_states[f],)`` array per factor.
-        tree: a :class:`~models.pomdp.policies.PolicyTree`.
+        tree: a :class:`~planners.prefix_tree.PrefixTree` of ``(P, L, F)`` policies.
         terms: which terms.
     """
     beliefs = [q[None, :] for q in qs]

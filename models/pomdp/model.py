@@ -39,6 +39,7 @@ import operator
 import numpy as np
 
 from factorgraph import FactorGraph, normalise_columns
+from planners.prefix_tree import PrefixTree
 
 from . import efe, inference, policies as policy_lib, prediction
 from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions
@@ -133,7 +134,7 @@ class POMDP:
         self._observation_tables: ObservationTables | None = None
         self._transition_tables: TransitionTables | None = None
         self._log_D: list[np.ndarray] | None = None
-        self._trees: dict[tuple, policy_lib.PolicyTree] = {}
+        self._trees: dict[tuple, PrefixTree] = {}
 
     def _build_graph(self, A, B, D, pA, pB, pD, A_dependencies, B_dependencies) -> None:
         """Variables ``s[f]``, ``u[f]``, ``o[m]`` and the conditional factors ``A[m]``, ``B[f]``, ``D[f]``."""
@@ -760,7 +761,7 @@ class POMDP:
     def _check_posterior(self, q_pi, policies, mode: str) -> tuple[np.ndarray, np.ndarray]:
         if mode not in policy_lib.MODES:
             raise ValueError(f"mode must be one of {policy_lib.MODES}, got {mode!r}")
-        array = self._policy_tree(policies).policies
+        array = policy_lib.check_policies(np.asarray(policies), self.num_controls)
         q_pi = np.asarray(q_pi, dtype=np.float64)
         if q_pi.shape != (array.shape[0],):
             raise ValueError(f"q_pi must have shape ({array.shape[0]},) (one entry per policy), got {q_pi.shape}")
@@ -768,14 +769,14 @@ class POMDP:
             raise ValueError("q_pi must be non-negative and not NaN")
         return q_pi, array
 
-    def _policy_tree(self, policies) -> policy_lib.PolicyTree:
-        if isinstance(policies, policy_lib.PolicyTree):
+    def _policy_tree(self, policies) -> PrefixTree:
+        if isinstance(policies, PrefixTree):
             return policies
         array = np.asarray(policies)
         key = (array.shape, array.dtype.str, array.tobytes())
         tree = self._trees.get(key)
         if tree is None:
-            tree = policy_lib.PolicyTree.from_policies(policy_lib.check_policies(array, self.num_controls))
+            tree = PrefixTree.from_policies(policy_lib.check_policies(array, self.num_controls))
             if len(self._trees) >= POLICY_TREE_CACHE_SIZE:
                 self._trees.pop(next(iter(self._trees)))
             self._trees[key] = tree

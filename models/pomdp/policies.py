@@ -3,15 +3,15 @@
 A policy array has pymdp's shape ``(num_policies, policy_len, num_factors)``: ``policies[p, t, f]`` is
 the action of factor ``f`` at step ``t`` of policy ``p`` (0 for an uncontrolled factor).
 
-Policies that share their first ``t`` actions predict the same beliefs for ``t`` steps, so
-:class:`PolicyTree` numbers the distinct prefixes and each step is predicted and scored once per prefix.
+Policies that share their first ``t`` actions predict the same beliefs for ``t`` steps, so they are
+scored on a :class:`planners.prefix_tree.PrefixTree` (the policy-set structure planners and models share),
+each step predicted and scored once per distinct prefix.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,48 +58,6 @@ def check_policies(policies, num_controls: Sequence[int]) -> np.ndarray:
             bad = column.min() if column.min() < 0 else column.max()
             raise ValueError(f"policies has action {bad} for factor {f}, which has {u} actions (0..{u - 1})")
     return array.astype(np.int64, copy=False)
-
-
-@dataclass(frozen=True, eq=False)
-class PolicyTree:
-    """The distinct prefixes of a set of policies.
-
-    Attributes:
-        policies: ``(P, L, F)`` the policies.
-        parents: ``parents[t]`` is ``(N_t,)``: for each distinct prefix of length ``t + 1``, the index of
-            its prefix of length ``t`` (all 0 at ``t = 0``: the current belief).
-        actions: ``actions[t]`` is ``(N_t, F)``: the last action of each prefix of length ``t + 1``.
-        nodes: ``(L, P)``: ``nodes[t, p]`` is the prefix of length ``t + 1`` of policy ``p``.
-    """
-
-    policies: np.ndarray
-    parents: tuple[np.ndarray, ...]
-    actions: tuple[np.ndarray, ...]
-    nodes: np.ndarray
-
-    @classmethod
-    def from_policies(cls, policies: np.ndarray) -> "PolicyTree":
-        """Build the tree of an already checked ``(P, L, F)`` policy array."""
-        num_policies, policy_len, _ = policies.shape
-        parents, actions, nodes = [], [], []
-        previous = np.zeros(num_policies, dtype=np.int64)
-        for t in range(policy_len):
-            prefixes = policies[:, : t + 1, :].reshape(num_policies, -1)
-            _, first, inverse = np.unique(prefixes, axis=0, return_index=True, return_inverse=True)
-            inverse = inverse.reshape(-1)
-            parents.append(previous[first])
-            actions.append(np.ascontiguousarray(policies[first, t, :]))
-            nodes.append(inverse)
-            previous = inverse
-        return cls(policies, tuple(parents), tuple(actions), np.stack(nodes))
-
-    @property
-    def num_policies(self) -> int:
-        return self.policies.shape[0]
-
-    @property
-    def policy_len(self) -> int:
-        return self.policies.shape[1]
 
 
 def policy_posterior(neg_efe: np.ndarray, gamma: float, E: np.ndarray | None, log: LogFloor) -> np.ndarray:

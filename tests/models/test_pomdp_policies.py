@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, PolicyTree, construct_policies
+from models.pomdp import POMDP, construct_policies
+from planners import PrefixTree
 
 from pomdp_test_models import random_pomdp
 
@@ -17,7 +18,7 @@ def test_policies_enumerate_actions_with_the_last_factor_fastest():
 
 def test_policy_tree_numbers_shared_prefixes_once():
     policies = np.array([[[0], [1]], [[0], [0]], [[1], [1]], [[0], [1]]])
-    tree = PolicyTree.from_policies(policies)
+    tree = PrefixTree.from_policies(policies)
     assert [len(p) for p in tree.parents] == [2, 3]  # first actions {0, 1}; prefixes {01, 00, 11}
     assert tree.nodes[0].tolist() == [0, 0, 1, 0]
     assert tree.nodes[1][0] == tree.nodes[1][3]  # identical policies share every node
