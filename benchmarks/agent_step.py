@@ -35,6 +35,7 @@ from pymdp.legacy import control, utils
 from scipy.special import entr
 
 from envs import RoomsEnv, named_world, random_world
+from experiments.agents import start_room
 from experiments.episode import run_episode
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import EXPLORER, PAPER
@@ -105,11 +106,6 @@ def pymdp_legacy_neg_efe(model, belief: np.ndarray, policies: np.ndarray) -> np.
     return neg_efe
 
 
-def start_of(world, seed: int):
-    """The start room of run ``seed`` (as ``benchmarks/agent_sweep.py``)."""
-    return world.rooms[int(np.random.default_rng(seed).integers(world.n_rooms))]
-
-
 class TimedAgent(NavigationAgent):
     """The navigation agent, recording the CPU time and map size of each step."""
 
@@ -156,7 +152,7 @@ def small_world(config: BenchmarkConfig) -> dict:
         ours, steps = [], 0
         for seed in range(config.small_seeds):
             agent = agent_class(agent_config, seed=seed)
-            trace = run_episode(RoomsEnv(world), agent, max_steps=config.small_max_steps, start=start_of(world, seed))
+            trace = run_episode(RoomsEnv(world), agent, max_steps=config.small_max_steps, start=start_room(world, seed))
             steps += len(trace.actions)
             ours += agent.cpu_seconds
             if agent_class is BaselineCheckedAgent:

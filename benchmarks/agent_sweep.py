@@ -18,14 +18,15 @@ import numpy as np
 
 from envs import RoomsEnv, named_world, oracle
 from experiments.episode import run_episode
-from experiments.summary import markdown_table, summarise
+from experiments.agents import start_room, step_limit
+from experiments.summary import PAPER_WORLDS, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, markdown_table, summarise
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import EXPLORER, PAPER
 
-WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias", "grid_donut")
-PAPER_STRUCTURE = dict(zip(WORLDS, (16.8, 20.7, 35.5, 45.9, 13.2, 14.6, 19.8)))
+WORLDS = PAPER_WORLDS
+PAPER_STRUCTURE = PUBLISHED_STRUCTURE["ours, fixed-point"]
 """The paper's fixed-point means (steps until the structure is learned)."""
-PAPER_DISCOVERY = dict(zip(WORLDS, (13.3, 12.5, 25.3, 24.9, 10.5, 10.8, 13.0)))
+PAPER_DISCOVERY = PUBLISHED_DISCOVERY["ours"]
 
 CONFIGS = {
     "paper": PAPER,
@@ -37,15 +38,10 @@ CONFIGS = {
 }
 
 
-def start_of(world, seed: int):
-    """The start room of run ``seed``: drawn with its own generator (the same for every agent)."""
-    return world.rooms[int(np.random.default_rng(seed).integers(world.n_rooms))]
-
-
 def run(world_name: str, config_name: str, seed: int) -> dict:
     world = named_world(world_name)
-    start = start_of(world, seed)
-    max_steps = 400 if "3x3" in world_name else 600
+    start = start_room(world, seed)
+    max_steps = step_limit(world)
     agent = NavigationAgent(CONFIGS[config_name], seed=seed)
     trace = run_episode(RoomsEnv(world), agent, max_steps=max_steps, start=start)
     return {"world": world_name, "agent": config_name, "seed": seed, "start": list(start),

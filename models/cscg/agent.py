@@ -96,15 +96,6 @@ class BaselineConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
 
 
-SMALL_WORLD_ROOMS = 9
-"""Worlds with at most this many rooms (the 3x3 worlds) get the shorter step limit."""
-
-
-def default_step_limit(world: World) -> int:
-    """The paper's step limit: 400 for the 3x3 worlds, 600 otherwise."""
-    return 400 if world.n_rooms <= SMALL_WORLD_ROOMS else 600
-
-
 @dataclass
 class Episode:
     """What one baseline episode recorded.
@@ -222,18 +213,18 @@ class CSCGBaseline:
         return list(zip(plan.actions.tolist(), plan.states[1:].tolist()))
 
 
-def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int | None = None, start=None) -> Episode:
+def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int, start=None) -> Episode:
     """One seeded baseline episode in a :class:`~envs.RoomsEnv` of ``world``; see :class:`Episode`.
 
     Args:
         world: a world from ``envs``.
         config: the variant.
         seed: seeds the environment's start room and the agent's generator (models, moves).
-        step_limit: most moves; the paper's :func:`default_step_limit` when None.
+        step_limit: most moves (the paper's protocol: ``experiments.agents.step_limit``).
         start: the start cell; a random room when None.
     """
     rng = np.random.default_rng(seed)
-    limit = default_step_limit(world) if step_limit is None else int(step_limit)
+    limit = int(step_limit)
     agent = CSCGBaseline(world, config, rng)
     env = RoomsEnv(world)
     observation, info = env.reset(seed=seed, options=None if start is None else {"start": start})

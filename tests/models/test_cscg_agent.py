@@ -5,12 +5,7 @@ import pytest
 
 from envs.named_worlds import named_world
 from models.cscg import CSCG
-from models.cscg.agent import BaselineConfig, CSCGBaseline, default_step_limit, run_episode
-
-
-def test_the_paper_step_limits():
-    assert default_step_limit(named_world("grid_3x3")) == 400
-    assert default_step_limit(named_world("grid_4x4")) == 600
+from models.cscg.agent import BaselineConfig, CSCGBaseline, run_episode
 
 
 @pytest.mark.parametrize("observation", ["colour", "pose"])
@@ -59,7 +54,7 @@ def test_the_scoring_tensor_adds_stay_as_the_identity():
 
 
 def test_a_learned_structure_stops_the_episode_at_a_retraining_step():
-    episode = run_episode(named_world("grid_3x3"), BaselineConfig(observation="pose"), seed=0)
+    episode = run_episode(named_world("grid_3x3"), BaselineConfig(observation="pose"), seed=0, step_limit=400)
     assert episode.learned_step is not None and episode.learned_step % 5 == 0
     assert episode.rooms.size == episode.learned_step + 1 and episode.learned[-1]
     assert episode.rooms_discovered_step <= episode.learned_step

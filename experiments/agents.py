@@ -1,0 +1,384 @@
+"""The agents a run can name, and how one run of each is carried out and recorded.
+
+Agent names (:data:`AGENTS`):
+
+- ``ours``: our pose-state-observation agent with the explorer configuration (``models.navigation.config.
+  EXPLORER``: the paper's agent plus the novelty of the colour counts), the best we measured; beyond the paper.
+- ``ours_paper``: the same agent with the paper's defaults (``PAPER``); the paper's "ours" rows.
+- ``cscg``: the CSCG baseline on colours, navigating by its learned graph (the paper's "CSCG Viterbi nav"
+  row, with navigation where the authors' code walks at random; see ``models.cscg.agent``).
+- ``cscg_random``: the CSCG on colours with a random policy ("CSCG random policy").
+- ``cscg_pose_ob``: the CSCG on pose symbols (each visited cell its own symbol), navigating ("CSCG pose ob").
+- ``cscg_pose_ob_random``: the same with a random policy ("CSCG pose ob, random").
+
+Options (:class:`AgentOptions`) of the ``ours`` family: ``inference`` (``"fixed-point"`` or ``"mmp"``),
+``planner`` (``"policies"``, the paper's 145, or ``"tree"``), ``door_sense``, ``env`` (``"rooms"`` or
+``"minigrid"``). The CSCG runner drives a :class:`~envs.RoomsEnv` and never reads the doors, so it takes the
+defaults only. A run's ``label`` (the row of a summary) is the agent name with its non-default options, and
+the inference mode always for ours: ``"ours (fixed-point)"``, ``"ours_paper (mmp)"``, ``"cscg"``.
+
+Seeds: run ``seed`` starts in the room ``start_room(world, seed)`` (drawn with its own generator, so every
+agent of a sweep starts in the same rooms, and the starts are those of ``benchmarks/agent_sweep.py``); the
+agent's own generator is seeded with ``seed`` too.
+
+A run gives a :class:`RunOutcome`: its summary (the fields of ``summary.json`` and of a ``runs.jsonl``
+record), one JSON-able row per step (``trace.jsonl``), and what the figures of one episode need.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from envs import WORLD_NAMES, MiniGridRooms, RoomsEnv, World, named_world, oracle, parse_layout, room_graph
+from envs.world import Cell
+from experiments.episode import run_episode
+from models.cscg.agent import BaselineConfig
+from models.cscg.agent import run_episode as run_cscg_episode
+from models.navigation.agent import NavigationAgent
+from models.navigation.config import EXPLORER, PAPER, NavigationConfig
+from models.navigation.planning import local_view
+from planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
+
+OURS_CONFIGS: dict[str, NavigationConfig] = {"ours": EXPLORER, "ours_paper": PAPER}
+"""The configurations of our agent, by agent name."""
+CSCG_CONFIGS: dict[str, BaselineConfig] = {
+    "cscg": BaselineConfig(observation="colour", policy="navigate"),
+    "cscg_random": BaselineConfig(observation="colour", policy="random"),
+    "cscg_pose_ob": BaselineConfig(observation="pose", policy="navigate"),
+    "cscg_pose_ob_random": BaselineConfig(observation="pose", policy="random"),
+}
+"""The CSCG baselines, by agent name."""
+AGENTS: dict[str, str] = {
+    "ours": "our agent, explorer config (the paper's + novelty of the colour counts; beyond the paper)",
+    "ours_paper": "our agent, the paper's defaults",
+    "cscg": "CSCG on colours, navigating by its learned graph (paper: 'CSCG Viterbi nav')",
+    "cscg_random": "CSCG on colours, random policy (paper: 'CSCG random policy')",
+    "cscg_pose_ob": "CSCG on pose symbols, navigating (paper: 'CSCG pose ob')",
+    "cscg_pose_ob_random": "CSCG on pose symbols, random policy (paper: 'CSCG pose ob, random')",
+}
+"""Every agent name and what it is, in the order of the summaries."""
+
+INFERENCE = {"fixed-point": "fpi", "mmp": "mmp"}
+"""Inference modes as the CLI names them -> ``NavigationConfig.inference``."""
+PLANNERS = ("policies", "tree")
+ENVS = ("rooms", "minigrid")
+SMALL_WORLD_SHAPE = (3, 3)
+STEP_LIMITS = (400, 600)
+"""The paper's step limits: for the 3x3 worlds, and for the others."""
+GOAL_STEP_LIMIT = 200
+"""Step limit of a goal-directed run."""
+
+
+@dataclass(frozen=True)
+class AgentOptions:
+    """How an agent of the ``ours`` family is run (the CSCG takes the defaults only).
+
+    Attributes:
+        inference: ``"fixed-point"`` or ``"mmp"`` (:data:`INFERENCE`).
+        planner: ``"policies"`` (the paper's 145) or ``"tree"`` (tree search).
+        door_sense: walls from the door sense (True, the paper) or learnt by bumping.
+        env: ``"rooms"`` (:class:`~envs.RoomsEnv`) or ``"minigrid"`` (:class:`~envs.MiniGridRooms`).
+    """
+
+    inference: str = "fixed-point"
+    planner: str = "policies"
+    door_sense: bool = True
+    env: str = "rooms"
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("inference", tuple(INFERENCE)), ("planner", PLANNERS), ("env", ENVS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        if not isinstance(self.door_sense, bool):
+            raise TypeError(f"door_sense must be a bool, got {self.door_sense!r}")
+
+    def non_default(self) -> tuple[tuple[str, object], ...]:
+        """The options that differ from the defaults, as sorted ``(name, value)`` pairs."""
+        default = AgentOptions()
+        return tuple(sorted((k, v) for k, v in vars(self).items() if getattr(default, k) != v))
+
+
+def check_agent(agent: str, options: AgentOptions = AgentOptions()) -> None:
+    """ValueError unless ``agent`` is a name of :data:`AGENTS` that accepts ``options``."""
+    if agent not in AGENTS:
+        raise ValueError(f"unknown agent {agent!r}; known agents: {', '.join(AGENTS)}")
+    if agent in CSCG_CONFIGS and options.non_default():
+        given = ", ".join(f"{k}={v}" for k, v in options.non_default())
+        raise ValueError(f"agent {agent!r} (a CSCG baseline) takes no options, got {given}; they apply to "
+                         f"{' and '.join(OURS_CONFIGS)}")
+
+
+def label(agent: str, options: AgentOptions = AgentOptions()) -> str:
+    """The row name of a run in the summaries (module docstring)."""
+    if agent in CSCG_CONFIGS:
+        return agent
+    parts = [options.inference]
+    if options.planner != "policies":
+        parts.append(f"{options.planner} planner")
+    if not options.door_sense:
+        parts.append("no door sense")
+    if options.env != "rooms":
+        parts.append(options.env)
+    return f"{agent} ({', '.join(parts)})"
+
+
+def navigation_config(agent: str, options: AgentOptions = AgentOptions(), **changes) -> NavigationConfig:
+    """The :class:`NavigationConfig` of an ``ours`` agent with ``options`` (and ``changes``) applied."""
+    return replace(OURS_CONFIGS[agent], inference=INFERENCE[options.inference], planner=options.planner,
+                   door_sense=options.door_sense, **changes)
+
+
+def load_world(world: str) -> World:
+    """A world by name (:data:`envs.WORLD_NAMES`) or from a layout file (``envs.parse_layout``'s format)."""
+    if world in WORLD_NAMES:
+        return named_world(world)
+    path = Path(world)
+    if not path.is_file():
+        raise ValueError(f"world must be one of {', '.join(WORLD_NAMES)} or a layout file, got {world!r}")
+    return parse_layout(path.read_text(), name=path.stem)
+
+
+def step_limit(world: World) -> int:
+    """The paper's step limit: 400 for the 3x3 worlds, 600 for the others."""
+    return STEP_LIMITS[0] if world.shape == SMALL_WORLD_SHAPE else STEP_LIMITS[1]
+
+
+def start_room(world: World, seed: int) -> Cell:
+    """The start room of run ``seed`` (module docstring)."""
+    return world.rooms[int(np.random.default_rng(seed).integers(world.n_rooms))]
+
+
+def make_env(world: World, options: AgentOptions = AgentOptions()):
+    """The room-level environment ``options.env`` of ``world``."""
+    kind = RoomsEnv if options.env == "rooms" else MiniGridRooms
+    return kind(world, door_sense=options.door_sense)
+
+
+@dataclass(frozen=True)
+class PlanSnapshot:
+    """What our agent imagined at one step, over the paper's policy set (PAPER_METHOD.md section 3).
+
+    Attributes:
+        step: the step.
+        pose: the agent's pose (its own frame) when it planned.
+        policies: ``(P, L)`` actions of each policy.
+        neg_efe: ``(P,)`` negative expected free energy of each policy (larger is more desirable).
+        imagined: ``(P, L + 1, 2)`` the pose (agent frame) of the most likely predicted state after each
+            step of each policy; ``imagined[:, 0]`` is the current pose.
+        action: the action the agent took.
+    """
+
+    step: int
+    pose: tuple[int, int]
+    policies: np.ndarray
+    neg_efe: np.ndarray
+    imagined: np.ndarray
+    action: int
+
+
+def snapshot_plan(agent: NavigationAgent, step: int) -> PlanSnapshot | None:
+    """The :class:`PlanSnapshot` of ``agent`` right after its ``step`` (None while it has no pose).
+
+    With the policy planner it is the plan the agent just scored; with the tree planner, the paper's policy
+    set scored on the same local model.
+    """
+    if agent.pose is None:
+        return None
+    model, config = agent.model, agent.config
+    view, states = local_view(model, agent.belief, config.lookahead, agent.score_terms())
+    belief = agent.belief[states] / agent.belief[states].sum()
+    if isinstance(agent.planner, PolicySetPlanner):
+        policies = agent.planner.policies
+        neg_efe = agent.planner.neg_efe(view, belief)
+    else:
+        policies = corner_policies(config.lookahead)
+        neg_efe = policy_neg_efe(view, belief, PrefixTree.from_policies(policies))
+    poses = np.array(model.poses)
+    beliefs = np.repeat(belief[None, :], policies.shape[0], axis=0)
+    imagined = [np.repeat(np.array(agent.pose)[None, :], policies.shape[0], axis=0)]
+    for t in range(policies.shape[1]):
+        beliefs = view.predict_states(beliefs, policies[:, t])
+        imagined.append(poses[model.state_pose[states[beliefs.argmax(axis=1)]]])
+    return PlanSnapshot(step, tuple(agent.pose), policies, neg_efe, np.stack(imagined, axis=1),
+                        int(agent.last_action))
+
+
+class _WatchedAgent:
+    """An agent whose every step is reported to ``on_step(agent, step, action)`` after it acted; everything
+    else is the agent's own."""
+
+    def __init__(self, agent, on_step: Callable[[object, int, int], None]):
+        self._agent = agent
+        self._on_step = on_step
+        self._step = 0
+
+    def step(self, observation) -> int:
+        action = self._agent.step(observation)
+        self._on_step(self._agent, self._step, action)
+        self._step += 1
+        return action
+
+    def __getattr__(self, name):
+        return getattr(self._agent, name)
+
+
+@dataclass
+class RunOutcome:
+    """One run.
+
+    Attributes:
+        summary: JSON-able fields of ``summary.json`` (:func:`run`).
+        steps: one JSON-able dict per step (``trace.jsonl``).
+        poses: the true ``(row, col)`` at each step.
+        agent: our agent at the end of the run (its map), or None for a CSCG baseline.
+        start: the true start room (the origin of our agent's frame).
+        plans: our agent's :class:`PlanSnapshot` per step, when asked for.
+    """
+
+    summary: dict
+    steps: list[dict]
+    poses: list[Cell]
+    agent: NavigationAgent | None
+    start: Cell
+    plans: list[PlanSnapshot] = field(default_factory=list)
+
+
+def _finite_or_none(value: float) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_steps: int | None = None,
+        options: AgentOptions = AgentOptions(), record_plans: bool = False,
+        on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
+    """One exploration episode of ``agent`` in ``world``, scored (PAPER_METHOD.md section 5).
+
+    Args:
+        world: the world.
+        agent: a name of :data:`AGENTS`.
+        seed: the run's seed (module docstring).
+        start: the start room; :func:`start_room` of the seed when None.
+        max_steps: the step limit; :func:`step_limit` when None.
+        options: how an ``ours`` agent runs.
+        record_plans: keep a :class:`PlanSnapshot` of every step (ours only; costs one more scoring of the
+            policies per step).
+        on_step: called as ``on_step(step, max_steps)`` after each step of ours (CSCG: once, at the end).
+
+    The summary has: ``world``, ``agent``, ``label``, ``options``, ``seed``, ``start``, ``max_steps``,
+    ``success`` (the structure was learned), ``steps_structure``, ``steps_discovery`` (ints or None),
+    ``oracle`` (fewest moves that visit every room from the start), ``oracle_exact``, ``n_states`` (the
+    agent's states at the end: map states, or clones), ``steps_run`` (moves made) and ``cpu_seconds``.
+    """
+    check_agent(agent, options)
+    start = start_room(world, seed) if start is None else world.check_room(start, "start")
+    max_steps = step_limit(world) if max_steps is None else max_steps
+    began = time.process_time()
+    if agent in OURS_CONFIGS:
+        outcome = _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_step)
+    else:
+        outcome = _run_cscg(world, agent, seed, start, max_steps)
+        if on_step is not None:
+            on_step(outcome.summary["steps_run"], max_steps)
+    best = oracle(world, start)
+    outcome.summary = {
+        "world": world.name, "agent": agent, "label": label(agent, options), "options": dict(options.non_default()),
+        "seed": seed, "start": list(start), "max_steps": max_steps, **outcome.summary,
+        "oracle": best.value, "oracle_exact": best.exact, "cpu_seconds": time.process_time() - began,
+    }
+    return outcome
+
+
+def _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_step) -> RunOutcome:
+    navigator = NavigationAgent(navigation_config(agent, options), seed=seed)
+    plans: list[PlanSnapshot] = []
+
+    def watch(inner, step, _action):
+        if record_plans:
+            snapshot = snapshot_plan(inner, step)
+            if snapshot is not None:
+                plans.append(snapshot)
+        if on_step is not None:
+            on_step(step, max_steps)
+
+    trace = run_episode(make_env(world, options), _WatchedAgent(navigator, watch), max_steps=max_steps, start=start)
+    steps = [
+        {"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
+         "belief_entropy": trace.belief_entropy[t], "map_size": trace.map_size[t],
+         "first_action_neg_efe": [_finite_or_none(v) for v in trace.first_action_neg_efe[t]],
+         "step_seconds": trace.step_seconds[t]}
+        for t in range(len(trace.poses))
+    ]
+    summary = {"success": trace.success, "steps_structure": trace.steps_structure,
+               "steps_discovery": trace.steps_discovery, "n_states": trace.map_size[-1],
+               "steps_run": len(trace.poses) - 1}
+    return RunOutcome(summary, steps, list(trace.poses), navigator, start, plans)
+
+
+def _run_cscg(world, agent, seed, start, max_steps) -> RunOutcome:
+    config = CSCG_CONFIGS[agent]
+    episode = run_cscg_episode(world, config, seed, step_limit=max_steps, start=start)
+    poses = [world.rooms[int(i)] for i in episode.rooms]
+    steps = [
+        {"t": t, "pose": list(poses[t]), "colour": int(episode.colours[t]), "symbol": int(episode.symbols[t]),
+         "action": int(episode.actions[t]) if t < episode.actions.size else None,
+         "transition_score": _finite_or_none(episode.transition_score[t]), "learned": bool(episode.learned[t])}
+        for t in range(len(poses))
+    ]
+    summary = {"success": episode.learned_step is not None, "steps_structure": episode.learned_step,
+               "steps_discovery": episode.rooms_discovered_step,
+               "n_states": config.clones_per_symbol * (int(episode.symbols.max()) + 1),
+               "steps_run": int(episode.actions.size)}
+    return RunOutcome(summary, steps, poses, None, start)
+
+
+def goal_distance(world: World, start: Cell, colour: int) -> int | None:
+    """Fewest moves from ``start`` to a room of ``colour`` (None when the world has none)."""
+    graph = room_graph(world)
+    lengths = nx.single_source_shortest_path_length(graph, world.check_room(start, "start"))
+    reached = [d for cell, d in lengths.items() if world.colour(cell) == colour]
+    return min(reached) if reached else None
+
+
+def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
+             max_steps: int = GOAL_STEP_LIMIT, options: AgentOptions = AgentOptions(),
+             map_model=None, on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
+    """Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour,
+    information gain off) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
+    the agent starts lost and re-localises from what it sees).
+
+    The summary has ``world``, ``agent`` (``"ours_paper"``), ``label``, ``goal``, ``seed``, ``start``,
+    ``max_steps``, ``from_map``, ``success`` (it stayed in a goal room), ``steps_run``, ``n_states``,
+    ``shortest`` (fewest moves to a goal room) and ``cpu_seconds``.
+    """
+    if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
+        raise ValueError(f"colour must be an int >= 0, got {colour!r}")
+    if colour not in set(world.colours[world.colours >= 0].tolist()):
+        raise ValueError(f"no room of colour {colour} in world {world.name or 'from the layout'}")
+    start = start_room(world, seed) if start is None else world.check_room(start, "start")
+    agent_name = "ours_paper"
+    config = navigation_config(agent_name, options, goal_colour=colour)
+    navigator = NavigationAgent(config, seed=seed, model=map_model)
+    began = time.process_time()
+    watched = navigator if on_step is None else _WatchedAgent(navigator, lambda _a, t, _x: on_step(t, max_steps))
+    trace = run_episode(make_env(world, options), watched, max_steps=max_steps, start=start, score_structure=False)
+    steps = [{"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
+              "map_size": trace.map_size[t]} for t in range(len(trace.poses))]
+    summary = {"world": world.name, "agent": agent_name, "label": f"{label(agent_name, options)}, goal",
+               "goal": colour, "seed": seed, "start": list(start), "max_steps": max_steps,
+               "from_map": map_model is not None, "success": bool(navigator.done),
+               "steps_run": len(trace.poses) - 1, "n_states": trace.map_size[-1],
+               "shortest": goal_distance(world, start, colour), "cpu_seconds": time.process_time() - began}
+    return RunOutcome(summary, steps, list(trace.poses), navigator, start)
+
+
+def run_spec(spec) -> dict:
+    """The summary of one :class:`~experiments.sweep.RunSpec` (a sweep's run function; picklable)."""
+    options = AgentOptions(**dict(spec.options))
+    return run(load_world(spec.world), spec.agent, seed=spec.seed, max_steps=spec.max_steps,
+               options=options).summary

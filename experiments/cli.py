@@ -1,0 +1,546 @@
+"""``aifgraph``: the command line (also ``python -m experiments``).
+
+Commands: ``worlds`` (the named worlds), ``explore`` (one episode, its summary, trace and figures),
+``reproduce`` (the paper's experiment as a resumable sweep: tables and bar charts) and ``goal``
+(goal-directed navigation, from scratch or from a map saved by ``explore --save-map``). ``aifgraph COMMAND
+--help`` describes each. Bad input gives a one-line error and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import textwrap
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from envs import WORLD_NAMES, World, colour_name, format_layout, named_world, oracle, parse_layout
+from envs.palette import COLOUR_NAMES
+from experiments import agents
+from experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
+from experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
+                                 write_csv)
+from experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, run_sweep
+
+PROG = "aifgraph"
+USAGE_ERROR = 2
+"""Exit code of bad input (as argparse's own)."""
+FULL_RUNS = 10
+"""Runs per world and agent of the full ``reproduce`` (the paper's protocol: at least 10)."""
+
+
+@dataclass(frozen=True)
+class QuickPlan:
+    """What ``reproduce --quick`` runs (measured to finish in under 5 minutes on 2 cores).
+
+    Attributes:
+        runs: runs per world and agent of our agent (both configurations, both inference modes).
+        cscg_runs: runs per world of each CSCG baseline (their runs are 10 to 100 times longer).
+    """
+
+    runs: int = 3
+    cscg_runs: int = 1
+
+
+QUICK = QuickPlan()
+
+
+class UsageError(Exception):
+    """Bad input found after parsing (an unknown world, a start that is not a room, ...)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: ``aifgraph CMD: error: ... (see --help)``, exit 2."""
+
+    def error(self, message: str):
+        self.exit(USAGE_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _cell(text: str) -> tuple[int, int]:
+    try:
+        row, col = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ROW,COL (two ints), got {text!r}") from None
+    return row, col
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an int >= 1, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an int >= 0, got {text!r}")
+    return value
+
+
+def _names(allowed: Sequence[str], what: str):
+    def parse(text: str) -> list[str]:
+        names = [n for n in text.split(",") if n]
+        unknown = [n for n in names if n not in allowed]
+        if unknown or not names:
+            raise argparse.ArgumentTypeError(f"unknown {what} {', '.join(unknown) or repr(text)}; "
+                                             f"choose from {', '.join(allowed)}")
+        return names
+    return parse
+
+
+def _world_list(text: str) -> list[str]:
+    names = [n for n in text.split(",") if n]
+    unknown = [n for n in names if n not in WORLD_NAMES and not Path(n).is_file()]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown world {', '.join(unknown) or repr(text)}: give names from "
+                                         f"{', '.join(WORLD_NAMES)} or layout files")
+    return names
+
+
+def _colour(text: str) -> int:
+    if text.isdigit():
+        return int(text)
+    if text in COLOUR_NAMES:
+        return COLOUR_NAMES.index(text)
+    raise argparse.ArgumentTypeError(f"expected a colour index or one of {', '.join(COLOUR_NAMES)}, got {text!r}")
+
+
+DESCRIPTION = ("Active-inference agents that learn the structure of a world of coloured rooms. Commands: worlds "
+               "(the named worlds), explore (one episode: summary, trace, figures), reproduce (the paper's "
+               "experiment as a resumable sweep: tables and bar charts), goal (goal-directed navigation, from "
+               "scratch or from a map saved by 'explore --save-map'). 'aifgraph COMMAND --help' describes each; "
+               "bad input gives a one-line error and exit code 2.")
+AGENTS_EPILOG = "agents:\n" + "\n".join(f"  {name:<20} {what}" for name, what in AGENTS.items())
+WIDTH = 79
+
+
+def _paragraph(text: str) -> str:
+    return textwrap.fill(text, WIDTH)
+
+
+def _command(commands, name: str, summary: str, description: str, agents_listed: bool = False):
+    """A sub-command whose description is wrapped here (the formatter keeps line breaks, for the epilog)."""
+    return commands.add_parser(name, help=summary, description=_paragraph(description),
+                               epilog=AGENTS_EPILOG if agents_listed else None,
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description=_paragraph(DESCRIPTION),
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+
+    worlds = _command(commands, "worlds", "the named worlds: rooms, colours, aliasing",
+                      "List the named worlds: size, rooms, colours, aliasing, step limit, oracle range.")
+    worlds.add_argument("--layouts", action="store_true", help="also print each layout (colour indices, # = void)")
+
+    explore = _command(
+        commands, "explore", "one exploration episode: progress, summary, trace, figures",
+        "Run one exploration episode and write DIR/summary.json, DIR/trace.jsonl (one line per step) and the "
+        "figures (path over the MiniGrid world; for our agent also the learnt map, the transition matrices and "
+        "the EFE of imagined trajectories).", agents_listed=True)
+    _add_world_arguments(explore)
+    explore.add_argument("--agent", default="ours", choices=list(AGENTS), metavar="AGENT",
+                         help="the agent (default: ours; the list below)")
+    _add_start_arguments(explore)
+    explore.add_argument("--max-steps", type=_count, metavar="N",
+                         help="step limit (default: 400 for the 3x3 worlds, 600 for the others)")
+    _add_ours_arguments(explore)
+    explore.add_argument("--out", type=Path, metavar="DIR",
+                         help="output directory (default: results/explore/WORLD-AGENT-sSEED)")
+    explore.add_argument("--no-figures", action="store_true", help="write no figures")
+    explore.add_argument("--save-map", type=Path, metavar="FILE", help="save our agent's learnt map to FILE (.npz)")
+    explore.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    reproduce = _command(
+        commands, "reproduce", "the paper's experiment: a resumable sweep, tables and bar charts",
+        "The paper's experiment: every agent in every world from seeded random starts (run k starts in the room "
+        "drawn from seed k), step limits 400 (3x3 worlds) and 600 (others). Each finished run is appended to "
+        f"DIR/{RUNS_FILE} at once; --resume skips the runs already there. At the end: DIR/summary.csv, "
+        "DIR/summary.md (mean, std, failures per world and agent, the oracle, the paper's published numbers) and "
+        "the bar charts. Our agents run in both inference modes unless --inference says otherwise. --quick runs "
+        f"ours and ours_paper, both inference modes, {QUICK.runs} runs per world, and each CSCG baseline "
+        f"{QUICK.cscg_runs} run per world, all seven worlds (measured: 1 to 2 minutes on 2 cores); without it, "
+        f"{FULL_RUNS} runs per world and agent.", agents_listed=True)
+    reproduce.add_argument("--worlds", type=_world_list, default=list(PAPER_WORLDS), metavar="W1,W2",
+                           help="worlds (names or layout files; default: the paper's seven)")
+    reproduce.add_argument("--agents", type=_names(list(AGENTS), "agent"), default=list(AGENTS), metavar="A1,A2",
+                           help=f"agents (default: all: {', '.join(AGENTS)})")
+    reproduce.add_argument("--inference", type=_names(list(agents.INFERENCE), "inference mode"),
+                           default=list(agents.INFERENCE), metavar="MODES",
+                           help="inference modes of our agents (default: fixed-point,mmp)")
+    reproduce.add_argument("--runs", type=_count, metavar="N",
+                           help=f"runs per world and agent (default {FULL_RUNS}; --quick: {QUICK.runs}, CSCG "
+                                f"{QUICK.cscg_runs})")
+    reproduce.add_argument("--max-steps", type=_count, metavar="N", help="override the paper's step limits")
+    reproduce.add_argument("--jobs", type=_count, default=os.cpu_count() or 1, metavar="N",
+                           help="local worker processes, or workers of a local Dask cluster (default: CPU count)")
+    reproduce.add_argument("--executor", choices=EXECUTORS, default="local",
+                           help="local processes, or a Dask cluster (needs the extra: pip install 'aifgraph[dask]')")
+    reproduce.add_argument("--scheduler", metavar="ADDRESS",
+                           help="address of a running Dask scheduler (with --executor dask; default: a local cluster)")
+    reproduce.add_argument("--out", type=Path, metavar="DIR",
+                           help="output directory (default: results/reproduce, or results/quick with --quick)")
+    reproduce.add_argument("--resume", action="store_true", help=f"continue the sweep in DIR/{RUNS_FILE}")
+    reproduce.add_argument("--quick", action="store_true", help="the short sweep of the README's quick start")
+    reproduce.add_argument("--no-figures", action="store_true", help="write no figures")
+    reproduce.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    goal = _command(
+        commands, "goal", "goal-directed navigation to a room of a colour",
+        "Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour, no "
+        "information gain) until it stays in a room of that colour. From scratch, or from a map saved by "
+        "'explore --save-map' (the agent then starts lost and re-localises).")
+    _add_world_arguments(goal)
+    goal.add_argument("--goal", type=_colour, required=True, metavar="COLOUR",
+                      help=f"the goal colour: an index or a name ({', '.join(COLOUR_NAMES)})")
+    goal.add_argument("--map", type=Path, metavar="FILE", help="a map saved by 'explore --save-map'")
+    _add_start_arguments(goal)
+    goal.add_argument("--max-steps", type=_count, default=agents.GOAL_STEP_LIMIT, metavar="N",
+                      help=f"step limit ({agents.GOAL_STEP_LIMIT})")
+    goal.add_argument("--inference", choices=list(agents.INFERENCE), default="fixed-point")
+    goal.add_argument("--env", choices=agents.ENVS, default="rooms", help="room-level env or MiniGrid (rooms)")
+    goal.add_argument("--out", type=Path, metavar="DIR",
+                      help="output directory (default: results/goal/WORLD-COLOUR-sSEED)")
+    goal.add_argument("--no-figures", action="store_true", help="write no figures")
+    goal.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--world", choices=WORLD_NAMES, metavar="NAME", help=f"a named world: {', '.join(WORLD_NAMES)}")
+    where.add_argument("--layout", type=Path, metavar="FILE", help="a layout file (rows of colours, # = void)")
+
+
+def _add_start_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=_non_negative, default=0, metavar="N",
+                        help="seed of the start room and of the agent (0)")
+    parser.add_argument("--start", type=_cell, metavar="ROW,COL", help="start room (default: drawn from the seed)")
+
+
+def _add_ours_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of our agents; None when not given, so that giving one to a CSCG agent is an error."""
+    parser.add_argument("--inference", choices=list(agents.INFERENCE), help="our agent's inference (fixed-point)")
+    parser.add_argument("--planner", choices=agents.PLANNERS,
+                        help="our agent's planner: the paper's 145 policies, or a tree search (policies)")
+    parser.add_argument("--env", choices=agents.ENVS, help="room-level env, or MiniGrid underneath (rooms)")
+    parser.add_argument("--no-door-sense", action="store_true",
+                        help="our agent learns walls by bumping (default: it senses doors)")
+
+
+def _options(args) -> AgentOptions:
+    given = {"inference": args.inference, "planner": args.planner, "env": args.env,
+             "door_sense": False if args.no_door_sense else None}
+    return AgentOptions(**{k: v for k, v in given.items() if v is not None})
+
+
+def _world(args) -> World:
+    if args.world is not None:
+        return named_world(args.world)
+    try:
+        text = args.layout.read_text()
+    except OSError as error:
+        raise UsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
+    try:
+        return parse_layout(text, name=args.layout.stem)
+    except ValueError as error:
+        raise UsageError(f"--layout {args.layout}: {error}") from None
+
+
+def _check_start(world: World, start) -> None:
+    if start is not None and not world.is_room(start):
+        raise UsageError(f"--start {start[0]},{start[1]} is not a room of {world.name} ({world.shape[0]}x"
+                         f"{world.shape[1]}; rooms: {', '.join(f'{r},{c}' for r, c in world.rooms[:6])}...)")
+
+
+def _write_jsonl(path: Path, rows) -> None:
+    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+
+
+class _StepBar:
+    """A tqdm bar over an episode's steps (``on_step(step, max_steps)``)."""
+
+    def __init__(self, description: str, disable: bool):
+        self.bar = tqdm(desc=description, unit="step", disable=disable, leave=False)
+
+    def __call__(self, step: int, max_steps: int) -> None:
+        self.bar.total = max_steps + 1
+        self.bar.update(step + 1 - self.bar.n)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+# --- commands ----------------------------------------------------------------------------------------------
+
+
+def cmd_worlds(args) -> int:
+    rows = [("name", "size", "rooms", "colours", "aliasing", "step limit", "oracle (min..max)")]
+    for name in WORLD_NAMES:
+        world = named_world(name)
+        colours = world.colours[world.colours >= 0]
+        _, counts = np.unique(colours, return_counts=True)
+        shared = int(counts[counts > 1].sum())
+        repeated = int((counts > 1).sum())
+        aliasing = "none" if not shared else f"{shared} rooms share {repeated} colour{'s' * (repeated > 1)}"
+        bests = [oracle(world, cell).value for cell in world.rooms]
+        rows.append((name, f"{world.shape[0]}x{world.shape[1]}", str(world.n_rooms), str(len(counts)), aliasing,
+                     str(agents.step_limit(world)), f"{min(bests)}..{max(bests)}"))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(value.ljust(width) for value, width in zip(row, widths)).rstrip())
+    if args.layouts:
+        for name in WORLD_NAMES:
+            print(f"\n{name}:\n" + format_layout(named_world(name)).rstrip())
+    return 0
+
+
+def _episode_summary_lines(summary: dict) -> list[str]:
+    oracle_text = f"{summary['oracle']}{'' if summary['oracle_exact'] else ' (best found, not proved minimal)'}"
+    structure = summary["steps_structure"]
+    discovery = summary["steps_discovery"]
+    return [
+        f"{summary['world']}, {summary['label']}, seed {summary['seed']}, start {tuple(summary['start'])}",
+        f"  structure learned: {'step ' + str(structure) if structure is not None else 'no'}"
+        f"{'' if summary['success'] else ' (within ' + str(summary['max_steps']) + ' steps)'}",
+        f"  every room visited: {'step ' + str(discovery) if discovery is not None else 'no'}"
+        f" (oracle: {oracle_text} moves)",
+        f"  {summary['steps_run']} steps, {summary['n_states']} states, {summary['cpu_seconds']:.2f} CPU s",
+    ]
+
+
+def cmd_explore(args) -> int:
+    world = _world(args)
+    options = _options(args)
+    try:
+        agents.check_agent(args.agent, options)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    _check_start(world, args.start)
+    if args.save_map is not None and args.agent not in OURS_CONFIGS:
+        raise UsageError(f"--save-map: agent {args.agent!r} has no map to save (only {', '.join(OURS_CONFIGS)})")
+    out = args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    bar = _StepBar(f"{world.name} {args.agent}", args.no_progress)
+    try:
+        outcome = agents.run(world, args.agent, seed=args.seed, start=args.start, max_steps=args.max_steps,
+                             options=options, record_plans=not args.no_figures, on_step=bar)
+    finally:
+        bar.close()
+    summary = {**outcome.summary, "description": AGENTS[args.agent], "config": _config_of(args.agent, options)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    _write_jsonl(out / "trace.jsonl", outcome.steps)
+    written = [out / "summary.json", out / "trace.jsonl"]
+    if args.save_map is not None:
+        written.append(_save_map(outcome.agent, args.save_map))
+    if not args.no_figures:
+        from experiments.figures import episode_figures
+
+        written += episode_figures(world, outcome, out)
+    print("\n".join(_episode_summary_lines(outcome.summary)))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _config_of(agent: str, options: AgentOptions) -> dict:
+    if agent in OURS_CONFIGS:
+        return asdict(agents.navigation_config(agent, options))
+    return asdict(CSCG_CONFIGS[agent])
+
+
+def _save_map(agent, path: Path) -> Path:
+    from models.navigation.persistence import save_map
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_map(path, agent.model)
+    return path
+
+
+def _load_map(path: Path):
+    """The model of a map file (the goal run gives it its own configuration)."""
+    from models.navigation.persistence import load_map
+
+    try:
+        return load_map(path)[0]
+    except OSError as error:
+        raise UsageError(f"--map: cannot read {path}: {error.strerror or error}") from None
+    except ValueError as error:
+        raise UsageError(f"--map {path}: {error}") from None
+
+
+def reproduce_specs(worlds: Sequence[str], agent_names: Sequence[str], inference: Sequence[str], runs: int,
+                    cscg_runs: int, max_steps: int | None) -> list[RunSpec]:
+    """The sweep: for each agent (each inference mode for ours), world and seed ``0 .. runs - 1`` (``cscg_runs``
+    for the CSCG baselines), the paper's step limit unless ``max_steps``."""
+    specs = []
+    for agent in agent_names:
+        variants = [AgentOptions(inference=mode) for mode in inference] if agent in OURS_CONFIGS else [AgentOptions()]
+        for options in variants:
+            for world_name in worlds:
+                limit = max_steps or agents.step_limit(agents.load_world(world_name))
+                for seed in range(cscg_runs if agent in CSCG_CONFIGS else runs):
+                    specs.append(RunSpec(world_name, agent, seed, limit, options.non_default()))
+    return specs
+
+
+def cmd_reproduce(args) -> int:
+    if args.scheduler is not None and args.executor != "dask":
+        raise UsageError("--scheduler is a Dask scheduler's address: give it with --executor dask")
+    if args.executor == "dask":
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("--executor dask needs the optional extra: pip install 'aifgraph[dask]'") from None
+    try:
+        worlds = {name: agents.load_world(name) for name in args.worlds}
+    except ValueError as error:
+        raise UsageError(f"--worlds: {error}") from None
+    runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
+    cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
+    specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps)
+    out = args.out or Path("results", "quick" if args.quick else "reproduce")
+    if (out / RUNS_FILE).exists() and not args.resume and (out / RUNS_FILE).stat().st_size:
+        raise UsageError(f"{out / RUNS_FILE} already holds runs: pass --resume to continue it, or choose --out")
+    bar = tqdm(desc="reproduce", unit="run", disable=args.no_progress, smoothing=0.1)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        records = run_sweep(specs, agents.run_spec, out, resume=args.resume, jobs=args.jobs, executor=args.executor,
+                            scheduler=args.scheduler, progress=progress)
+    finally:
+        bar.close()
+    paths = write_reports(records, out, figures=not args.no_figures, quick=args.quick)
+    cells = summarise(records, label="label")
+    print(markdown_table(cells, oracle_by_world(records)))
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def write_reports(records: list[dict], out: Path, *, figures: bool = True, quick: bool = False) -> list[Path]:
+    """``summary.csv``, ``summary.md`` and (``figures``) the bar charts of a sweep's records, into ``out``."""
+    cells = summarise(records, label="label")
+    oracle = oracle_by_world(records)
+    write_csv(cells, out / "summary.csv", oracle)
+    (out / "summary.md").write_text(summary_markdown(records, quick))
+    paths = [out / "summary.csv", out / "summary.md"]
+    if figures:
+        from experiments.figures import sweep_figures
+
+        paths += sweep_figures(cells, oracle, out)
+    return paths
+
+
+def summary_markdown(records: list[dict], quick: bool = False) -> str:
+    """The sweep's ``summary.md``: how it was run, what the agents are, its tables, the published numbers."""
+    cells = summarise(records, label="label")
+    worlds = list(dict.fromkeys(r["world"] for r in records))
+    runs_per_world = {}
+    for c in cells:
+        runs_per_world[c.agent] = max(runs_per_world.get(c.agent, 0), c.runs)
+    by_limit: dict[int, list[str]] = {}
+    for r in records:
+        by_limit.setdefault(r["max_steps"], [])
+        if r["world"] not in by_limit[r["max_steps"]]:
+            by_limit[r["max_steps"]].append(r["world"])
+    cpu: dict[str, list[float]] = {}
+    for r in records:
+        cpu.setdefault(r["label"], []).append(r["cpu_seconds"])
+    lines = [
+        "# aifgraph reproduce" + (" --quick" if quick else ""),
+        "",
+        f"{len(records)} runs. Run k starts in the room drawn from seed k (the same rooms for every agent); a run "
+        "fails when the structure is not learned within its step limit; means and stds (population) of the "
+        "structure are over the successful runs, of the rooms visited over the runs that visited every room. "
+        "Step limits: " + "; ".join(f"{m} ({', '.join(ws)})" for m, ws in sorted(by_limit.items())) + ".",
+        "",
+        "## The agents",
+        "",
+        *[f"- **{name}**: {AGENTS[name]}." for name in dict.fromkeys(r["agent"] for r in records)],
+        "- Our agents' rows name their inference: fixed-point (one-step fixed point) or mmp (marginal message "
+        "passing over the last 6 steps).",
+        "- **oracle**: the fewest moves that visit every room from the same starts (exact).",
+        "",
+        "Runs per world: " + ", ".join(f"{agent} {n}" for agent, n in runs_per_world.items()) + ".",
+        "",
+        "## This sweep",
+        "",
+        markdown_table(cells, oracle_by_world(records)),
+        "### CPU seconds per run",
+        "",
+        "| agent | mean | max | total |",
+        "|---|---|---|---|",
+        *[f"| {name} | {np.mean(v):.2f} | {np.max(v):.2f} | {np.sum(v):.0f} |" for name, v in cpu.items()],
+        "",
+        "## The paper's numbers (PAPER_METHOD.md section 5)",
+        "",
+        published_markdown([w for w in PAPER_WORLDS if w in worlds] or PAPER_WORLDS),
+    ]
+    return "\n".join(lines)
+
+
+def cmd_goal(args) -> int:
+    world = _world(args)
+    _check_start(world, args.start)
+    if args.goal not in set(world.colours[world.colours >= 0].tolist()):
+        raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
+    options = AgentOptions(inference=args.inference, env=args.env)
+    model = None if args.map is None else _load_map(args.map)
+    out = args.out or Path("results", "goal", f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    bar = _StepBar(f"{world.name} goal {colour_name(args.goal)}", args.no_progress)
+    try:
+        outcome = agents.run_goal(world, args.goal, seed=args.seed, start=args.start, max_steps=args.max_steps,
+                                  options=options, map_model=model, on_step=bar)
+    finally:
+        bar.close()
+    summary = {**outcome.summary, "goal_name": colour_name(args.goal),
+               "map": None if args.map is None else str(args.map)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    _write_jsonl(out / "trace.jsonl", outcome.steps)
+    written = [out / "summary.json", out / "trace.jsonl"]
+    if not args.no_figures:
+        from experiments.figures.path import path_figure
+
+        written.append(path_figure(world, outcome.poses, out / "path.png",
+                                   title=f"{world.name}: to {colour_name(args.goal)}, {len(outcome.poses) - 1} steps"))
+    reached = "reached and stayed in" if summary["success"] else "did not settle in"
+    print(f"{world.name}, goal {colour_name(args.goal)} ({args.goal}), seed {args.seed}, start "
+          f"{tuple(summary['start'])}, {'from ' + str(args.map) if args.map else 'from scratch'}")
+    print(f"  {reached} a goal room after {summary['steps_run']} steps (shortest path: {summary['shortest']} moves)")
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+COMMANDS = {"worlds": cmd_worlds, "explore": cmd_explore, "reproduce": cmd_reproduce, "goal": cmd_goal}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (2 on bad input, with a one-line error on stderr)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except UsageError as error:
+        print(f"{PROG} {args.command}: error: {error}", file=sys.stderr)
+        return USAGE_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

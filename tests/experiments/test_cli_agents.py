@@ -1,0 +1,115 @@
+"""The agent names behind the command line: what each runs, labels, starts, step limits, a run's summary."""
+
+import numpy as np
+import pytest
+
+from envs import named_world, parse_layout
+from experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions, check_agent, goal_distance, label,
+                                navigation_config, run, run_goal, run_spec, snapshot_plan, start_room, step_limit)
+from experiments.sweep import RunSpec
+from models.navigation.config import EXPLORER, PAPER
+
+SQUARE = parse_layout("0 1\n2 3\n", name="square")
+
+
+def test_every_agent_name_is_ours_or_a_cscg_baseline():
+    assert set(AGENTS) == set(OURS_CONFIGS) | set(CSCG_CONFIGS)
+
+
+def test_ours_is_the_explorer_config_and_ours_paper_the_papers_defaults():
+    assert navigation_config("ours") == EXPLORER
+    assert navigation_config("ours_paper") == PAPER
+
+
+def test_options_reach_the_config():
+    config = navigation_config("ours_paper", AgentOptions(inference="mmp", planner="tree", door_sense=False))
+    assert (config.inference, config.planner, config.door_sense) == ("mmp", "tree", False)
+
+
+def test_labels_name_the_inference_of_ours_and_only_non_default_options():
+    assert label("ours") == "ours (fixed-point)"
+    assert label("ours_paper", AgentOptions(inference="mmp", door_sense=False)) == "ours_paper (mmp, no door sense)"
+    assert label("cscg") == "cscg"
+
+
+def test_a_cscg_baseline_refuses_options_of_ours():
+    with pytest.raises(ValueError, match="takes no options"):
+        check_agent("cscg_random", AgentOptions(planner="tree"))
+
+
+def test_an_unknown_agent_is_refused():
+    with pytest.raises(ValueError, match="known agents"):
+        check_agent("oracle")
+
+
+@pytest.mark.parametrize("field, value", [("inference", "exact"), ("planner", "greedy"), ("env", "atari")])
+def test_an_unknown_option_is_refused(field, value):
+    with pytest.raises(ValueError, match=field):
+        AgentOptions(**{field: value})
+
+
+def test_the_papers_step_limits_are_400_for_the_3x3_worlds_and_600_for_the_others():
+    assert step_limit(named_world("grid_3x3")) == step_limit(named_world("grid_3x3_alias")) == 400
+    assert step_limit(named_world("grid_t_maze")) == 600  # 8 rooms, but not a 3x3 world
+    assert step_limit(named_world("grid_donut")) == 600
+
+
+def test_the_start_of_a_seed_is_the_same_for_every_agent():
+    world = named_world("grid_4x4")
+    starts = {run(world, agent, seed=7, max_steps=0).summary["start"][0] for agent in ("ours", "cscg_random")}
+    assert starts == {start_room(world, 7)[0]}
+
+
+def test_a_run_summary_reports_the_oracle_and_the_steps_run():
+    summary = run(SQUARE, "ours_paper", seed=0, start=(0, 0)).summary
+    assert summary["oracle"] == 3 and summary["oracle_exact"]
+    assert summary["steps_run"] == summary["steps_structure"]  # the episode stops when the structure is learned
+
+
+def test_a_cscg_run_has_ten_clones_per_symbol():
+    summary = run(SQUARE, "cscg_random", seed=0, max_steps=10).summary
+    assert summary["n_states"] == 10 * 4 and summary["steps_run"] <= 10
+
+
+def test_a_run_spec_runs_the_named_world_with_its_options():
+    summary = run_spec(RunSpec("grid_t_maze", "ours", 1, 50, (("inference", "mmp"),)))
+    assert summary["world"] == "grid_t_maze" and summary["label"] == "ours (mmp)" and summary["max_steps"] == 50
+
+
+def test_a_plan_snapshot_starts_every_imagined_path_at_the_agent():
+    outcome = run(SQUARE, "ours", seed=0, start=(0, 0), record_plans=True)
+    first = outcome.plans[0]
+    assert first.step == 0 and first.pose == (0, 0)
+    assert (first.imagined[:, 0] == (0, 0)).all()
+    assert first.neg_efe.shape == (first.policies.shape[0],) == (145,)
+
+
+def test_once_the_structure_is_learnt_every_imagined_path_is_the_true_walk():
+    outcome = run(SQUARE, "ours", seed=0, start=(0, 0), record_plans=True)
+    assert outcome.summary["success"]
+    plan = outcome.plans[-1]
+    here = tuple(int(v) for v in np.add(plan.pose, outcome.start))
+    for policy, imagined in zip(plan.policies, plan.imagined + np.asarray(outcome.start)):
+        walk = [here]
+        for action in policy:
+            walk.append(SQUARE.move(walk[-1], int(action)))
+        assert [tuple(cell) for cell in imagined] == walk, policy
+
+
+def test_a_plan_snapshot_scores_the_plan_the_agent_made():
+    outcome = run(SQUARE, "ours_paper", seed=3, start=(1, 1), record_plans=True)
+    again = snapshot_plan(outcome.agent, outcome.plans[-1].step)
+    recorded = outcome.agent.last_plan.first_action_neg_efe  # nan for the actions the agent could not take
+    for action in np.flatnonzero(np.isfinite(recorded)):
+        assert again.neg_efe[again.policies[:, 0] == action].max() == pytest.approx(recorded[action])
+
+
+def test_the_goal_distance_is_the_shortest_path_to_a_room_of_the_colour():
+    assert goal_distance(SQUARE, (0, 0), 3) == 2
+    assert goal_distance(SQUARE, (0, 0), 0) == 0
+
+
+def test_a_goal_run_stops_in_a_room_of_the_goal_colour():
+    outcome = run_goal(SQUARE, 3, seed=0, start=(0, 0))
+    assert outcome.summary["success"]
+    assert SQUARE.colour(outcome.poses[-1]) == 3
