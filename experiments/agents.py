@@ -12,10 +12,11 @@ Agent names (:data:`AGENTS`):
 - ``cscg_pose_ob_random``: the same with a random policy ("CSCG pose ob, random").
 
 Options (:class:`AgentOptions`) of the ``ours`` family: ``inference`` (``"fixed-point"`` or ``"mmp"``),
-``planner`` (``"policies"``, the paper's 145, or ``"tree"``), ``door_sense``, ``env`` (``"rooms"`` or
-``"minigrid"``). The CSCG runner drives a :class:`~envs.RoomsEnv` and never reads the doors, so it takes the
-defaults only. A run's ``label`` (the row of a summary) is the agent name with its non-default options, and
-the inference mode always for ours: ``"ours (fixed-point)"``, ``"ours_paper (mmp)"``, ``"cscg"``.
+``planner`` (``"policies"``, the paper's 145, ``"tree"``, or ``"viterbi"``, max-product to the frontier or
+the goal), ``door_sense``, ``env`` (``"rooms"`` or ``"minigrid"``). The CSCG baselines take ``env`` only
+(they never read the doors, and navigate by their own max-product planner). A run's ``label`` (the row of a
+summary) is the agent name with its non-default options, and the inference mode always for ours:
+``"ours (fixed-point)"``, ``"ours_paper (mmp)"``, ``"cscg"``, ``"cscg (minigrid)"``.
 
 Seeds: run ``seed`` starts in the room ``start_room(world, seed)`` (drawn with its own generator, so every
 agent of a sweep starts in the same rooms, and the starts are those of ``benchmarks/agent_sweep.py``); the
@@ -39,7 +40,8 @@ import numpy as np
 from envs import WORLD_NAMES, MiniGridRooms, RoomsEnv, World, named_world, oracle, parse_layout, room_graph
 from envs.world import Cell
 from experiments.episode import run_episode
-from models.cscg.agent import BaselineConfig
+from experiments.scoring import UNMAPPED
+from models.cscg.agent import BaselineConfig, CSCGBaseline
 from models.cscg.agent import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import EXPLORER, PAPER, NavigationConfig
@@ -67,22 +69,24 @@ AGENTS: dict[str, str] = {
 
 INFERENCE = {"fixed-point": "fpi", "mmp": "mmp"}
 """Inference modes as the CLI names them -> ``NavigationConfig.inference``."""
-PLANNERS = ("policies", "tree")
+PLANNERS = ("policies", "tree", "viterbi")
 ENVS = ("rooms", "minigrid")
 SMALL_WORLD_SHAPE = (3, 3)
 STEP_LIMITS = (400, 600)
 """The paper's step limits: for the 3x3 worlds, and for the others."""
+CSCG_OPTIONS = ("env",)
+"""The options a CSCG baseline takes."""
 GOAL_STEP_LIMIT = 200
 """Step limit of a goal-directed run."""
 
 
 @dataclass(frozen=True)
 class AgentOptions:
-    """How an agent of the ``ours`` family is run (the CSCG takes the defaults only).
+    """How an agent of the ``ours`` family is run (a CSCG baseline takes ``env`` only).
 
     Attributes:
         inference: ``"fixed-point"`` or ``"mmp"`` (:data:`INFERENCE`).
-        planner: ``"policies"`` (the paper's 145) or ``"tree"`` (tree search).
+        planner: ``"policies"`` (the paper's 145), ``"tree"`` (tree search) or ``"viterbi"`` (max-product).
         door_sense: walls from the door sense (True, the paper) or learnt by bumping.
         env: ``"rooms"`` (:class:`~envs.RoomsEnv`) or ``"minigrid"`` (:class:`~envs.MiniGridRooms`).
     """
@@ -109,16 +113,17 @@ def check_agent(agent: str, options: AgentOptions = AgentOptions()) -> None:
     """ValueError unless ``agent`` is a name of :data:`AGENTS` that accepts ``options``."""
     if agent not in AGENTS:
         raise ValueError(f"unknown agent {agent!r}; known agents: {', '.join(AGENTS)}")
-    if agent in CSCG_CONFIGS and options.non_default():
-        given = ", ".join(f"{k}={v}" for k, v in options.non_default())
-        raise ValueError(f"agent {agent!r} (a CSCG baseline) takes no options, got {given}; they apply to "
-                         f"{' and '.join(OURS_CONFIGS)}")
+    refused = [(k, v) for k, v in options.non_default() if k not in CSCG_OPTIONS]
+    if agent in CSCG_CONFIGS and refused:
+        given = ", ".join(f"{k}={v}" for k, v in refused)
+        raise ValueError(f"agent {agent!r} (a CSCG baseline) takes only {', '.join(CSCG_OPTIONS)}, got {given}; "
+                         f"the others apply to {' and '.join(OURS_CONFIGS)}")
 
 
 def label(agent: str, options: AgentOptions = AgentOptions()) -> str:
     """The row name of a run in the summaries (module docstring)."""
     if agent in CSCG_CONFIGS:
-        return agent
+        return agent if options.env == "rooms" else f"{agent} ({options.env})"
     parts = [options.inference]
     if options.planner != "policies":
         parts.append(f"{options.planner} planner")
@@ -229,6 +234,43 @@ class _WatchedAgent:
         return getattr(self._agent, name)
 
 
+@dataclass(frozen=True)
+class _ScoringTransitions:
+    """``B[next, prev, action]`` behind ``transition_tensor()``."""
+
+    B: np.ndarray
+
+    def transition_tensor(self) -> np.ndarray:
+        return self.B
+
+
+@dataclass(frozen=True)
+class CSCGMap:
+    """What the transition figure (``experiments.figures.transitions``) reads of a CSCG baseline at the end of
+    a run, in the read-outs of our agent: ``model.transition_tensor()`` and ``map_states()``.
+
+    Attributes:
+        model: the CSCG's scoring view: ``transition_tensor()`` is ``B[next, prev, action]`` over the five
+            actions, STAY the identity (:meth:`CSCGBaseline.scoring_tensor`).
+        cells: pose relative to the start -> the clone of that room at the last scoring.
+    """
+
+    model: _ScoringTransitions
+    cells: dict[tuple[int, int], int]
+
+    def map_states(self) -> dict[tuple[int, int], int]:
+        return dict(self.cells)
+
+
+def cscg_map(world: World, start: Cell, episode) -> CSCGMap | None:
+    """The :class:`CSCGMap` of a CSCG episode (``models.cscg.agent.Episode``), None if it never retrained."""
+    if episode.model is None or episode.cell_to_clone is None:
+        return None
+    cells = {(row - start[0], col - start[1]): int(clone)
+             for (row, col), clone in zip(world.rooms, episode.cell_to_clone) if clone != UNMAPPED}
+    return CSCGMap(_ScoringTransitions(CSCGBaseline.scoring_tensor(episode.model)), cells)
+
+
 @dataclass
 class RunOutcome:
     """One run.
@@ -240,6 +282,8 @@ class RunOutcome:
         agent: our agent at the end of the run (its map), or None for a CSCG baseline.
         start: the true start room (the origin of our agent's frame).
         plans: our agent's :class:`PlanSnapshot` per step, when asked for.
+        cscg: a CSCG baseline's learnt transitions and room -> clone map at the end (:class:`CSCGMap`), or
+            None (ours, or a CSCG that never retrained).
     """
 
     summary: dict
@@ -248,6 +292,7 @@ class RunOutcome:
     agent: NavigationAgent | None
     start: Cell
     plans: list[PlanSnapshot] = field(default_factory=list)
+    cscg: CSCGMap | None = None
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -268,7 +313,7 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
         options: how an ``ours`` agent runs.
         record_plans: keep a :class:`PlanSnapshot` of every step (ours only; costs one more scoring of the
             policies per step).
-        on_step: called as ``on_step(step, max_steps)`` after each step of ours (CSCG: once, at the end).
+        on_step: called as ``on_step(step, max_steps)`` after each step.
 
     The summary has: ``world``, ``agent``, ``label``, ``options``, ``seed``, ``start``, ``max_steps``,
     ``success`` (the structure was learned), ``steps_structure``, ``steps_discovery`` (ints or None),
@@ -282,9 +327,7 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
     if agent in OURS_CONFIGS:
         outcome = _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_step)
     else:
-        outcome = _run_cscg(world, agent, seed, start, max_steps)
-        if on_step is not None:
-            on_step(outcome.summary["steps_run"], max_steps)
+        outcome = _run_cscg(world, agent, seed, start, max_steps, options, on_step)
     best = oracle(world, start)
     outcome.summary = {
         "world": world.name, "agent": agent, "label": label(agent, options), "options": dict(options.non_default()),
@@ -320,9 +363,11 @@ def _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_st
     return RunOutcome(summary, steps, list(trace.poses), navigator, start, plans)
 
 
-def _run_cscg(world, agent, seed, start, max_steps) -> RunOutcome:
+def _run_cscg(world, agent, seed, start, max_steps, options, on_step) -> RunOutcome:
     config = CSCG_CONFIGS[agent]
-    episode = run_cscg_episode(world, config, seed, step_limit=max_steps, start=start)
+    report = None if on_step is None else (lambda t: on_step(t, max_steps))
+    episode = run_cscg_episode(world, config, seed, step_limit=max_steps, start=start,
+                               env=make_env(world, options), on_step=report)
     poses = [world.rooms[int(i)] for i in episode.rooms]
     steps = [
         {"t": t, "pose": list(poses[t]), "colour": int(episode.colours[t]), "symbol": int(episode.symbols[t]),
@@ -334,7 +379,7 @@ def _run_cscg(world, agent, seed, start, max_steps) -> RunOutcome:
                "steps_discovery": episode.rooms_discovered_step,
                "n_states": config.clones_per_symbol * (int(episode.symbols.max()) + 1),
                "steps_run": int(episode.actions.size)}
-    return RunOutcome(summary, steps, poses, None, start)
+    return RunOutcome(summary, steps, poses, None, start, cscg=cscg_map(world, start, episode))
 
 
 def goal_distance(world: World, start: Cell, colour: int) -> int | None:
@@ -349,7 +394,8 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
              max_steps: int = GOAL_STEP_LIMIT, options: AgentOptions = AgentOptions(),
              map_model=None, on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
     """Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour,
-    information gain off) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
+    information gain off; or, with ``options.planner="viterbi"``, max-product paths to the goal-coloured
+    states) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
     the agent starts lost and re-localises from what it sees).
 
     The summary has ``world``, ``agent`` (``"ours_paper"``), ``label``, ``goal``, ``seed``, ``start``,

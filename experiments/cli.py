@@ -151,7 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
         commands, "explore", "one exploration episode: progress, summary, trace, figures",
         "Run one exploration episode and write DIR/summary.json, DIR/trace.jsonl (one line per step) and the "
         "figures (path over the MiniGrid world; for our agent also the learnt map, the transition matrices and "
-        "the EFE of imagined trajectories).", agents_listed=True)
+        "the EFE of imagined trajectories; for a CSCG baseline its transition matrices). --env applies to every "
+        "agent, the other agent options to ours only.", agents_listed=True)
     _add_world_arguments(explore)
     explore.add_argument("--agent", default="ours", choices=list(AGENTS), metavar="AGENT",
                          help="the agent (default: ours; the list below)")
@@ -202,7 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
     goal = _command(
         commands, "goal", "goal-directed navigation to a room of a colour",
         "Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour, no "
-        "information gain) until it stays in a room of that colour. From scratch, or from a map saved by "
+        "information gain; or, with --planner viterbi, max-product paths to the rooms it believes of that "
+        "colour) until it stays in a room of that colour. From scratch, or from a map saved by "
         "'explore --save-map' (the agent then starts lost and re-localises).")
     _add_world_arguments(goal)
     goal.add_argument("--goal", type=_colour, required=True, metavar="COLOUR",
@@ -212,6 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     goal.add_argument("--max-steps", type=_count, default=agents.GOAL_STEP_LIMIT, metavar="N",
                       help=f"step limit ({agents.GOAL_STEP_LIMIT})")
     goal.add_argument("--inference", choices=list(agents.INFERENCE), default="fixed-point")
+    goal.add_argument("--planner", choices=agents.PLANNERS, default="policies",
+                      help="the paper's 145 policies, a tree search, or max-product paths to the goal-coloured "
+                           "rooms (policies)")
     goal.add_argument("--env", choices=agents.ENVS, default="rooms", help="room-level env or MiniGrid (rooms)")
     goal.add_argument("--out", type=Path, metavar="DIR",
                       help="output directory (default: results/goal/WORLD-COLOUR-sSEED)")
@@ -236,7 +241,8 @@ def _add_ours_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of our agents; None when not given, so that giving one to a CSCG agent is an error."""
     parser.add_argument("--inference", choices=list(agents.INFERENCE), help="our agent's inference (fixed-point)")
     parser.add_argument("--planner", choices=agents.PLANNERS,
-                        help="our agent's planner: the paper's 145 policies, or a tree search (policies)")
+                        help="our agent's planner: the paper's 145 policies, a tree search, or max-product "
+                             "paths to the unvisited rooms (policies)")
     parser.add_argument("--env", choices=agents.ENVS, help="room-level env, or MiniGrid underneath (rooms)")
     parser.add_argument("--no-door-sense", action="store_true",
                         help="our agent learns walls by bumping (default: it senses doors)")
@@ -351,6 +357,13 @@ def cmd_explore(args) -> int:
         from experiments.figures import episode_figures
 
         written += episode_figures(world, outcome, out)
+        if outcome.cscg is not None:
+            from experiments.figures import EPISODE_FIGURES
+            from experiments.figures.transitions import transitions_figure
+
+            written.append(transitions_figure(outcome.cscg, world, outcome.start, out / EPISODE_FIGURES["transitions"],
+                                              title=f"{world.name}, {outcome.summary['label']}: learnt transitions "
+                                                    "in true room order (red rings: the true ones; grey: no clone)"))
     print("\n".join(_episode_summary_lines(outcome.summary)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
@@ -500,7 +513,7 @@ def cmd_goal(args) -> int:
     _check_start(world, args.start)
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
-    options = AgentOptions(inference=args.inference, env=args.env)
+    options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env)
     model = None if args.map is None else _load_map(args.map)
     out = args.out or Path("results", "goal", f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)

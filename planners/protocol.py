@@ -14,13 +14,27 @@ Two optional facts let a planner skip useless sequences; a model that cannot sta
 - ``reverse_actions[a]``: the action that undoes ``a`` (so ``a`` then ``reverse_actions[a]`` returns to the
   same belief when the move was certain), or ``-1``.
 
+A planner that searches the transition structure itself (max-product, :mod:`planners.viterbi`) needs the
+model as a graph instead, :class:`TransitionGraph`:
+
+- ``transition_graph(pseudocount_free)``: dense ``T[a, prev, next]``, ``(num_actions, num_states,
+  num_states)``, linear space, each row ``T[a, prev, :]`` normalised over ``next`` or all zero (note the axis
+  order: the transpose of pymdp's ``B[next, prev, action]``). With ``pseudocount_free`` only the mass the
+  model has actually learnt (or imagined) counts: prior / pseudocount mass is left out before normalising, so
+  a transition never learnt has probability 0 rather than a small one;
+- ``goal_states()`` (optional): the state indices the model itself proposes as targets (e.g. the rooms of a
+  goal colour), used when the planner is given no targets by its caller.
+
+A model may implement both protocols (the navigation model's views, :class:`~models.pomdp.planning_model.
+POMDPPlanningModel`) or only the graph (the CSCG's, which scores no free energy).
+
 Planners return a :class:`Plan`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -47,6 +61,32 @@ class PlanningModel(Protocol):
         ...
 
 
+@runtime_checkable
+class TransitionGraph(Protocol):
+    """What a max-product planner sees of a model (see the module docstring)."""
+
+    num_states: int
+    num_actions: int
+    stay_action: int | None
+
+    def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
+        """``(num_actions, num_states, num_states)`` ``T[a, prev, next]``, rows normalised over ``next`` or zero."""
+        ...
+
+
+class Path(NamedTuple):
+    """A planned path through a model's states.
+
+    Attributes:
+        actions: ``(K,)`` int64; ``actions[k]`` moves ``states[k]`` to ``states[k + 1]``.
+        states: ``(K + 1,)`` int64 state indices; ``states[0]`` is in the belief's support and ``states[-1]``
+            is a target. ``K = 0`` when a target already carries belief.
+    """
+
+    actions: np.ndarray
+    states: np.ndarray
+
+
 @dataclass(frozen=True)
 class Plan:
     """A planner's decision and what led to it.
@@ -59,7 +99,9 @@ class Plan:
         first_action_neg_efe: ``(num_actions,)`` the best ``neg_efe`` of the policies starting with each
             action; ``nan`` where no policy starts with it.
         num_policies: how many policies were scored.
-        num_nodes: how many beliefs were predicted and scored (shared prefixes counted once).
+        num_nodes: how many beliefs were predicted and scored (shared prefixes counted once); for a
+            max-product planner, how many messages it computed.
+        path: the planned :class:`Path` of a planner that plans one (max-product), else None.
     """
 
     action: int
@@ -68,6 +110,7 @@ class Plan:
     first_action_neg_efe: np.ndarray
     num_policies: int
     num_nodes: int
+    path: Path | None = None
 
 
 class Planner(Protocol):

@@ -12,8 +12,9 @@ Four variants (PAPER_METHOD.md section 4), chosen by :class:`BaselineConfig`:
   falls back to a random walk whenever there is no goal, which in exploration is always; ours plans:
 
   1. *Untried moves first.* From the current belief over clones (:meth:`CSCG.filtered_belief`), bridge
-     (:meth:`CSCG.bridge`, which ignores pseudocount mass) to the nearest clone on the decoded path that has
-     a move never taken from it in the history (zero hard count), then take that move.
+     (:meth:`CSCG.bridge`: the max-product planner :class:`planners.viterbi.ViterbiPlanner`, which ignores
+     pseudocount mass, ties broken by the agent's generator) to the nearest clone on the decoded path that
+     has a move never taken from it in the history (zero hard count), then take that move.
   2. *Else the least visited.* Bridge to the decoded clones visited least often.
   3. *Else random.* No model yet (before the first retraining), no reachable target, or an observation
      that contradicts the plan (the plan is dropped; the next step replans).
@@ -33,6 +34,7 @@ the structure-learned step is a multiple of ``retrain_every``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -110,6 +112,9 @@ class Episode:
         learned: ``(T + 1,)`` whether the latest model had learned the structure.
         learned_step: the first step at which the structure was learned, or None.
         rooms_discovered_step: the first step at which every room had been visited, or None.
+        model: the latest model (the end of the episode's), or None when it never retrained.
+        cell_to_clone: ``(n_rooms,)`` the clone of each room (``World.rooms`` order) at the latest scoring,
+            the clone decoded most often in it (``experiments.scoring.UNMAPPED``, -1, where none), or None before any.
     """
 
     rooms: np.ndarray
@@ -120,6 +125,8 @@ class Episode:
     learned: np.ndarray
     learned_step: int | None
     rooms_discovered_step: int | None
+    model: CSCG | None = None
+    cell_to_clone: np.ndarray | None = None
 
 
 class CSCGBaseline:
@@ -137,6 +144,7 @@ class CSCGBaseline:
         self.rng = rng
         self.B_true, _ = true_transitions(world)
         self.model: CSCG | None = None
+        self.cell_to_clone: np.ndarray | None = None
         self._plan: list[tuple[int, int]] = []  # (action, clone expected after it)
 
     def retrain(self, symbols: np.ndarray, actions: np.ndarray) -> CSCG:
@@ -153,10 +161,12 @@ class CSCGBaseline:
         return model
 
     def score(self, symbols: np.ndarray, actions: np.ndarray, rooms: np.ndarray) -> tuple[float, bool]:
-        """``(fraction of true transitions >= threshold, structure learned)`` for the current model."""
+        """``(fraction of true transitions >= threshold, structure learned)`` for the current model; keeps the
+        room -> clone map it scored with in ``cell_to_clone``."""
         model = self.model
         path = model.decode(symbols, np.append(actions, MOVES[0]))
         cell_to_state = most_frequent_state(rooms, path, self.world.n_rooms)
+        self.cell_to_clone = cell_to_state
         B_model = self.scoring_tensor(model)
         probabilities = true_transition_probabilities(B_model, cell_to_state, self.B_true)
         fraction = float((probabilities >= self.config.scoring.threshold).mean())
@@ -213,8 +223,9 @@ class CSCGBaseline:
         return list(zip(plan.actions.tolist(), plan.states[1:].tolist()))
 
 
-def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int, start=None) -> Episode:
-    """One seeded baseline episode in a :class:`~envs.RoomsEnv` of ``world``; see :class:`Episode`.
+def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int, start=None, *, env=None,
+                on_step: Callable[[int], None] | None = None) -> Episode:
+    """One seeded baseline episode in a room-level environment of ``world``; see :class:`Episode`.
 
     Args:
         world: a world from ``envs``.
@@ -222,11 +233,18 @@ def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int
         seed: seeds the environment's start room and the agent's generator (models, moves).
         step_limit: most moves (the paper's protocol: ``experiments.agents.step_limit``).
         start: the start cell; a random room when None.
+        env: the environment, any with the interface of ``envs.room_level`` on ``world`` (``envs.RoomsEnv``,
+            ``envs.MiniGridRooms``); a :class:`~envs.RoomsEnv` of ``world`` when None. Only the colour, the
+            pose and ``moved`` are read.
+        on_step: called as ``on_step(t)`` after step ``t`` (its retraining and scoring, and its move if any).
     """
     rng = np.random.default_rng(seed)
     limit = int(step_limit)
     agent = CSCGBaseline(world, config, rng)
-    env = RoomsEnv(world)
+    if env is None:
+        env = RoomsEnv(world)
+    elif env.unwrapped.world is not world:
+        raise ValueError("env must be an environment of world (env.unwrapped.world is another world)")
     observation, info = env.reset(seed=seed, options=None if start is None else {"start": start})
     pose = (0, 0)
     pose_symbols = {pose: 0}
@@ -246,9 +264,13 @@ def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int
         scores.append(fraction)
         learned.append(is_learned)
         if t == limit or (is_learned and config.stop_when_learned):
+            if on_step is not None:
+                on_step(t)
             break
         action = agent.act(x, a)
         actions.append(action)
+        if on_step is not None:
+            on_step(t)
         observation, _, _, _, info = env.step(action)
         if info["moved"]:  # proprioception: the agent knows it moved, and by which offset
             d_row, d_col = OFFSETS[action]
@@ -264,4 +286,6 @@ def run_episode(world: World, config: BaselineConfig, seed: int, step_limit: int
         learned=np.array(learned),
         learned_step=learned_step,
         rooms_discovered_step=first_step_all_visited(rooms_array, world.n_rooms),
+        model=agent.model,
+        cell_to_clone=agent.cell_to_clone,
     )

@@ -20,8 +20,8 @@ of an observation grows the blocks in its row and column (the engine's growth, n
 :meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions` are the dense views for export.
 
 The inference algorithms (forward, backward, EM, Viterbi training, decoding, emission re-learning) are in
-:mod:`models.cscg.learning`, all on the engine's chain kernel; ``bridge`` planning is in
-:mod:`models.cscg.planning`. This class exposes them as methods.
+:mod:`models.cscg.learning`, all on the engine's chain kernel; ``bridge`` planning is the max-product
+planner of :mod:`planners.viterbi` on the view of :mod:`models.cscg.planning`. This class exposes them as methods.
 """
 
 from __future__ import annotations
@@ -334,8 +334,9 @@ class CSCG:
         """Re-learn emissions with the transitions fixed; returns ``(history, E[clone, observation])``."""
         return learning.learn_emissions(self, x, a, n_iter)
 
-    def bridge(self, belief, targets, max_steps: int = 100) -> planning.Bridge | None:
-        """Most probable action sequence from ``belief`` to any of ``targets``, ignoring pseudocount mass."""
+    def bridge(self, belief, targets, max_steps: int = 100) -> planning.Path | None:
+        """Most probable shortest path from ``belief`` to any of ``targets``, ignoring pseudocount mass
+        (:class:`planners.viterbi.ViterbiPlanner`; see :func:`models.cscg.planning.bridge`)."""
         return planning.bridge(self, belief, targets, max_steps)
 
     def __repr__(self) -> str:

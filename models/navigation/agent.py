@@ -31,6 +31,18 @@ One step, after the first:
    and STAY; every action in bump mode). Without a pose the agent plans by information gain alone, the
    colour's (it does not observe its pose), to re-localise.
 
+   With ``config.planner == "viterbi"`` the step is planned by max-product instead
+   (`planners.viterbi`): the shortest most probable path on the transitions learnt or imagined (no prior
+   mass, `models.navigation.planning.graph_view`) from the most probable state (the start of a max-product
+   path; planning from the whole belief would count a small tail of belief on a target as being there) to
+   the targets, taking its first move, or STAY when the agent is already at a target or none is reachable.
+   The targets: in goal mode, the states whose most probable colour under ``A_o`` is the goal colour
+   (strictly: the uniform colour columns of unvisited states are no one's); in exploration, or in goal mode
+   while no such state is known, the frontier, the unvisited (imagined) states. A limitation: without the
+   door sense an imagined room behind a wall stays reachable after the bump (learning a wall adds to the
+   self-loop but never takes the imagined count back), so Viterbi exploration keeps bumping into it; with
+   the door sense nothing is imagined through a wall.
+
 The agent can start from a learnt map (``model=``, e.g. `models.navigation.persistence.load_map`), at a
 given pose of it or lost (re-localising from its first observations).
 """
@@ -38,19 +50,19 @@ given pose of it or lost (re-localising from its first observations).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from models.pomdp.inference import fixed_point_iteration, marginal_message_passing
-from planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, corner_policies
-from planners.protocol import Plan
+from planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
+from planners.protocol import Path, Plan
 
 from .config import NavigationConfig
 from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
                            tracking_prior)
 from .model import MOVES, NUM_ACTIONS, STAY, PoseStateModel, moved
-from .planning import ScoreTerms, local_view, reachable_states
+from .planning import ScoreTerms, graph_view, local_view, reachable_states
 
 
 def make_planner(config: NavigationConfig):
@@ -60,6 +72,8 @@ def make_planner(config: NavigationConfig):
     if config.planner == "tree":
         return TreeSearchPlanner(depth=config.lookahead, node_budget=config.tree_node_budget,
                                  prune_margin=config.tree_prune_margin, gamma=config.gamma, alpha=config.alpha)
+    if config.planner == "viterbi":
+        return ViterbiPlanner(max_steps=config.viterbi_max_steps)
     return RandomPlanner()
 
 
@@ -95,7 +109,8 @@ class NavigationAgent:
         status: ``"tracking"``, ``"lost"`` or ``"relocalised"`` (module docstring).
         margin: the margin between the two largest entries of the step's posterior.
         confident: ``margin >= config.confidence_margin``.
-        last_plan: the planner's :class:`~planners.protocol.Plan` of the last step.
+        last_plan: the planner's :class:`~planners.protocol.Plan` of the last step (with the Viterbi
+            planner, its ``path`` in the model's state indices).
         done: goal mode only: the agent chose STAY in a room of the goal colour.
     """
 
@@ -305,17 +320,43 @@ class NavigationAgent:
         model = self.model
         belief = self._padded(self.belief)
         self.belief = belief
-        view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
-                                  observe_pose=self.pose is not None)
         allowed = np.ones(NUM_ACTIONS, dtype=bool)
         if open_moves is not None:
             allowed[list(MOVES)] = open_moves
-        plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
+        if isinstance(self.planner, ViterbiPlanner):
+            plan = self._plan_path(allowed)
+        else:
+            view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
+                                      observe_pose=self.pose is not None)
+            plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
         self.last_plan = plan
         self.last_action = plan.action
         if self.config.goal_colour is not None and plan.action == STAY and colour == self.config.goal_colour:
             self.done = True
         return plan.action
+
+    def _plan_path(self, allowed: np.ndarray) -> Plan:
+        """The Viterbi planner's step (module docstring), its path in model state indices."""
+        model = self.model
+        start = np.zeros(model.num_states)
+        start[int(np.argmax(self.belief))] = 1.0
+        view, states = graph_view(model, start, self.config.viterbi_max_steps, self.path_targets())
+        plan = self.planner.plan(view, start[states], allowed, self.rng)
+        if plan.path is None:
+            return plan
+        return replace(plan, path=Path(plan.path.actions, states[plan.path.states]))
+
+    def path_targets(self) -> np.ndarray:
+        """The Viterbi planner's targets, model state indices (module docstring)."""
+        model, goal = self.model, self.config.goal_colour
+        if goal is not None and goal in model.colours:
+            A_o = model.A_o.table
+            best = A_o.max(axis=0)
+            unique = (A_o == best).sum(axis=0) == 1
+            goals = np.flatnonzero(unique & (A_o.argmax(axis=0) == model.colours.index(goal)))
+            if goals.size:
+                return goals
+        return np.flatnonzero(~model.visited)
 
     def score_terms(self) -> ScoreTerms:
         """Exploration: information gain (and novelty if configured), no utility; goal mode: utility only,

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 INFERENCE_METHODS = ("fpi", "mmp")
-PLANNERS = ("policies", "tree", "random")
+PLANNERS = ("policies", "tree", "viterbi", "random")
 
 
 @dataclass(frozen=True)
@@ -70,11 +70,15 @@ class NavigationConfig:
 
     Attributes:
         planner: ``"policies"`` (the paper's 145 policies of length ``lookahead``), ``"tree"`` (tree
-            search to depth ``lookahead``) or ``"random"``.
+            search to depth ``lookahead``), ``"viterbi"`` (max-product, the shortest most probable path on
+            the learnt and imagined transitions, `planners.viterbi`: to the rooms of the goal colour in goal
+            mode, else to the unvisited states; see `models.navigation.agent`) or ``"random"``.
         lookahead: policy length / search depth (6).
         gamma: policy precision, ``q(pi) = softmax(gamma * neg_efe)`` (16).
         alpha: action precision, ``P(a) ~ q(a) ** alpha`` over the allowed actions (16).
         tree_node_budget: beliefs the tree search may predict per step (2048).
+        viterbi_max_steps: the longest path the ``"viterbi"`` planner tries (40, longer than any shortest
+            path in the paper's worlds).
         tree_prune_margin: nats of ``neg_efe`` below the best of its level at which a branch is not
             expanded (4).
         use_param_info_gain: score the novelty of the colour counts ``pA`` too (off, as the paper).
@@ -115,6 +119,7 @@ class NavigationConfig:
     alpha: float = 16.0
     tree_node_budget: int = 2048
     tree_prune_margin: float = 4.0
+    viterbi_max_steps: int = 40
     use_param_info_gain: bool = False
     goal_colour: int | None = None
     goal_preference: float = 4.0
@@ -132,7 +137,7 @@ class NavigationConfig:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got {self.inference!r}")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
-        for name in ("mmp_window", "mmp_iterations", "lookahead", "tree_node_budget"):
+        for name in ("mmp_window", "mmp_iterations", "lookahead", "tree_node_budget", "viterbi_max_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")

@@ -17,6 +17,12 @@ few dozen whatever the size of the map. The restriction is exact for plans of at
   * novelty of ``pA_o``: ``q(o) . (W q(s))`` with ``W = 1/a - 1/a0`` where ``a > 0`` (pymdp legacy).
 
 Entropies use ``0 ln 0 = 0`` (no floor).
+
+:class:`GraphView` (from :func:`graph_view`) is the model as the max-product planner sees it
+(:class:`~planners.protocol.TransitionGraph`), on the states a path of ``max_steps`` can reach:
+``transition_graph(pseudocount_free=True)`` is ``B_s`` of the counts actually learnt or imagined, i.e. the
+Dirichlet counts less the ``transition_prior`` that every new state's moves get on their self-loop,
+renormalised (a move with nothing learnt has no successor); STAY stays the identity.
 """
 
 from __future__ import annotations
@@ -26,7 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import entr
 
-from .model import NUM_ACTIONS, REVERSE, STAY, PoseStateModel
+from factorgraph.sparse import EMPTY
+
+from .model import MOVES, NUM_ACTIONS, REVERSE, STAY, PoseStateModel
 
 
 def _log_softmax(c: np.ndarray) -> np.ndarray:
@@ -159,3 +167,59 @@ def local_view(model: PoseStateModel, belief: np.ndarray, depth: int, terms: Sco
     A_o = model.A_o.table[:, states]
     counts = model.A_o.counts[:, states] if terms.novelty else None
     return DensePlanningModel(B, A_o, A_p, terms, counts), states
+
+
+class GraphView:
+    """A pose-state-observation model's transitions on a set of states, with the targets to plan to.
+
+    Args:
+        learnt: ``(5, m, m)`` ``T[a, prev, next]`` of the learnt and imagined counts (rows normalised or zero).
+        full: ``(5, m, m)`` ``T[a, prev, next]`` of ``B_s`` as it is (with the prior).
+        goals: local indices of the target states.
+    """
+
+    stay_action = STAY
+
+    def __init__(self, learnt: np.ndarray, full: np.ndarray, goals: np.ndarray):
+        self.num_actions, self.num_states = full.shape[0], full.shape[1]
+        self._learnt = learnt
+        self._full = full
+        self._goals = np.asarray(goals, dtype=np.int64)
+
+    def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
+        return self._learnt if pseudocount_free else self._full
+
+    def goal_states(self) -> np.ndarray:
+        return self._goals
+
+
+def graph_view(model: PoseStateModel, belief: np.ndarray, max_steps: int,
+               goals: np.ndarray) -> tuple[GraphView, np.ndarray]:
+    """``model`` on the states within ``max_steps`` transitions of ``belief``'s support, as a :class:`GraphView`.
+
+    Args:
+        goals: model state indices to plan to (those outside the view are dropped).
+
+    Returns:
+        The view and ``states`` ``(m,)``: local state ``i`` is model state ``states[i]``.
+    """
+    states = reachable_states(model, np.flatnonzero(belief), max_steps)
+    local = np.full(model.num_states, EMPTY, dtype=np.int64)
+    local[states] = np.arange(states.size)
+    rows = model.B.rows[states]  # (m, 5, K)
+    counts = model.B.counts[states].copy()
+    self_loop = rows == states[:, None, None]
+    counts[:, list(MOVES), :] -= np.where(self_loop[:, list(MOVES), :], model.config.transition_prior, 0.0)
+    counts = np.maximum(counts, 0.0)
+    total = counts.sum(axis=2, keepdims=True)
+    learnt_probs = counts / np.where(total > 0, total, 1.0)
+    graphs = []
+    for probs in (learnt_probs, model.B.probs[states]):
+        graph = np.zeros((NUM_ACTIONS, states.size, states.size))
+        inside = (rows != EMPTY) & (local[np.where(rows == EMPTY, 0, rows)] != EMPTY)
+        prev, action, slot = np.nonzero(inside)
+        graph[action, prev, local[rows[prev, action, slot]]] = probs[prev, action, slot]
+        graphs.append(graph)
+    goals = np.asarray(goals, dtype=np.int64)
+    goals = local[goals[local[goals] != EMPTY]] if goals.size else goals
+    return GraphView(graphs[0], graphs[1], goals), states

@@ -13,6 +13,10 @@ The protocol scores a step from its predicted beliefs alone, at no particular st
 things :meth:`POMDP.neg_efe` can score are refused: a ``C`` that varies over the policy's steps, and the
 ``pB`` novelty (it needs the beliefs before the step too).
 
+It is also a :class:`planners.protocol.TransitionGraph` for the max-product planner:
+``transition_graph()`` is ``B`` as ``T[a, prev, next]``, the same with or without ``pseudocount_free`` (a
+POMDP's ``B`` carries no prior mass that could be told apart from what was learnt).
+
 ``stay_action`` is the first action whose ``B[:, :, a]`` is the identity (None if there is none);
 ``reverse_actions`` are all -1 (a POMDP does not say which action undoes which).
 """
@@ -56,6 +60,10 @@ class POMDPPlanningModel:
         stays = [a for a in range(self.num_actions) if np.array_equal(B[:, :, a], identity)]
         self.stay_action = stays[0] if stays else None
         self.reverse_actions = (-1,) * self.num_actions
+
+    def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
+        """``T[a, prev, next]`` ``(num_actions, num_states, num_states)``: ``B[next, prev, a]`` transposed."""
+        return np.transpose(self.pomdp.B[0], (2, 1, 0)).copy()
 
     def predict_states(self, beliefs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """``(N, num_states)`` beliefs and ``(N,)`` actions -> ``(N, num_states)``."""

@@ -83,6 +83,26 @@ def test_explore_runs_a_cscg_baseline(capsys, corridor, tmp_path):
     assert summary["description"].startswith("CSCG on pose symbols")
 
 
+def test_explore_of_a_cscg_baseline_on_minigrid_draws_its_transitions(capsys, square, tmp_path):
+    code, _ = explore(capsys, square, tmp_path, "--agent", "cscg", "--env", "minigrid", "--max-steps", "12")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 0 and summary["label"] == "cscg (minigrid)"
+    assert (tmp_path / "path.png").exists() and (tmp_path / "transitions.png").exists()
+
+
+def test_explore_with_the_viterbi_planner_learns_the_square(capsys, square, tmp_path):
+    explore(capsys, square, tmp_path, "--no-figures", "--planner", "viterbi", "--start", "0,0")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["success"] and summary["label"] == "ours (fixed-point, viterbi planner)"
+
+
+def test_goal_with_the_viterbi_planner_reaches_the_goal(capsys, square, tmp_path):
+    code = run_cli("goal", "--layout", square, "--goal", "3", "--planner", "viterbi", "--start", "0,0",
+                   "--out", tmp_path, "--no-progress", "--no-figures")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 0 and summary["success"] and summary["steps_run"] <= 4
+
+
 def test_explore_on_minigrid_with_mmp_names_its_options(capsys, square, tmp_path):
     explore(capsys, square, tmp_path, "--no-figures", "--env", "minigrid", "--inference", "mmp")
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -133,7 +153,7 @@ def test_reproduce_refuses_to_mix_with_an_existing_sweep(capsys, corridor, tmp_p
     (["explore"], "one of the arguments --world --layout is required"),
     (["explore", "--world", "grid_3x3", "--start", "7,7"], "not a room"),
     (["explore", "--world", "grid_3x3", "--start", "one"], "ROW,COL"),
-    (["explore", "--world", "grid_3x3", "--agent", "cscg", "--inference", "mmp"], "takes no options"),
+    (["explore", "--world", "grid_3x3", "--agent", "cscg", "--inference", "mmp"], "takes only env"),
     (["explore", "--world", "grid_3x3", "--max-steps", "0"], "int >= 1"),
     (["explore", "--layout", "no-such-file.txt"], "cannot read"),
     (["reproduce", "--agents", "ours,nobody"], "unknown agent nobody"),

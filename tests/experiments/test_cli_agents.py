@@ -33,8 +33,24 @@ def test_labels_name_the_inference_of_ours_and_only_non_default_options():
 
 
 def test_a_cscg_baseline_refuses_options_of_ours():
-    with pytest.raises(ValueError, match="takes no options"):
+    with pytest.raises(ValueError, match="takes only env"):
         check_agent("cscg_random", AgentOptions(planner="tree"))
+
+
+def test_a_cscg_baseline_takes_the_env_option_and_names_it():
+    check_agent("cscg", AgentOptions(env="minigrid"))
+    assert label("cscg", AgentOptions(env="minigrid")) == "cscg (minigrid)"
+
+
+def test_a_cscg_run_reports_every_step_and_keeps_its_learnt_transitions():
+    reported = []
+    outcome = run(SQUARE, "cscg", seed=0, max_steps=12, options=AgentOptions(env="minigrid"),
+                  on_step=lambda step, limit: reported.append((step, limit)))
+    assert reported == [(t, 12) for t in range(outcome.summary["steps_run"] + 1)]
+    states = outcome.cscg.map_states()
+    B = outcome.cscg.model.transition_tensor()
+    assert B.shape[2] == 5 and set(states.values()) <= set(range(B.shape[0]))
+    assert (0, 0) in states  # the start room has a clone
 
 
 def test_an_unknown_agent_is_refused():
