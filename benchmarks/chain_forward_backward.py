@@ -15,10 +15,11 @@ Two problems, both seeded:
 
 Both sides must agree (smoothed marginals, log-likelihood; the block counts against a dense numpy
 accumulation on a prefix). Figures are the minimum and median wall times over ``--repeats`` runs
-after a warm-up call. The first call in a fresh process is measured with the numba on-disk cache
-warm and with an empty cache directory (``NUMBA_CACHE_DIR``; the package's own cache is untouched).
+after a warm-up call, and the same for the process's CPU time. The first call in a fresh process is
+measured with the numba on-disk cache warm and with an empty cache directory (``NUMBA_CACHE_DIR``;
+the package's own cache is untouched).
 
-Run: ``/work/venv/bin/python benchmarks/chain_forward_backward.py [--repeats 9]``; prints the
+Run: ``/work/venv/bin/python benchmarks/chain_forward_backward.py [--repeats 15]``; prints the
 figures and writes ``benchmarks/results/chain_forward_backward.json``.
 """
 
@@ -97,13 +98,17 @@ def check_agreement(what: str, gap: float, limit: float) -> None:
 
 
 def timed(call, repeats: int) -> dict:
+    """Wall and CPU seconds of ``call`` after a warm-up: CPU time leaves out the time the process
+    waited for a core, which on a shared machine is most of the noise."""
     call()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         call()
-        times.append(time.perf_counter() - start)
-    return {"min_s": min(times), "median_s": statistics.median(times)}
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return {"min_s": min(wall), "median_s": statistics.median(wall), "cpu_min_s": min(cpu),
+            "cpu_median_s": statistics.median(cpu)}
 
 
 def dense_problem():
@@ -168,6 +173,7 @@ def bench_dense(repeats: int) -> dict:
         "target_s": TARGET_DENSE_S,
         "meets_target_min": engine["min_s"] <= TARGET_DENSE_S,
         "meets_target_median": engine["median_s"] <= TARGET_DENSE_S,
+        "meets_target_cpu_min": engine["cpu_min_s"] <= TARGET_DENSE_S,
         "max_marginal_disagreement": disagreement,
         "log_likelihood_disagreement": log_likelihood_gap,
     }
@@ -211,30 +217,39 @@ def bench_block(repeats: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=9, help="timed runs per figure (after one warm-up)")
+    parser.add_argument("--repeats", type=int, default=15, help="timed runs per figure (after one warm-up)")
     args = parser.parse_args()
     first_call_seconds(cold=False)  # make sure the on-disk cache is populated
+    load_before = os.getloadavg()[0]
     results = {
         "machine": {"processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-                    "python": platform.python_version(), "numpy": np.__version__},
+                    "python": platform.python_version(), "numpy": np.__version__,
+                    "load_average_1min_before": load_before},
         "repeats": args.repeats,
         "dense": bench_dense(args.repeats),
         "block": bench_block(args.repeats),
-        "first_call_fresh_process_s": {"warm_cache": first_call_seconds(cold=False), "cold_cache": first_call_seconds(cold=True)},
+        "first_call_fresh_process_s": {"warm_cache": first_call_seconds(cold=False),
+                                       "cold_cache": first_call_seconds(cold=True)},
     }
+    results["machine"]["load_average_1min_after"] = os.getloadavg()[0]
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
     dense, block = results["dense"], results["block"]
-    print(f"dense {DENSE_STEPS} steps x {DENSE_STATES} states: smooth {dense['smooth']['min_s'] * 1e3:.1f} ms "
-          f"(median {dense['smooth']['median_s'] * 1e3:.1f}; forward {dense['forward']['min_s'] * 1e3:.1f}, "
-          f"backward {dense['backward']['min_s'] * 1e3:.1f}), numpy loop {dense['numpy_loop']['min_s'] * 1e3:.1f} ms, "
-          f"x{dense['speedup_min']:.1f}; target {TARGET_DENSE_S * 1e3:.0f} ms")
-    print(f"block {BLOCK_STEPS} steps, N={OBSERVATIONS * CLONES} in blocks of {CLONES}: forward "
-          f"{block['forward']['min_s'] * 1e3:.1f} ms, backward {block['backward']['min_s'] * 1e3:.1f} ms, counts "
-          f"{block['expected_transition_counts']['min_s'] * 1e3:.1f} ms, E-step {block['e_step_smooth_and_counts']['min_s'] * 1e3:.1f} ms; "
-          f"dense numpy forward-backward {block['dense_numpy_forward_backward']['min_s']:.2f} s")
+
+    def ms(figure: dict) -> str:
+        return f"{figure['min_s'] * 1e3:.1f} ms (median {figure['median_s'] * 1e3:.1f}, CPU {figure['cpu_min_s'] * 1e3:.1f})"
+
+    print(f"dense {DENSE_STEPS} steps x {DENSE_STATES} states, target {TARGET_DENSE_S * 1e3:.0f} ms:")
+    print(f"  smooth {ms(dense['smooth'])}, x{dense['speedup_min']:.1f} the numpy loop {ms(dense['numpy_loop'])}")
+    print(f"  forward {ms(dense['forward'])}, backward {ms(dense['backward'])}")
+    print(f"block {BLOCK_STEPS} steps, N={OBSERVATIONS * CLONES} in blocks of {CLONES}:")
+    print(f"  forward {ms(block['forward'])}, backward {ms(block['backward'])}, "
+          f"counts {ms(block['expected_transition_counts'])}")
+    print(f"  E-step (smooth + counts) {ms(block['e_step_smooth_and_counts'])}; "
+          f"dense numpy forward-backward {ms(block['dense_numpy_forward_backward'])}")
     first = results["first_call_fresh_process_s"]
-    print(f"first call in a fresh process: {first['warm_cache']:.2f} s (warm cache), {first['cold_cache']:.2f} s (cold cache)")
+    print(f"first call in a fresh process: {first['warm_cache']:.2f} s (warm cache), "
+          f"{first['cold_cache']:.2f} s (cold cache)")
     print(f"wrote {RESULTS}")
 
 

@@ -1,7 +1,12 @@
 """factorgraph: discrete factor graphs that grow, with one semiring-parameterised message-passing kernel.
 
 Nothing here knows about navigation, POMDPs or clone-structured graphs.
+
+Time series use the chain kernel, :mod:`factorgraph.chain` (forward, backward, smooth, pairwise marginals,
+expected transition counts, Viterbi; dense or block-sparse steps; transitions indexed by an action per step).
 """
+
+from . import chain
 
 from .bp import ExactConfig, LoopyBPConfig
 from .factor import ConditionalFactor, Factor, normalise_columns
@@ -17,6 +22,7 @@ from .storage import GrowableArray
 from .variable import Variable
 
 __all__ = [
+    "chain",
     "ConditionalFactor",
     "ExactConfig",
     "Factor",

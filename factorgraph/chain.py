@@ -20,8 +20,8 @@ Conventions (every function here):
   - ``blocks``: integers ``(T, 2)``: at step ``t`` only the states ``blocks[t, 0] <= z < blocks[t, 1]``
     are allowed, with likelihood 1 (or ``likelihoods[t, z]`` when both are given; entries outside
     the block are then ignored). This is the clone-structured cognitive graph (CSCG), whose clones
-    of each observation are contiguous: only the block of the transitions between the allowed states
-    of consecutive steps is ever read.
+    of each observation are contiguous: a step reads only the block of the transitions between the
+    allowed states of consecutive steps.
 
 - Per-step results are :class:`BlockVectors`, a vector over the block of each step. Without
   ``blocks`` every block is ``[0, N)`` and :meth:`BlockVectors.dense` is a ``(T, N)`` view.
@@ -38,7 +38,8 @@ All the loops are compiled (:mod:`factorgraph.chain_kernels`). The forward pass,
 and the max-product (Viterbi) pass share one step routine,
 :func:`factorgraph.chain_kernels.contract_step`, which branches on ``semiring.code``: it is the chain
 specialisation of :func:`factorgraph.kernel.contract` (a pairwise table, a message on one axis, the
-other axis kept). Pairwise marginals and expected counts are its "keep both axes" case.
+other axis kept). Pairwise marginals and expected counts are the "keep both axes" case
+(:func:`factorgraph.chain_kernels.pairwise_pass`).
 """
 
 from __future__ import annotations
@@ -132,8 +133,9 @@ class _Chain:
     def num_states(self) -> int:
         return self.transitions.shape[1]
 
-    def empty_vectors(self) -> BlockVectors:
-        return BlockVectors(np.empty(self.offsets[-1]), self.blocks, self.offsets, self.num_states)
+    def vectors(self, values: np.ndarray) -> BlockVectors:
+        """Per-step vectors of this chain's blocks held in ``values`` (flat, ``offsets[-1]``)."""
+        return BlockVectors(values, self.blocks, self.offsets, self.num_states)
 
 
 @dataclass(frozen=True)
@@ -182,7 +184,7 @@ def forward(transitions, actions, initial, likelihoods=None, blocks=None, semiri
             impossible (normaliser 0).
     """
     chain = _prepare(transitions, actions, initial, likelihoods, blocks)
-    return _forward(chain, as_semiring(semiring))
+    return _forward(chain, as_semiring(semiring), np.empty(chain.offsets[-1]))
 
 
 def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=None, semiring=SUM) -> BlockVectors:
@@ -198,7 +200,7 @@ def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=Non
     """
     chain = _prepare(transitions, actions, None, likelihoods, blocks)
     log_normalisers = _check_log_normalisers(log_normalisers, chain.num_steps)
-    return _backward(chain, log_normalisers, _transposed(chain.transitions), as_semiring(semiring))
+    return _backward(chain, log_normalisers, as_semiring(semiring), np.empty(chain.offsets[-1]))
 
 
 def smooth(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM) -> Smoothed:
@@ -209,10 +211,13 @@ def smooth(transitions, actions, initial, likelihoods=None, blocks=None, semirin
     """
     chain = _prepare(transitions, actions, initial, likelihoods, blocks)
     semiring = as_semiring(semiring)
-    fw = _forward(chain, semiring)
-    bw = _backward(chain, fw.log_normalisers, _transposed(chain.transitions), semiring)
-    marginals = BlockVectors(fw.messages.values * bw.values, chain.blocks, chain.offsets, chain.num_states)
-    return Smoothed(marginals, fw, bw, chain)
+    # One allocation for the three per-step arrays: large arrays allocated and freed one by one are
+    # handed back to the system each time, and faulting their pages in again costs milliseconds.
+    storage = np.empty((3, chain.offsets[-1]))
+    fw = _forward(chain, semiring, storage[0])
+    bw = _backward(chain, fw.log_normalisers, semiring, storage[1])
+    np.multiply(fw.messages.values, bw.values, out=storage[2])
+    return Smoothed(chain.vectors(storage[2]), fw, bw, chain)
 
 
 def pairwise_marginals(smoothed: Smoothed) -> np.ndarray:
@@ -238,7 +243,8 @@ def expected_transition_counts(smoothed: Smoothed) -> np.ndarray:
     """
     chain = _smoothed_chain(smoothed)
     if smoothed.forward.semiring != SUM:
-        raise ValueError(f"expected transition counts need a sum-product smoothing, got {smoothed.forward.semiring.name!r}")
+        raise ValueError("expected transition counts need a sum-product smoothing, "
+                         f"got {smoothed.forward.semiring.name!r}")
     out = np.zeros(chain.transitions.shape)
     _pairwise(smoothed, chain.actions[:chain.num_steps - 1], np.arange(out.shape[0], dtype=np.int64), out)
     return out
@@ -259,28 +265,29 @@ def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=No
     """
     chain = _prepare(transitions, actions, initial, likelihoods, blocks)
     uniforms = _tie_breaking_uniforms(rng, chain.num_steps)
-    fw = _forward(chain, MAX)
+    fw = _forward(chain, MAX, np.empty(chain.offsets[-1]))
     path = np.empty(chain.num_steps, dtype=np.int64)
     chain_kernels.viterbi_backtrace(chain.transitions, chain.actions, chain.blocks, chain.offsets,
                                     fw.messages.values, uniforms, path)
     return ViterbiPath(path, fw.log_likelihood)
 
 
-def _forward(chain: _Chain, semiring: Semiring) -> ForwardResult:
-    messages = chain.empty_vectors()
-    log_normalisers = np.empty(chain.num_steps)
+def _forward(chain: _Chain, semiring: Semiring, values: np.ndarray) -> ForwardResult:
+    """The forward pass into ``values`` (flat, ``offsets[-1]``)."""
+    messages = chain.vectors(values)
+    normalisers = np.empty(chain.num_steps)
     failed = chain_kernels.forward_pass(chain.transitions, chain.actions, chain.initial, chain.likelihoods,
-                                        chain.blocks, chain.offsets, semiring.code, messages.values,
-                                        log_normalisers)
+                                        chain.blocks, chain.offsets, semiring.code, messages.values, normalisers)
     if failed >= 0:
         raise ValueError(_impossible_step_message(chain, failed))
-    return ForwardResult(messages, log_normalisers, semiring)
+    return ForwardResult(messages, np.log(normalisers), semiring)
 
 
-def _backward(chain: _Chain, log_normalisers: np.ndarray, transposed: np.ndarray, semiring: Semiring) -> BlockVectors:
-    messages = chain.empty_vectors()
-    chain_kernels.backward_pass(transposed, chain.actions, chain.likelihoods, chain.blocks, chain.offsets,
-                                log_normalisers, semiring.code, messages.values)
+def _backward(chain: _Chain, log_normalisers: np.ndarray, semiring: Semiring, values: np.ndarray) -> BlockVectors:
+    """The backward pass into ``values`` (flat, ``offsets[-1]``)."""
+    messages = chain.vectors(values)
+    chain_kernels.backward_pass(_transposed(chain.transitions), chain.actions, chain.likelihoods, chain.blocks,
+                                chain.offsets, np.exp(-log_normalisers), semiring.code, messages.values)
     return messages
 
 
@@ -291,7 +298,7 @@ def _pairwise(smoothed: Smoothed, targets: np.ndarray, target_actions: np.ndarra
     slab_and_blocks = (targets * chain.num_states + chain.blocks[:steps, 0]) * chain.num_states + chain.blocks[1:, 0]
     order = np.argsort(slab_and_blocks, kind="stable")
     chain_kernels.pairwise_pass(chain.transitions, chain.likelihoods, chain.blocks, chain.offsets,
-                                smoothed.forward.log_normalisers, smoothed.forward.messages.values,
+                                np.exp(-smoothed.forward.log_normalisers), smoothed.forward.messages.values,
                                 smoothed.backward.values, order, targets, target_actions, out)
 
 
@@ -376,7 +383,8 @@ def _check_non_negative(array: np.ndarray, name: str) -> None:
         raise ValueError(f"{name} contains NaN (at index {where})")
     if lowest < 0:
         where = tuple(int(i) for i in np.argwhere(array < 0)[0])
-        raise ValueError(f"{name} must be non-negative (linear-space probabilities), got {array[where]} at index {where}")
+        raise ValueError(f"{name} must be non-negative (linear-space probabilities), "
+                         f"got {array[where]} at index {where}")
     if not np.isfinite(highest):
         where = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
         raise ValueError(f"{name} must be finite, got {array[where]} at index {where}")

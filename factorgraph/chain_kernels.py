@@ -122,11 +122,12 @@ def _eliminate(values, semiring_code):
 
 @njit(cache=True, fastmath=FASTMATH)
 def forward_pass(transitions, actions, initial, likelihoods, blocks, offsets, semiring_code,
-                 messages, log_normalisers):
+                 messages, normalisers):
     """Normalised forward messages; returns -1, or the first step whose normaliser is 0.
 
     ``messages`` (flat, ``offsets[-1]``) receives ``alpha_t / c_t`` with ``c_t`` the sum (or max) of
-    the unnormalised ``alpha_t``; ``log_normalisers[t] = log c_t``.
+    the unnormalised ``alpha_t``, and ``normalisers[t] = c_t`` (linear: there is no library call in
+    the loops, which would spill the vector registers at every step).
     """
     has_likelihoods = likelihoods.shape[0] > 0
     for t in range(blocks.shape[0]):
@@ -146,17 +147,17 @@ def forward_pass(transitions, actions, initial, likelihoods, blocks, offsets, se
         if not normaliser > 0.0:
             return t
         _scale(out, 1.0 / normaliser)
-        log_normalisers[t] = np.log(normaliser)
+        normalisers[t] = normaliser
     return -1
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _weighted_next(likelihoods, blocks, t, log_normalisers, next_messages, weighted):
+def _weighted_next(likelihoods, blocks, t, inverse_normalisers, next_messages, weighted):
     """``weighted = likelihoods[t] * next_messages / c_t`` over block ``t`` (the message that flows
     back from step ``t`` to step ``t - 1``); returns the filled part of ``weighted``."""
     start = blocks[t, 0]
     stop = blocks[t, 1]
-    scale = np.exp(-log_normalisers[t])
+    scale = inverse_normalisers[t]
     w = weighted[:stop - start]
     if likelihoods.shape[0] > 0:
         lik = likelihoods[t, start:stop]
@@ -169,18 +170,19 @@ def _weighted_next(likelihoods, blocks, t, log_normalisers, next_messages, weigh
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def backward_pass(transposed, actions, likelihoods, blocks, offsets, log_normalisers, semiring_code,
+def backward_pass(transposed, actions, likelihoods, blocks, offsets, inverse_normalisers, semiring_code,
                   messages):
     """Backward messages scaled by the forward normalisers (``beta_{T-1} = 1``).
 
-    ``transposed[a, next, prev] = transitions[a, prev, next]``, C-contiguous. ``messages[t]`` gets
+    ``transposed[a, next, prev] = transitions[a, prev, next]``, C-contiguous;
+    ``inverse_normalisers[t] = 1 / c_t``, from the forward pass. ``messages[t]`` gets
     ``(+)_next transitions[a_t, prev, next] * likelihoods[t + 1, next] * beta_{t+1}[next] / c_{t+1}``.
     """
     num_steps = blocks.shape[0]
     _fill(messages[offsets[num_steps - 1]:offsets[num_steps]], 1.0)
     weighted = np.empty(transposed.shape[1])
     for t in range(num_steps - 2, -1, -1):
-        w = _weighted_next(likelihoods, blocks, t + 1, log_normalisers,
+        w = _weighted_next(likelihoods, blocks, t + 1, inverse_normalisers,
                            messages[offsets[t + 1]:offsets[t + 2]], weighted)
         out = messages[offsets[t]:offsets[t + 1]]
         _fill(out, 0.0)
@@ -190,12 +192,13 @@ def backward_pass(transposed, actions, likelihoods, blocks, offsets, log_normali
 
 @njit(cache=True, fastmath=FASTMATH)
 def _same_slab(targets, blocks, t, u):
+    """Whether steps ``t`` and ``u`` add into the same block of the same slab."""
     return (targets[u] == targets[t] and blocks[u, 0] == blocks[t, 0] and blocks[u, 1] == blocks[t, 1]
             and blocks[u + 1, 0] == blocks[t + 1, 0] and blocks[u + 1, 1] == blocks[t + 1, 1])
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def pairwise_pass(transitions, likelihoods, blocks, offsets, log_normalisers, forward, backward, order, targets,
+def pairwise_pass(transitions, likelihoods, blocks, offsets, inverse_normalisers, forward, backward, order, targets,
                   target_actions, out):
     """Add each pairwise marginal ``q(z_t, z_{t+1})`` into the ``(N, N)`` slab ``out[targets[t]]``.
 
@@ -230,8 +233,8 @@ def pairwise_pass(transitions, likelihoods, blocks, offsets, log_normalisers, fo
         for m in range(STEP_UNROLL):
             if m < run:
                 u = order[i + m]
-                _weighted_next(likelihoods, blocks, u + 1, log_normalisers, backward[offsets[u + 1]:offsets[u + 2]],
-                               weighted[m])
+                _weighted_next(likelihoods, blocks, u + 1, inverse_normalisers,
+                               backward[offsets[u + 1]:offsets[u + 2]], weighted[m])
                 alpha_at[m] = offsets[u]
             else:
                 _fill(weighted[m], 0.0)

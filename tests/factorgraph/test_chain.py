@@ -78,8 +78,9 @@ def test_pairwise_marginal_equals_kernel_contract_keeping_both_axes():
     smoothed = smooth(**problem)
     t = 2
     a = problem["actions"][t]
+    alpha = smoothed.forward.messages.at(t)
     right = problem["likelihoods"][t + 1] * smoothed.backward.at(t + 1) / np.exp(smoothed.forward.log_normalisers[t + 1])
-    expected = contract(problem["transitions"][a][None], [smoothed.forward.messages.at(t)[None], right[None]], keep=(0, 1))[0]
+    expected = contract(problem["transitions"][a][None], [alpha[None], right[None]], keep=(0, 1))[0]
     np.testing.assert_allclose(pairwise_marginals(smoothed)[t], expected, rtol=EXACT)
 
 

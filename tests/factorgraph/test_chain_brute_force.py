@@ -36,7 +36,8 @@ def random_chain(seed: int, with_blocks: bool):
     num_actions = int(rng.integers(2, 4))
     num_states = int(rng.integers(1, 5))
     num_steps = int(rng.integers(1, 6))
-    transitions = rng.random((num_actions, num_states, num_states)) * (rng.random((num_actions, num_states, num_states)) > 0.3)
+    shape = (num_actions, num_states, num_states)
+    transitions = rng.random(shape) * (rng.random(shape) > 0.3)
     sums = transitions.sum(axis=2, keepdims=True)
     transitions = np.divide(transitions, sums, out=np.zeros_like(transitions), where=sums > 0)
     initial = rng.random(num_states) + 0.1
