@@ -38,10 +38,9 @@ One step, after the first:
    the targets, taking its first move, or STAY when the agent is already at a target or none is reachable.
    The targets: in goal mode, the states whose most probable colour under ``A_o`` is the goal colour
    (strictly: the uniform colour columns of unvisited states are no one's); in exploration, or in goal mode
-   while no such state is known, the frontier, the unvisited (imagined) states. A limitation: without the
-   door sense an imagined room behind a wall stays reachable after the bump (learning a wall adds to the
-   self-loop but never takes the imagined count back), so Viterbi exploration keeps bumping into it; with
-   the door sense nothing is imagined through a wall.
+   while no such state is known, the frontier, the unvisited (imagined) states. A move leads on that graph
+   only to its most probable successors, so without the door sense a wall learnt by bumping (its
+   self-loop) outweighs the room imagined behind it, and the frontier is sought by another way.
 
 The agent can start from a learnt map (``model=``, e.g. `models.navigation.persistence.load_map`), at a
 given pose of it or lost (re-localising from its first observations).

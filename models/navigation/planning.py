@@ -173,7 +173,8 @@ class GraphView:
     """A pose-state-observation model's transitions on a set of states, with the targets to plan to.
 
     Args:
-        learnt: ``(5, m, m)`` ``T[a, prev, next]`` of the learnt and imagined counts (rows normalised or zero).
+        learnt: ``(5, m, m)`` ``T[a, prev, next]`` of the learnt and imagined counts (no prior), keeping only
+            each move's most probable successors (rows hold those probabilities, or are zero).
         full: ``(5, m, m)`` ``T[a, prev, next]`` of ``B_s`` as it is (with the prior).
         goals: local indices of the target states.
     """
@@ -213,6 +214,9 @@ def graph_view(model: PoseStateModel, belief: np.ndarray, max_steps: int,
     counts = np.maximum(counts, 0.0)
     total = counts.sum(axis=2, keepdims=True)
     learnt_probs = counts / np.where(total > 0, total, 1.0)
+    # a move leads only to its most probable successors: a wall learnt by bumping (its self-loop) outweighs
+    # the imagined room behind it, which then stops being reachable that way
+    learnt_probs = np.where(learnt_probs >= learnt_probs.max(axis=2, keepdims=True), learnt_probs, 0.0)
     graphs = []
     for probs in (learnt_probs, model.B.probs[states]):
         graph = np.zeros((NUM_ACTIONS, states.size, states.size))

@@ -54,6 +54,14 @@ def test_exploring_with_viterbi_learns_the_structure_of_grid_3x3():
     assert trace.success and trace.steps_structure <= 2 * WORLD.n_rooms
 
 
+def test_exploring_with_viterbi_and_no_door_sense_learns_the_structure_by_bumping():
+    """A wall learnt by bumping must outweigh the room imagined behind it; else the agent bumps forever."""
+    world = named_world("grid_3x3")
+    agent = NavigationAgent(replace(PAPER, planner="viterbi", door_sense=False), seed=0)
+    trace = run_episode(RoomsEnv(world, door_sense=False), agent, max_steps=100, start=(0, 0))
+    assert trace.steps_structure is not None
+
+
 @pytest.mark.parametrize("colour", COLOURS)
 def test_from_scratch_the_agent_reaches_and_stays_in_a_room_of_the_goal_colour(colour):
     agent = NavigationAgent(replace(VITERBI, goal_colour=colour), seed=0)
