@@ -9,7 +9,7 @@ expected transition counts, Viterbi; dense or block-sparse steps; transitions in
 from . import chain
 
 from .bp import ExactConfig, LoopyBPConfig
-from .factor import ConditionalFactor, Factor, normalise_columns
+from .factor import AxisFills, ConditionalFactor, Factor, normalise_columns
 from .graph import FactorGraph
 from .inference import METHODS
 from .kernel import contract
@@ -22,6 +22,7 @@ from .storage import GrowableArray
 from .variable import Variable
 
 __all__ = [
+    "AxisFills",
     "chain",
     "ConditionalFactor",
     "ExactConfig",

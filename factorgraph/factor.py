@@ -20,6 +20,7 @@ Growth fills (``fill`` argument of :meth:`Factor.grow`):
   column is renormalised.
 - an array broadcastable to the new slab: those values (a conditional factor renormalises the columns
   it touched).
+- :class:`AxisFills`: one of the above per axis, for a factor that holds the variable on several axes.
 """
 
 from __future__ import annotations
@@ -32,6 +33,20 @@ from .storage import GrowableArray
 from .variable import Variable
 
 FILLS = ("zero", "uniform")
+
+
+class AxisFills(tuple):
+    """One growth fill per axis of a factor on which the grown variable appears, in axis order.
+
+    For a factor that holds a variable on several axes, such as ``B[s_next, s_prev, a]`` growing ``s``:
+    ``AxisFills("zero", "uniform")`` gives the new states no mass as successors and uniform successors of
+    their own. Axes grow in order, so a later axis's fill also covers the entries the earlier axes added.
+    """
+
+    def __new__(cls, *fills):
+        if not fills:
+            raise ValueError("AxisFills needs one fill per axis, got none")
+        return super().__new__(cls, fills)
 
 
 def _check_table(table, variables: Sequence[Variable], name: str) -> np.ndarray:

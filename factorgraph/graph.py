@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .evidence import as_evidence, flat_evidence
-from .factor import FILLS, ConditionalFactor, Factor
+from .factor import FILLS, AxisFills, ConditionalFactor, Factor
 from .inference import make_config, run
 from .layout import FlatLayout, Problem, compile_layout
 from .result import InferenceResult
@@ -165,8 +165,9 @@ class FactorGraph:
             k: number of new states, >= 1.
             fill: what the new table entries hold (see :mod:`factorgraph.factor`): ``"zero"`` (new
                 states carry no mass, every existing belief is unchanged), ``"uniform"``, an array
-                broadcastable to the new slab, or a dict ``{factor name: fill}`` for per-factor
-                fills, factors missing from it taking ``"zero"``.
+                broadcastable to the new slab, an :class:`~factorgraph.factor.AxisFills` (one fill per
+                axis, for a factor holding the variable on several axes), or a dict
+                ``{factor name: fill}`` for per-factor fills, factors missing from it taking ``"zero"``.
 
         Evidence on the variable is padded with zeros (:mod:`factorgraph.evidence`). Every fill is
         checked before anything changes, so a bad fill leaves the graph as it was.
@@ -181,8 +182,8 @@ class FactorGraph:
         for factor in factors:
             self._check_fill(factor, variable, k, fills[factor.name])
         for factor in factors:
-            for axis in factor.axes_of(variable):
-                factor.grow(axis, k, fills[factor.name])
+            for axis, axis_fill in zip(factor.axes_of(variable), self._axis_fills(factor, variable, fills[factor.name])):
+                factor.grow(axis, k, axis_fill)
         variable.num_states += k
         if variable.index in self._evidence:
             self._evidence[variable.index] = np.concatenate([self._evidence[variable.index], np.zeros(k)])
@@ -271,7 +272,25 @@ class FactorGraph:
         return {factor.name: fill.get(factor.name, "zero") for factor in factors}
 
     @staticmethod
-    def _check_fill(factor: Factor, variable: Variable, k: int, fill) -> None:
+    def _axis_fills(factor, variable: Variable, fill) -> list:
+        """The fill of each axis of ``factor`` that holds ``variable``, in axis order."""
+        axes = factor.axes_of(variable)
+        if not isinstance(fill, AxisFills):
+            return [fill] * len(axes)
+        if len(fill) != len(axes):
+            raise ValueError(f"fill for {factor.name}: AxisFills has {len(fill)} fills, but {variable.name} "
+                             f"is on {len(axes)} axes {axes} of it")
+        return list(fill)
+
+    @classmethod
+    def _check_fill(cls, factor: Factor, variable: Variable, k: int, fill) -> None:
+        shape = list(factor.shape)
+        for axis, axis_fill in zip(factor.axes_of(variable), cls._axis_fills(factor, variable, fill)):
+            cls._check_axis_fill(factor, axis, shape, k, axis_fill)
+            shape[axis] += k
+
+    @staticmethod
+    def _check_axis_fill(factor: Factor, axis: int, shape: list[int], k: int, fill) -> None:
         if isinstance(fill, str):
             if fill not in FILLS:
                 raise ValueError(f"fill for {factor.name} must be one of {FILLS} or an array, got {fill!r}")
@@ -281,17 +300,14 @@ class FactorGraph:
             raise TypeError(f"fill for {factor.name} must be {FILLS}, an array or a dict, got {fill!r}")
         if not np.all(np.isfinite(values)) or np.any(values < 0):
             raise ValueError(f"fill for {factor.name} must be finite and non-negative")
-        shape = list(factor.shape)
-        for axis in factor.axes_of(variable):
-            slab = shape.copy()
-            slab[axis] = k
-            try:
-                fits = np.broadcast_shapes(values.shape, tuple(slab)) == tuple(slab)
-            except ValueError:
-                fits = False
-            if not fits:
-                raise ValueError(
-                    f"fill for {factor.name} must broadcast to the new slab of shape {tuple(slab)}, "
-                    f"got shape {values.shape}"
-                )
-            shape[axis] += k
+        slab = shape.copy()
+        slab[axis] = k
+        try:
+            fits = np.broadcast_shapes(values.shape, tuple(slab)) == tuple(slab)
+        except ValueError:
+            fits = False
+        if not fits:
+            raise ValueError(
+                f"fill for {factor.name} must broadcast to the new slab of shape {tuple(slab)}, "
+                f"got shape {values.shape}"
+            )

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from reference_graphs import joint
 
-from factorgraph import FactorGraph
+from factorgraph import AxisFills, FactorGraph
 
 SEED = 0
 
@@ -98,6 +98,28 @@ def test_growth_pads_a_factor_on_every_axis_of_the_variable():
     factor = graph.add_factor((x, x), np.array([[1.0, 2.0], [3.0, 4.0]]))
     graph.grow(x, 1, fill="uniform")
     np.testing.assert_array_equal(factor.table, [[1.0, 2.0, 1.0], [3.0, 4.0, 1.0], [1.0, 1.0, 1.0]])
+
+
+def test_axis_fills_give_each_axis_of_a_repeated_variable_its_own_fill():
+    """B[s_next, s_prev, a] growing s: no mass into the new state, uniform successors out of it
+    (hand-worked: the new column is uniform over the 3 successors, the old columns are untouched)."""
+    graph = FactorGraph()
+    s = graph.add_variable("s", 2)
+    a = graph.add_variable("a", 2)
+    B = np.zeros((2, 2, 2))
+    B[:, :, 0] = np.eye(2)
+    B[:, :, 1] = [[0.0, 1.0], [1.0, 0.0]]
+    factor = graph.add_conditional(s, (s, a), B, name="B")
+    graph.grow(s, 1, fill={"B": AxisFills("zero", "uniform")})
+    np.testing.assert_array_equal(factor.table[:2, :2], B)
+    np.testing.assert_array_equal(factor.table[2, :2], 0.0)
+    np.testing.assert_allclose(factor.table[:, 2, :], 1.0 / 3.0)
+
+
+def test_axis_fills_must_name_one_fill_per_axis_of_the_variable():
+    graph = pomdp_slice()
+    with pytest.raises(ValueError, match="AxisFills has 2 fills, but s is on 1 axes"):
+        graph.grow("s", 1, fill={"A": AxisFills("zero", "uniform")})
 
 
 def test_per_factor_fills_apply_to_their_factor_and_zero_elsewhere():
