@@ -31,9 +31,11 @@ PAPER_DISCOVERY = PUBLISHED_DISCOVERY["ours"]
 CONFIGS = {
     "paper": PAPER,
     "paper-mmp": replace(PAPER, inference="mmp"),
+    "paper-self-loop-unlearnt": replace(PAPER, unlearnt_moves="self-loop"),
     "paper-trust-imagined": replace(PAPER, lr_imagined=20.0, lr_imagined_reverse=15.0),
     "explorer": EXPLORER,
     "explorer-tree": replace(EXPLORER, planner="tree"),
+    "explorer-self-loop-unlearnt": replace(EXPLORER, unlearnt_moves="self-loop"),
     "explorer-trust-imagined": replace(EXPLORER, lr_imagined=20.0, lr_imagined_reverse=15.0),
 }
 

@@ -3,7 +3,8 @@
 Agent names (:data:`AGENTS`):
 
 - ``ours``: our pose-state-observation agent with the explorer configuration (``models.navigation.config.
-  EXPLORER``: the paper's agent plus the novelty of the colour counts), the best we measured; beyond the paper.
+  EXPLORER``: the paper's agent plus the novelty of the colour counts); beyond the paper. It and ``ours_paper``
+  are within a step or two of each other (docs/results/summary.md).
 - ``ours_paper``: the same agent with the paper's defaults (``PAPER``); the paper's "ours" rows.
 - ``cscg``: the CSCG baseline on colours, navigating by its learned graph (the paper's "CSCG Viterbi nav"
   row, with navigation where the authors' code walks at random; see ``models.cscg.agent``).

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 INFERENCE_METHODS = ("fpi", "mmp")
 PLANNERS = ("policies", "tree", "viterbi", "random")
+UNLEARNT_MOVES = ("uniform", "self-loop")
 
 
 @dataclass(frozen=True)
@@ -27,8 +28,13 @@ class NavigationConfig:
         lr_imagined: imagined move, current state -> a state created for an unvisited pose (5).
         lr_imagined_reverse: the reverse of an imagined move (3).
         lr_observation: colour counts, ``pA += lr * onehot(o) (x) q(s)`` (1).
-        transition_prior: Dirichlet count put on the self-loop of every move of a new state: until a
-            move is learnt it is as good as blocked, and a learnt move keeps this much doubt (1).
+        transition_prior: Dirichlet count put on the self-loop of every move of a new state, so that a
+            learnt move keeps this much doubt (1). State inference and scoring use ``B_s`` with it.
+        unlearnt_moves: what a move of which nothing is learnt or imagined (its column holds only the
+            ``transition_prior``) leads to when the agent plans: ``"uniform"``, any state the plan can reach,
+            as the authors' code has it (its dense ``pB`` starts at ``1/N`` everywhere), so that a path into
+            unknown space spreads the predicted belief; or ``"self-loop"``, the same room, as good as
+            blocked. ``"uniform"`` learns the structure about twice as fast with the paper's scoring.
         colour_prior: Dirichlet count per colour of a new state's colour column (uniform: the agent knows
             where the room is, not what it looks like); also given to new colours in unvisited states. Small,
             so that one visit makes the colour nearly certain (0.01).
@@ -103,6 +109,7 @@ class NavigationConfig:
     transition_prior: float = 1.0
     colour_prior: float = 0.01
     imagine_known_links: bool = True
+    unlearnt_moves: str = "uniform"
 
     inference: str = "fpi"
     mmp_window: int = 6
@@ -135,6 +142,8 @@ class NavigationConfig:
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got {self.inference!r}")
+        if self.unlearnt_moves not in UNLEARNT_MOVES:
+            raise ValueError(f"unlearnt_moves must be one of {UNLEARNT_MOVES}, got {self.unlearnt_moves!r}")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         for name in ("mmp_window", "mmp_iterations", "lookahead", "tree_node_budget", "viterbi_max_steps"):
@@ -159,8 +168,11 @@ class NavigationConfig:
 
 
 PAPER = NavigationConfig()
-"""The paper's agent: its rates, precisions, lookahead, the 145 policies, fixed-point inference."""
+"""The paper's agent: its rates, precisions, lookahead, the 145 policies, fixed-point inference, and (as the
+authors' code) unlearnt moves that may lead to any state."""
 
 EXPLORER = NavigationConfig(use_param_info_gain=True)
 """Beyond the paper: the novelty of the colour counts is scored too, so that a room whose colour is unknown
-draws the agent more than a transition it has only imagined. Everything else is the paper's."""
+draws the agent more than a transition it has only imagined. Everything else is the paper's. (It mattered
+most when unlearnt moves were planned as self-loops; with the default uniform ones it and ``PAPER`` are
+within a step or two of each other.)"""

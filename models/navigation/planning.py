@@ -155,11 +155,18 @@ def local_view(model: PoseStateModel, belief: np.ndarray, depth: int, terms: Sco
         observe_pose: whether the agent will observe its pose (False while it is lost: ``A_p`` is then one
             outcome certain at every state, and the information gain is the colour's alone).
 
+    A move with nothing learnt or imagined leads, with ``config.unlearnt_moves == "uniform"``, to every state
+    of the view alike (see :class:`~models.navigation.config.NavigationConfig`).
+
     Returns:
         The dense planning model and ``states`` ``(m,)``: local state ``i`` is model state ``states[i]``.
     """
     states = reachable_states(model, np.flatnonzero(belief), depth)
     B = model.B.dense_block(states, states, np.arange(NUM_ACTIONS))
+    if model.config.unlearnt_moves == "uniform":
+        _, counts = learnt_counts(model, states)
+        prev, move = np.nonzero(counts[:, list(MOVES)].sum(axis=2) <= 0)
+        B[:, prev, np.asarray(MOVES)[move]] = 1.0 / states.size
     if observe_pose:
         A_p = model.A_p.dense_block(np.unique(model.state_pose[states]), states)
     else:
@@ -194,6 +201,18 @@ class GraphView:
         return self._goals
 
 
+def learnt_counts(model: PoseStateModel, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The slots of ``B_s`` at ``states``: ``rows`` and the counts learnt or imagined, both ``(m, 5, K)``.
+
+    The counts are ``B_s``'s less the ``transition_prior`` every new state's moves get on their self-loop.
+    """
+    rows = model.B.rows[states]
+    counts = model.B.counts[states].copy()
+    self_loop = rows == states[:, None, None]
+    counts[:, list(MOVES), :] -= np.where(self_loop[:, list(MOVES), :], model.config.transition_prior, 0.0)
+    return rows, np.maximum(counts, 0.0)
+
+
 def graph_view(model: PoseStateModel, belief: np.ndarray, max_steps: int,
                goals: np.ndarray) -> tuple[GraphView, np.ndarray]:
     """``model`` on the states within ``max_steps`` transitions of ``belief``'s support, as a :class:`GraphView`.
@@ -207,11 +226,7 @@ def graph_view(model: PoseStateModel, belief: np.ndarray, max_steps: int,
     states = reachable_states(model, np.flatnonzero(belief), max_steps)
     local = np.full(model.num_states, EMPTY, dtype=np.int64)
     local[states] = np.arange(states.size)
-    rows = model.B.rows[states]  # (m, 5, K)
-    counts = model.B.counts[states].copy()
-    self_loop = rows == states[:, None, None]
-    counts[:, list(MOVES), :] -= np.where(self_loop[:, list(MOVES), :], model.config.transition_prior, 0.0)
-    counts = np.maximum(counts, 0.0)
+    rows, counts = learnt_counts(model, states)
     total = counts.sum(axis=2, keepdims=True)
     learnt_probs = counts / np.where(total > 0, total, 1.0)
     # a move leads only to its most probable successors: a wall learnt by bumping (its self-loop) outweighs

@@ -4,7 +4,9 @@ map survives.
 Kidnappings are the environments' own (``RoomsEnv(kidnap=...)``). Each scenario is placed once the map is
 mostly built: from a run without kidnapping (the same seed gives the same run up to the kidnapping), the
 first step at which the agent is back in a room it has visited, with at least two thirds of the rooms
-discovered and not all; it is carried to the visited room farthest from there.
+discovered and not all; it is carried to the visited room farthest from there. Such a step exists only for
+an agent that goes back over its tracks while exploring, so the scenarios use the agent that plans unlearnt
+moves as self-loops (``unlearnt_moves="self-loop"``), which does; kidnapping itself does not depend on it.
 """
 
 from dataclasses import dataclass, replace
@@ -15,7 +17,11 @@ import pytest
 from envs import RoomsEnv, named_world
 from experiments.episode import cell_to_state, run_episode
 from models.navigation.agent import LOST, RELOCALISED, TRACKING, NavigationAgent
-from models.navigation.config import EXPLORER, PAPER
+from models.navigation.config import EXPLORER as EXPLORER_DEFAULT
+from models.navigation.config import PAPER as PAPER_DEFAULT
+
+PAPER = replace(PAPER_DEFAULT, unlearnt_moves="self-loop")
+EXPLORER = replace(EXPLORER_DEFAULT, unlearnt_moves="self-loop")
 
 WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias",
           "grid_donut")

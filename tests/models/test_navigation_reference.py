@@ -13,6 +13,7 @@ from pymdp.legacy import control, inference, utils
 from envs.named_worlds import named_world
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import NavigationConfig
+from models.navigation.model import MOVES
 from models.navigation.planning import ScoreTerms, local_view
 from models.pomdp import PYMDP_LEGACY, POMDP
 from planners import corner_policies, policy_neg_efe, PrefixTree
@@ -20,9 +21,11 @@ from planners import corner_policies, policy_neg_efe, PrefixTree
 PYMDP_LOG_TOLERANCE = 1e-5
 
 
-def snapshot(steps=4, seed=0):
+def snapshot(steps=4, seed=0, unlearnt_moves="self-loop"):
+    """The agent after ``steps`` steps on grid_3x3 from (0, 0). With ``unlearnt_moves="self-loop"`` the
+    planner's view holds the model's own ``B_s``, so it can be compared with a POMDP built from it."""
     world = named_world("grid_3x3")
-    agent = NavigationAgent(NavigationConfig(), seed=seed)
+    agent = NavigationAgent(NavigationConfig(unlearnt_moves=unlearnt_moves), seed=seed)
     cell = (0, 0)
     for _ in range(steps):
         cell = world.move(cell, agent.step({"colour": world.colour(cell), "doors": world.open_moves(cell)}))
@@ -53,6 +56,30 @@ def test_planner_neg_efe_equals_the_dense_pomdp_and_pymdp_legacy():
         utils.obj_array_from_list([np.zeros(a.shape[0]) for a in A]), list(policies[:, :, None]),
         use_utility=False, use_states_info_gain=True)
     np.testing.assert_allclose(ours, legacy, atol=PYMDP_LOG_TOLERANCE)
+
+
+def test_with_uniform_unlearnt_moves_the_planner_scores_b_with_those_columns_uniform_over_its_view():
+    """``unlearnt_moves="uniform"``: every move column of ``B_s`` that holds only the ``transition_prior``
+    self-loop is, for the planner, uniform over the states of its view; the rest is ``B_s`` as it is."""
+    agent, A, B = snapshot(unlearnt_moves="uniform")
+    model = agent.model
+    q = soft_belief(B.shape[0])
+    view, states = local_view(model, q, 6, ScoreTerms(info_gain=True))
+    expected = B[np.ix_(states, states, np.arange(B.shape[2]))].copy()
+    prior = model.config.transition_prior
+    unlearnt = 0
+    for i, s in enumerate(states):
+        for a in MOVES:
+            filled = model.B.rows[s, a] >= 0
+            if list(model.B.rows[s, a][filled]) == [s] and model.B.counts[s, a][filled].sum() == prior:
+                expected[:, i, a] = 1.0 / states.size
+                unlearnt += 1
+    assert unlearnt > 0, "the snapshot must hold unlearnt moves for this check to mean anything"
+    policies = corner_policies(6)
+    ours = policy_neg_efe(view, q[states], PrefixTree.from_policies(policies))
+    pomdp = POMDP([A[0][:, states], A[1][:, states]], [expected], conventions=PYMDP_LEGACY)
+    dense = pomdp.neg_efe([q[states]], policies[:, :, None], use_utility=False, states_info_gain="joint")
+    np.testing.assert_allclose(ours, dense, atol=PYMDP_LOG_TOLERANCE)
 
 
 def test_fast_mutual_information_equals_the_general_joint_formula():
