@@ -26,12 +26,10 @@ Run ``python benchmarks/agent_step.py``; prints the figures and writes ``benchma
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
 from dataclasses import asdict, dataclass, replace
-from pathlib import Path
 
 import numpy as np
 from pymdp.legacy import control, utils
@@ -43,8 +41,8 @@ from experiments.episode import run_episode
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import EXPLORER, PAPER
 from planners import corner_policies
+from results_file import write_results
 
-RESULTS = Path(__file__).parent / "results" / "agent_step.json"
 
 
 @dataclass(frozen=True)
@@ -256,9 +254,7 @@ def main(config: BenchmarkConfig = BenchmarkConfig()) -> dict:
         print(f"{row['num_states']:>7}{row['step_ms']:>9.2f}{row['baseline_ms']:>13.1f}{row['B_bytes']:>10}"
               f"{row['A_o_bytes']:>11}{row['A_p_bytes']:>11}{row['model_bytes_per_state']:>13.0f}"
               f"{row['dense_B_bytes']:>15}")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {RESULTS}")
+    print(f"wrote {write_results('agent_step', result)}")
     return result
 
 

@@ -10,11 +10,7 @@ Prints markdown and writes ``benchmarks/results/agent_sweep.json``.
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import asdict, replace
-from pathlib import Path
-
-import numpy as np
 
 from envs import RoomsEnv, named_world, oracle
 from experiments.episode import run_episode
@@ -22,6 +18,7 @@ from experiments.agents import start_room, step_limit
 from experiments.summary import PAPER_WORLDS, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, markdown_table, summarise
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import EXPLORER, PAPER
+from results_file import write_results
 
 WORLDS = PAPER_WORLDS
 PAPER_STRUCTURE = PUBLISHED_STRUCTURE["ours, fixed-point"]
@@ -73,9 +70,8 @@ def main() -> None:
              "| discovery | " + " | ".join(str(PAPER_DISCOVERY[w]) for w in WORLDS) + " |"]
     text = "\n".join([table, *ratios, "", *paper])
     print(text)
-    out = Path(__file__).parent / "results" / "agent_sweep.json"
-    out.write_text(json.dumps({"configs": {c: asdict(CONFIGS[c]) for c in names}, "seeds": args.seeds,
-                               "summary": [asdict(c) for c in cells], "runs": runs, "markdown": text}, indent=1))
+    write_results("agent_sweep", {"configs": {c: asdict(CONFIGS[c]) for c in names}, "seeds": args.seeds,
+                                  "summary": [asdict(c) for c in cells], "runs": runs, "markdown": text})
 
 
 if __name__ == "__main__":

@@ -26,7 +26,6 @@ figures and writes ``benchmarks/results/chain_forward_backward.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -34,13 +33,12 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 from factorgraph.chain import backward, expected_transition_counts, forward, smooth
+from results_file import write_results
 
-RESULTS = Path(__file__).resolve().parent / "results" / "chain_forward_backward.json"
 
 DENSE_STEPS, DENSE_STATES, DENSE_ACTIONS = 10_000, 100, 4
 OBSERVATIONS, CLONES, BLOCK_STEPS, BLOCK_ACTIONS, ROOM_SIDE = 4, 70, 50_000, 4, 6
@@ -232,8 +230,7 @@ def main() -> None:
                                        "cold_cache": first_call_seconds(cold=True)},
     }
     results["machine"]["load_average_1min_after"] = os.getloadavg()[0]
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    path = write_results("chain_forward_backward", results)
     dense, block = results["dense"], results["block"]
 
     def ms(figure: dict) -> str:
@@ -250,7 +247,7 @@ def main() -> None:
     first = results["first_call_fresh_process_s"]
     print(f"first call in a fresh process: {first['warm_cache']:.2f} s (warm cache), "
           f"{first['cold_cache']:.2f} s (cold cache)")
-    print(f"wrote {RESULTS}")
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

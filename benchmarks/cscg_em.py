@@ -23,22 +23,20 @@ Run: ``python benchmarks/cscg_em.py [--full]``; prints the figures and writes
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 from envs.world import World
 from models.cscg import CSCG
 from models.cscg.walks import ROOM_6X8, random_walk
+from results_file import write_results
 
-RESULTS = Path(__file__).resolve().parent / "results" / "cscg_em.json"
 LENGTH, CLONES, ACTIONS, PSEUDOCOUNT = 50_000, 70, 4, 2e-3
 WALK_SEED, MODEL_SEED = 0, 1
 
@@ -149,8 +147,7 @@ def main() -> None:
         }
     for key, value in results.items():
         print(f"{key}: {value}")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    write_results("cscg_em", results)
 
 
 if __name__ == "__main__":

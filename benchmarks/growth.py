@@ -11,14 +11,13 @@ Run: ``/work/venv/bin/python benchmarks/growth.py`` (writes ``benchmarks/results
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
 
 from factorgraph import FactorGraph
+from results_file import write_results
 
 
 @dataclass(frozen=True)
@@ -102,9 +101,7 @@ def main(settings: Settings = Settings()) -> dict:
         raise AssertionError("growing one state at a time gave different tables from building at the final size")
     for key, value in report.items():
         print(f"{key}: {value:.6g}" if isinstance(value, float) else f"{key}: {value}")
-    out = Path(__file__).parent / "results" / "growth.json"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(report, indent=2) + "\n")
+    write_results("growth", report)
     return report
 
 

@@ -11,14 +11,13 @@ Run: ``/work/venv/bin/python benchmarks/ising_bp.py`` (writes ``benchmarks/resul
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
 
 from factorgraph import FactorGraph
+from results_file import write_results
 
 
 @dataclass(frozen=True)
@@ -154,9 +153,7 @@ def main(settings: Settings = Settings()) -> dict:
         raise AssertionError(f"engine and baseline beliefs differ by {difference:.3g}")
     for key, value in report.items():
         print(f"{key}: {value:.6g}" if isinstance(value, float) else f"{key}: {value}")
-    out = Path(__file__).parent / "results" / "ising_bp.json"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(report, indent=2) + "\n")
+    write_results("ising_bp", report)
     return report
 
 

@@ -21,17 +21,15 @@ import os
 
 os.environ.setdefault("JAX_ENABLE_X64", "1")
 
-import json  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 from dataclasses import asdict, dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies  # noqa: E402
+from results_file import write_results  # noqa: E402
 
-RESULTS = Path(__file__).parent / "results" / "pomdp_step.json"
 
 
 @dataclass(frozen=True)
@@ -234,9 +232,7 @@ def main(config: BenchmarkConfig = BenchmarkConfig()) -> dict:
             f"{row['jax_jit_ms']:>10.3f} {row['ours_over_legacy']:>8.3f} {row['ours_over_jax']:>6.2f}"
             f" {row['ours_first_step_s']:>10.3f} {row['jax_compile_s']:>13.2f}"
         )
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {RESULTS}")
+    print(f"wrote {write_results('pomdp_step', result)}")
     return result
 
 
