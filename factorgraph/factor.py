@@ -239,6 +239,15 @@ class ConditionalFactor(Factor):
         counts[index] += lr * block
         self.table[index] = normalise_columns(counts[index])
 
+    def rescale_counts(self, total: float = 1.0) -> None:
+        """Set every column's counts to its table times ``total`` (pymdp's ``dirichlet_like(table, scale)``):
+        the posterior mean is kept, the accumulated evidence is forgotten. All-zero columns stay zero."""
+        if self._counts is None:
+            raise ValueError(f"{self.name} has no Dirichlet counts to rescale; create it with counts=")
+        if not (np.isfinite(total) and total > 0):
+            raise ValueError(f"total must be finite and > 0, got {total}")
+        self._counts.array[...] = total * self.table
+
     def grow(self, axis: int, k: int, fill="zero") -> None:
         """Append ``k`` states on ``axis``; see the module docstring for what each fill means here.
 

@@ -245,6 +245,13 @@ class SparseConditionalFactor:
             values = np.multiply.outer(values, w)
         self.learn_entries(grids[0], [g for g in grids[1:]], values, lr)
 
+    def rescale_counts(self, total: float = 1.0) -> None:
+        """Set every column's counts to its probabilities times ``total`` (pymdp's ``dirichlet_like``): the
+        posterior mean is kept, the accumulated evidence is forgotten. Empty columns stay empty."""
+        if not (np.isfinite(total) and total > 0):
+            raise ValueError(f"total must be finite and > 0, got {total}")
+        self.counts[...] = total * self.probs
+
     def column(self, *parents: int) -> tuple[np.ndarray, np.ndarray]:
         """``(child_states, probabilities)`` of the non-empty slots of one column."""
         _, index, _ = self._check_indices(0, parents)

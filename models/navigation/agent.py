@@ -166,6 +166,9 @@ class NavigationAgent:
         action = self.last_action
         did_move = action != STAY and (moved_flag if moved_flag is not None else True)
         previous = self._padded(self.belief)
+        if not config.kidnap_detection:
+            self._step_as_authors(previous, colour, open_moves, action, did_move)
+            return self._act(colour, open_moves)
         if self.pose is not None and did_move:
             self.pose = moved(self.pose, action)
         likelihood = evidence(model, colour, open_moves, config)
@@ -187,46 +190,86 @@ class NavigationAgent:
         return self._act(colour, open_moves)
 
     def _begin(self, colour: int, open_moves) -> None:
-        """The first step on an empty map: the start state, its walls and imagined neighbours."""
-        self.model = PoseStateModel(self.config, colour)
-        self.belief = np.ones(1)
+        """The first step on an empty map. With ``imagine_at_start``: the start state certain, its walls and
+        imagined neighbours. Without (the authors'): the posterior over the start state and the blank one
+        from the colour, the pose and a uniform prior, and nothing learnt."""
+        model = self.model = PoseStateModel(self.config, colour)
         self._history.append(_Step(colour, self.pose, None))
-        self._window_prior.append(self.belief)
-        self._after_inference(open_moves)
+        if self.config.imagine_at_start:
+            self.belief = np.ones(1)
+            self._window_prior.append(self.belief)
+            self._after_inference(open_moves)
+            return
+        uniform = np.full(model.num_states, 1.0 / model.num_states)
+        self._window_prior.append(uniform)
+        self.belief = self._infer(model.likelihood_of_colour(colour), uniform)
+        self.margin = belief_margin(self.belief)
+        self.confident = self.margin >= self.config.confidence_margin
+
+    def _step_as_authors(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
+        """One step without ``kidnap_detection``, the authors' order: the pose is reset to the believed
+        state's pose when the last belief is confident (margin ``confidence_margin``, or
+        ``relocalise_margin`` while the agent has no pose), then moved by dead reckoning; then
+        :meth:`_learn_step` there. Without a pose (started lost on a saved map) the posterior is the
+        colour's alone and nothing is learnt."""
+        model, config = self.model, self.config
+        threshold = config.confidence_margin if self.pose is not None else config.relocalise_margin
+        if belief_margin(previous) >= threshold:
+            self.pose = model.believed_pose(int(np.argmax(previous)))
+        if self.pose is None:
+            # lost (started on a saved map without a pose): the colour alone, nothing learnt
+            self.status = LOST
+            self.belief = self._infer(model.likelihood_of_colour(colour), model.predict(previous, action), None)
+            self.margin = belief_margin(self.belief)
+            self.confident = self.margin >= config.confidence_margin
+            self._history.clear()
+            self._window_prior.clear()
+            return
+        if did_move:
+            self.pose = moved(self.pose, action)
+        self.status = TRACKING
+        self._history.append(_Step(colour, self.pose, action))
+        self._window_prior.append(previous)
+        self._learn_step(previous, colour, open_moves, action, did_move)
 
     def _track(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
-        """The paper's step at the dead-reckoned pose: infer, then learn and grow."""
+        """Confident at the dead-reckoned pose: the paper's step (:meth:`_learn_step`), unless its posterior
+        is not confident, when the agent is lost instead (and learns nothing)."""
         model = self.model
         self._history.append(_Step(colour, self.pose, action))
         self._window_prior.append(previous)
-        belief = self._infer(model.likelihood_of_colour(colour), model.predict(previous, action))
+        belief = self._infer(model.likelihood_of_colour(colour), model.predict(previous, action), self.pose)
         if belief_margin(belief) < self.config.confidence_margin:
             self._lose(belief)
             return
         self.status = TRACKING
-        self.belief = belief
-        self.pose = model.poses[int(model.state_pose[int(np.argmax(belief))])]
-        self._learn_step(previous, belief, model.colour_outcome(colour), action, did_move)
-        self._after_inference(open_moves)
+        self._learn_step(previous, colour, open_moves, action, did_move)
+        self.pose = model.poses[int(model.state_pose[int(np.argmax(self.belief))])]
 
-    def _relocalise(self, state: int, colour: int) -> None:
-        """Confident on ``state`` away from dead reckoning: take its pose; learn nothing this step."""
+    def _learn_step(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
+        """The paper's step at ``self.pose`` (the authors' order): the colour and pose get their outcome rows;
+        the posterior ``q(s_t) = softmax(ln A_o[o_t] + ln A_p[p_t] + ln(B[:, :, a] q(s_t-1)))``; the
+        experienced move (or, without the door sense, the wall bumped into) is learnt from it; the posterior
+        again under the new ``B`` is the step's belief, from which ``A_o`` and ``A_p`` are learnt; then the
+        walls and the imagined neighbours (`PoseStateModel.learn_surroundings`)."""
         model = self.model
-        self.status = RELOCALISED
-        self.pose = model.poses[int(model.state_pose[state])]
-        self.belief = np.eye(model.num_states)[state]
-        self._history.clear()
-        self._window_prior.clear()
-        self._history.append(_Step(colour, self.pose, None))
-        self._window_prior.append(self.belief)
-
-    def _lose(self, belief: np.ndarray) -> None:
-        """Not confident: no pose, nothing learnt; the belief is carried on by ``B`` and the evidence."""
-        self.status = LOST
-        self.pose = None
+        outcome = model.colour_outcome(colour)
+        pose_index = model.index_pose(self.pose)
+        belief = self._infer(model.colour_table()[outcome], model.predict(previous, action), self.pose)
+        if action != STAY:
+            if did_move:
+                changed = int(np.argmax(previous)) != int(np.argmax(belief))
+                model.learn_move(previous, belief, action, changed)
+                belief = self._infer(model.colour_table()[outcome], model.predict(previous, action), self.pose)
+            else:
+                model.learn_walls(belief, [action])
         self.belief = belief
-        self._history.clear()
-        self._window_prior.clear()
+        self.margin = belief_margin(belief)
+        self.confident = self.margin >= self.config.confidence_margin
+        model.learn_colour(belief, outcome)
+        model.learn_pose(belief, pose_index)
+        model.recorded[self.pose] = int(np.argmax(belief))
+        self._after_inference(open_moves, action)
 
     def _parse(self, observation):
         try:
@@ -252,19 +295,22 @@ class NavigationAgent:
         """``belief`` with zeros for the states added since it was computed."""
         return np.pad(belief, (0, self.model.num_states - belief.size))
 
-    def _infer(self, colour_likelihood: np.ndarray, prior: np.ndarray) -> np.ndarray:
-        """The paper's posterior at the current pose (FPI, or MMP over the window), pruned below
-        ``support_floor``.
+    def _infer(self, colour_likelihood: np.ndarray, prior: np.ndarray, pose=(0, 0)) -> np.ndarray:
+        """The paper's posterior at ``pose`` (FPI, or MMP over the window), pruned below ``support_floor``.
 
         Args:
             colour_likelihood: ``P(o_t | s)``, ``(num_states,)``.
             prior: ``B[:, :, a] q(s_t-1)``, ``(num_states,)``.
+            pose: the pose observed, or None for the colour alone.
         """
         model = self.model
-        if self.config.inference == "mmp" and len(self._history) > 1:
+        if pose is None:
+            log_posterior = LOG.log(colour_likelihood) + LOG.log(prior)
+            belief = np.exp(log_posterior - log_posterior.max())
+        elif self.config.inference == "mmp" and len(self._history) > 1:
             belief = self._infer_window()
         else:
-            log_likelihood = [LOG.log(colour_likelihood)[None, :], LOG.log(model.pose_likelihood(self.pose))[None, :]]
+            log_likelihood = [LOG.log(colour_likelihood)[None, :], LOG.log(model.pose_likelihood(pose))[None, :]]
             belief = fixed_point_iteration(log_likelihood, [[0], [0]], [LOG.log(prior)], 1)[0]
         belief = np.where(belief >= self.config.support_floor, belief, 0.0)
         return belief / belief.sum()
@@ -280,8 +326,8 @@ class NavigationAgent:
             log_likelihood_o.append(LOG.log(model.likelihood_of_colour(step.colour)[states]))
             log_likelihood_p.append(LOG.log(model.pose_likelihood(step.pose)[states]))
         first = steps[0].action
-        prior = start[states] if first is None else model.B.dense_block(states, states, [first])[:, :, 0] @ start[states]
-        transitions = model.B.dense_block(states, states, [s.action for s in steps[1:]])
+        prior = start[states] if first is None else model.transition_block(states, states, [first])[:, :, 0] @ start[states]
+        transitions = model.transition_block(states, states, [s.action for s in steps[1:]])
         transitions = np.moveaxis(transitions, 2, 0)
         marginals = marginal_message_passing(
             [np.array(log_likelihood_o), np.array(log_likelihood_p)], [transitions], [[0], [0]], [[0]],
@@ -290,30 +336,11 @@ class NavigationAgent:
         belief[states] = marginals[0][-1]
         return belief
 
-    def _learn_step(self, previous: np.ndarray, belief: np.ndarray, outcome: int, action: int,
-                    did_move: bool) -> None:
-        model = self.model
-        model.learn_colour(belief, outcome)
-        if action == STAY:
-            return
-        if did_move:
-            changed = int(np.argmax(previous)) != int(np.argmax(belief))
-            model.learn_move(previous, belief, action, changed)
-        else:
-            model.learn_walls(belief, [action])
-
-    def _after_inference(self, open_moves) -> None:
+    def _after_inference(self, open_moves, action: int | None = None) -> None:
         """Walls from the door sense and growth by imagination from the current (confident) state."""
         model = self.model
-        state = int(np.argmax(self.belief))
-        model.mark_visited(state)
-        if open_moves is not None:
-            model.learn_walls(self.belief, np.flatnonzero(~open_moves))
-            candidates = np.flatnonzero(open_moves)
-        else:
-            candidates = np.array(MOVES)
-        model.imagine(state, candidates)
-        self.belief = self._padded(self.belief)
+        model.mark_visited(int(np.argmax(self.belief)))
+        self.belief = model.learn_surroundings(self.pose, self._padded(self.belief), open_moves, action)
 
     def _act(self, colour: int, open_moves) -> int:
         model = self.model
@@ -375,9 +402,9 @@ class NavigationAgent:
     # --- read-outs ---------------------------------------------------------------------------------------
 
     def map_states(self) -> dict[tuple[int, int], int]:
-        """Pose (agent frame, the start is ``(0, 0)``) -> the model's state for it."""
-        model = self.model
-        return {model.poses[int(p)]: s for s, p in enumerate(model.state_pose)}
+        """Pose (agent frame, the start is ``(0, 0)``) -> the model's state for it
+        (`PoseStateModel.map_states`)."""
+        return self.model.map_states()
 
     def belief_entropy(self) -> float:
         """``H[q(s)]`` in nats."""

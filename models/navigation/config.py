@@ -1,13 +1,13 @@
 """Every hyper-parameter of the pose-state-observation agent, in one frozen dataclass.
 
-The defaults are the paper's (PAPER_METHOD.md sections 2 and 3, the values its authors' code runs with);
-``NavigationConfig()`` is the paper's agent. Anything beyond the paper is a field here with its default
-stated, so that the paper's configuration always exists and is measured beside any other.
+The defaults are the paper's agent as its authors' code runs it (``docs/paper_agent.md``);
+``NavigationConfig()`` is ``PAPER``. Every departure from it is a field here (:data:`SWITCHES`), so that the
+paper's configuration always exists and each improvement is measured beside it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 INFERENCE_METHODS = ("fpi", "mmp")
 PLANNERS = ("policies", "tree", "viterbi", "random")
@@ -28,20 +28,47 @@ class NavigationConfig:
         lr_imagined: imagined move, current state -> a state created for an unvisited pose (5).
         lr_imagined_reverse: the reverse of an imagined move (3).
         lr_observation: colour counts, ``pA += lr * onehot(o) (x) q(s)`` (1).
-        transition_prior: Dirichlet count put on the self-loop of every move of a new state, so that a
-            learnt move keeps this much doubt (1). State inference and scoring use ``B_s`` with it.
-        unlearnt_moves: what a move of which nothing is learnt or imagined (its column holds only the
+        transition_prior: with ``sparse_transitions``, the Dirichlet count put on the self-loop of every move
+            of a new state, so that a learnt move keeps this much doubt (1). State inference and scoring use
+            ``B_s`` with it.
+        unlearnt_moves: with ``sparse_transitions``, what a move of which nothing is learnt or imagined (its column holds only the
             ``transition_prior``) leads to when the agent plans: ``"uniform"``, any state the plan can reach,
             as the authors' code has it (its dense ``pB`` starts at ``1/N`` everywhere), so that a path into
             unknown space spreads the predicted belief; or ``"self-loop"``, the same room, as good as
             blocked. ``"uniform"`` learns the structure about twice as fast with the paper's scoring.
-        colour_prior: Dirichlet count per colour of a new state's colour column (uniform: the agent knows
+        colour_prior: with ``accumulate_colour_counts``, the Dirichlet count per colour of a new state's colour column (uniform: the agent knows
             where the room is, not what it looks like); also given to new colours in unvisited states. Small,
             so that one visit makes the colour nearly certain (0.01).
         imagine_known_links: also imagine (at ``lr_imagined``, once per state and move) an open move whose
-            target pose already has a state (True). PAPER_METHOD.md section 2 only speaks of moves to new
-            poses; without this a door between two rooms both imagined from elsewhere is believed a wall
-            until traversed, and the structure is often never learnt.
+            target pose already has a state. The authors imagine only moves to poses never indexed; an edge
+            between two known poses is then learnt by walking it (False, ``PAPER``).
+
+    The switches below are the ways in which our agent departs from the authors' (``docs/paper_agent.md``
+    states each of their rules). ``False`` is the authors' rule (``PAPER``); ``IMPROVED`` turns them all on.
+
+    Attributes:
+        sparse_transitions: ``B_s`` holds only what was learnt or imagined, plus ``transition_prior`` counts
+            on the self-loop of each move of a new state, so memory is linear in the states; the planner
+            treats a move of which nothing is known as ``unlearnt_moves`` says. False (the authors'): every
+            entry of ``pB`` holds a uniform concentration ``1/N`` (``N`` the number of states when the later of
+            its two states was added), so a move nothing is known of spreads its prediction over every
+            state, in inference, planning and scoring alike; it is kept implicit (no dense table).
+        accumulate_colour_counts: ``A_o`` is a true Dirichlet posterior: counts accumulate (``lr_observation``
+            once per step), colour outcomes are numbered in order of first sight, a new state's colour column
+            holds ``colour_prior`` counts. False (the authors'): ``pA`` is reset to ``A`` before every update
+            and learnt twice at rate 1 (a moving average that moves a believed state's column 2/3 of the way to
+            the colour seen), outcome rows are colour values (``max(2, largest colour + 1)`` rows), a new row
+            gives every old state ``1/(2 rows)``, and a new state's column is uniform.
+        certain_pose: ``A_p`` is certain, each state on the pose it was created at. False (the authors'):
+            ``A_p`` is learnt like ``A_o`` (moving average, twice per step); a new pose row gives every
+            existing state ``1/(2 poses)``, so a state keeps some likelihood for poses indexed after it.
+        imagine_at_start: the first observation already learns the walls of the start room and imagines its
+            neighbours. False (the authors'): the model starts with the start state and one blank state
+            (taken by the first room entered), and learns and imagines from the first move on.
+        kidnap_detection: each step first asks where the agent is (colour, doors, a displacement prior of
+            weight ``displacement_weight``; `models.navigation.localisation`) and stops learning while lost.
+            False (the authors'): the posterior from colour, pose and ``B`` is always learnt from, and the pose
+            is reset to the believed state's pose whenever the belief is confident.
 
     State inference:
 
@@ -52,9 +79,12 @@ class NavigationConfig:
         mmp_iterations: at most this many MMP iterations (16, pymdp's default).
         mmp_tau: MMP step size in log space (0.25, pymdp's default).
         support_floor: posterior entries below this are set to 0 (and the rest renormalised), so that
-            learning touches only the states the belief is really on (1e-9).
+            learning touches only the states the belief is really on (0, the authors'; ``IMPROVED``: 1e-9).
         confidence_margin: the belief is confident when its two largest entries differ by at least this
             (0.7); only then is the pose set from the belief and the model updated.
+        relocalise_margin: without ``kidnap_detection``, while the agent has no pose (it started lost on a
+            saved map), the margin at which its pose is set from the belief and learning resumes (0.5, the
+            authors').
 
     Confidence and kidnapping (beyond the authors' code, which never implements it; see
     `models.navigation.localisation`):
@@ -108,15 +138,21 @@ class NavigationConfig:
     lr_observation: float = 1.0
     transition_prior: float = 1.0
     colour_prior: float = 0.01
-    imagine_known_links: bool = True
+    imagine_known_links: bool = False
     unlearnt_moves: str = "uniform"
+    sparse_transitions: bool = False
+    accumulate_colour_counts: bool = False
+    certain_pose: bool = False
+    imagine_at_start: bool = False
+    kidnap_detection: bool = False
 
     inference: str = "fpi"
     mmp_window: int = 6
     mmp_iterations: int = 16
     mmp_tau: float = 0.25
-    support_floor: float = 1e-9
+    support_floor: float = 0.0
     confidence_margin: float = 0.7
+    relocalise_margin: float = 0.5
     displacement_weight: float = 5e-3
     door_noise: float = 0.05
 
@@ -146,6 +182,10 @@ class NavigationConfig:
             raise ValueError(f"unlearnt_moves must be one of {UNLEARNT_MOVES}, got {self.unlearnt_moves!r}")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
+        for name in ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
+                     "imagine_at_start", "kidnap_detection", "use_param_info_gain", "door_sense"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         for name in ("mmp_window", "mmp_iterations", "lookahead", "tree_node_budget", "viterbi_max_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -154,8 +194,9 @@ class NavigationConfig:
             raise ValueError(f"tree_node_budget ({self.tree_node_budget}) must be >= lookahead ({self.lookahead})")
         if not 0 <= self.support_floor < 1:
             raise ValueError(f"support_floor must be in [0, 1), got {self.support_floor!r}")
-        if not 0 < self.confidence_margin <= 1:
-            raise ValueError(f"confidence_margin must be in (0, 1], got {self.confidence_margin!r}")
+        for name in ("confidence_margin", "relocalise_margin"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)!r}")
         if not 0 <= self.displacement_weight < 1:
             raise ValueError(f"displacement_weight must be in [0, 1), got {self.displacement_weight!r}")
         if not 0 < self.door_noise < 0.5:
@@ -167,12 +208,18 @@ class NavigationConfig:
             raise ValueError(f"goal_preference must be > 0, got {self.goal_preference!r}")
 
 
-PAPER = NavigationConfig()
-"""The paper's agent: its rates, precisions, lookahead, the 145 policies, fixed-point inference, and (as the
-authors' code) unlearnt moves that may lead to any state."""
+SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
+            "imagine_at_start", "kidnap_detection", "support_floor")
+"""The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
-EXPLORER = NavigationConfig(use_param_info_gain=True)
-"""Beyond the paper: the novelty of the colour counts is scored too, so that a room whose colour is unknown
-draws the agent more than a transition it has only imagined. Everything else is the paper's. (It mattered
-most when unlearnt moves were planned as self-loops; with the default uniform ones it and ``PAPER`` are
-within a step or two of each other.)"""
+PAPER = NavigationConfig()
+"""The authors' agent, rule for rule (``docs/paper_agent.md``): their rates, priors, imagination, learning of
+``A`` and ``B``, fixed-point inference, the 145 policies, precisions and action choice."""
+
+IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
+                            certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9)
+"""Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
+
+EXPLORER = replace(IMPROVED, use_param_info_gain=True)
+"""``IMPROVED`` with the novelty of the colour counts scored too, so that a room whose colour is unknown draws
+the agent more than a transition it has only imagined (within a step or two of ``IMPROVED``)."""

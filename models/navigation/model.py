@@ -1,22 +1,36 @@
 """The pose-state-observation model of the paper, on the engine, and its growth by imagination.
 
 Variables (of a :class:`~factorgraph.graph.FactorGraph`): ``state`` (a room of the internal map), ``pose``
-(where that room is, by dead reckoning in the agent's own frame), ``colour`` (the floor colour, outcome
-indices in order of first sight) and ``action`` (``LEFT, RIGHT, UP, DOWN, STAY``). Factors, pymdp's axis
-order, linear space, every column normalised over axis 0 or all zero:
+(where that room is, by dead reckoning in the agent's own frame), ``colour`` (the floor colour) and
+``action`` (``LEFT, RIGHT, UP, DOWN, STAY``). Factors, pymdp's axis order, linear space:
 
-- ``A_o = P(colour | state)``: dense :class:`~factorgraph.factor.ConditionalFactor` with Dirichlet counts,
-  ``(num_colours, num_states)``.
-- ``A_p = P(pose | state)``: :class:`~factorgraph.sparse.SparseConditionalFactor`, one slot per state,
-  certain on the pose where the state was created (a pose is where dead reckoning put the room; it is
-  not learnt).
-- ``B_s = P(state_t | state_{t-1}, action)``: sparse, ``[next, prev, action]``, Dirichlet counts; each
-  state has at most a few successors, so memory is linear in the number of states. ``B[:, :, STAY]`` is the
+- ``A_o = P(colour | state)``: dense :class:`~factorgraph.factor.ConditionalFactor`, ``(num_colours,
+  num_states)``.
+- ``A_p = P(pose | state)``: :class:`~factorgraph.sparse.SparseConditionalFactor`, ``(num_poses,
+  num_states)``.
+- ``B_s = P(state_t | state_{t-1}, action)``: sparse, ``[next, prev, action]``; ``B[:, :, STAY]`` is the
   identity.
 
-Every state, colour and pose is added through ``FactorGraph.grow``. A new state gets: its ``A_p`` column
-certain on its pose, its ``A_o`` column uniform (``colour_prior`` counts per colour), ``transition_prior``
-counts on the self-loop of each move, and the identity for STAY.
+How each is learnt is the config's (`models.navigation.config`; ``docs/paper_agent.md`` for the authors'
+rules):
+
+- ``accumulate_colour_counts`` False (the authors'): the counts of ``A_o`` *are* the authors' ``A`` table
+  (``pA`` is reset to ``A`` before each update): an update adds ``2 lr_observation onehot(o) (x) q(s)`` on
+  the entries that are > 0 and renormalises every column; outcome ``i`` is colour value ``i``; a new
+  outcome row gives every existing column ``1 / (2 rows)`` (not renormalised until the next update, as
+  theirs) and a new state's column is uniform. Inference and planning read the counts. True: Dirichlet
+  counts accumulate, outcomes in order of first sight, the table is the normalised counts.
+- ``certain_pose`` False (the authors'): ``A_p`` is learnt the same way as their ``A_o``; a new pose row
+  gives every existing state ``1 / (2 poses)``; a new state's column is certain on its pose. True: each
+  state certain on its pose, never learnt.
+- ``sparse_transitions`` False (the authors'): ``pB[i, j, a] = c[max(i, j)] + L[i, j, a]``, with ``c[k] = 1 /
+  N_k`` (``N_k`` the number of states once state ``k`` was added) the uniform concentration every entry
+  gets when the later of its states is added, and ``L`` the learnt counts, stored sparse. The prior is
+  never stored densely: ``min(c_i, c_j)`` is ``c[max(i, j)]`` because ``c`` does not increase. True:
+  ``B_s`` holds the learnt counts plus ``transition_prior`` counts on the self-loop of each move of a new
+  state.
+- ``imagine_at_start`` False (the authors'): the model starts with the start state and a blank state
+  (taken by the first room entered: it holds the second pose row, which the first new pose gets).
 
 The model knows nothing of the world; :class:`~models.navigation.agent.NavigationAgent` decides what to
 learn when. :meth:`PoseStateModel.to_arrays` and :meth:`PoseStateModel.from_arrays` give the whole map as
@@ -33,6 +47,9 @@ from factorgraph.storage import GrowableArray
 
 from .config import NavigationConfig
 
+LOG_FLOOR = 1e-16
+"""pymdp legacy's log floor, ``ln(x + 1e-16)``."""
+
 LEFT, RIGHT, UP, DOWN, STAY = 0, 1, 2, 3, 4
 NUM_ACTIONS = 5
 MOVES = (LEFT, RIGHT, UP, DOWN)
@@ -45,15 +62,23 @@ Pose = tuple[int, int]
 
 MAP_ARRAYS = {
     "poses": "(num_poses, 2) int64: the (row, col) of each pose index, agent frame, start (0, 0) first",
-    "colours": "(num_colours,) int64: the colour of each outcome index, in order of first sight",
-    "state_pose": "(num_states,) int64: the pose index of each state",
+    "colours": "(num_colours,) int64: the colour of each outcome index",
+    "state_pose": "(num_states,) int64: the pose index each state was created at (the blank start state: "
+                  "the reserved second index)",
     "visited": "(num_states,) bool: the states whose room the agent has been in",
     "imagined": "(num_states, 4) bool: the (state, move) pairs already imagined",
-    "colour_counts": "(num_colours, num_states) float64: Dirichlet counts of A_o",
+    "colour_counts": "(num_colours, num_states) float64: counts of A_o",
+    "pose_rows": "(num_states, K) int64: A_p slots, the pose index of each slot, -1 when empty",
+    "pose_counts": "(num_states, K) float64: A_p slots, the count of each slot",
+    "entry_prior": "(num_states,) float64: c, the uniform concentration of the entries whose later state "
+                   "is this one (used without sparse_transitions)",
     "transition_rows": "(num_states, 5, K) int64: B_s slots, the next state of each slot, -1 when empty",
-    "transition_counts": "(num_states, 5, K) float64: B_s slots, the Dirichlet count of each slot",
+    "transition_counts": "(num_states, 5, K) float64: B_s slots, the learnt count of each slot",
 }
-"""The arrays that are the whole map (``A_p`` is one count per state at its pose, so ``state_pose`` is it)."""
+"""The arrays that are the whole map."""
+
+MAX_COLOUR_VALUE = 4095
+"""Without ``accumulate_colour_counts`` an outcome row is a colour value, so colours are capped here."""
 
 
 def moved(pose: Pose, action: int) -> Pose:
@@ -62,27 +87,55 @@ def moved(pose: Pose, action: int) -> Pose:
     return pose[0] + d_row, pose[1] + d_col
 
 
+def _normalised(values: np.ndarray) -> np.ndarray:
+    total = values.sum()
+    return values / total if total > 0 else values
+
+
 class PoseStateModel:
     """The agent's growing map: states, their poses and colours, and how actions move between them.
 
     Args:
-        config: the hyper-parameters (rates and priors are read from it).
-        first_colour: the colour seen at the start; the model starts with one state at pose ``(0, 0)``,
-            certain on that colour (``lr_observation`` counts).
+        config: the hyper-parameters (rates, priors and rules are read from it).
+        first_colour: the colour seen at the start; state 0 at pose ``(0, 0)`` is certain on it (and, without
+            ``imagine_at_start``, state 1 is blank: uniform colour, the second pose row).
     """
 
     def __init__(self, config: NavigationConfig, first_colour: int):
+        first_colour = int(first_colour)
+        num_states = 1 if config.imagine_at_start else 2
+        if config.accumulate_colour_counts:
+            colours = np.array([first_colour])
+            counts = np.array([[config.lr_observation, config.colour_prior]])[:, :num_states]
+        else:
+            _check_colour_value(first_colour)
+            colours = np.arange(max(2, first_colour + 1))
+            counts = np.full((colours.size, num_states), 1.0 / colours.size)
+            counts[:, 0] = 0.0
+            counts[first_colour, 0] = 1.0
+        pose_rows = np.full((num_states, 2), EMPTY)
+        pose_counts = np.zeros((num_states, 2))
+        pose_rows[0, 0], pose_counts[0, 0] = 0, 1.0
+        if num_states == 2:
+            if config.certain_pose:
+                pose_rows[1, 0], pose_counts[1, 0] = 1, 1.0
+            else:
+                pose_rows[1], pose_counts[1] = (0, 1), (0.5, 0.5)
         self._assemble(config, {
             "poses": np.zeros((1, 2), dtype=np.int64),
-            "colours": np.array([int(first_colour)]),
-            "state_pose": np.zeros(1, dtype=np.int64),
-            "visited": np.ones(1, dtype=bool),
-            "imagined": np.zeros((1, len(MOVES)), dtype=bool),
-            "colour_counts": np.array([[config.lr_observation]]),
-            "transition_rows": np.full((1, NUM_ACTIONS, 2), EMPTY),
-            "transition_counts": np.zeros((1, NUM_ACTIONS, 2)),
+            "colours": colours,
+            "state_pose": np.arange(num_states, dtype=np.int64),
+            "visited": np.arange(num_states) == 0,
+            "imagined": np.zeros((num_states, len(MOVES)), dtype=bool),
+            "colour_counts": counts,
+            "pose_rows": pose_rows,
+            "pose_counts": pose_counts,
+            "entry_prior": np.full(num_states, 1.0 / num_states),
+            "transition_rows": np.full((num_states, NUM_ACTIONS, 2), EMPTY),
+            "transition_counts": np.zeros((num_states, NUM_ACTIONS, 2)),
         })
-        self._initialise_columns(0)
+        for state in range(num_states):
+            self._initialise_columns(state)
 
     @classmethod
     def from_arrays(cls, config: NavigationConfig, arrays) -> "PoseStateModel":
@@ -106,6 +159,9 @@ class PoseStateModel:
             "visited": self.visited.copy(),
             "imagined": self._imagined.array.copy(),
             "colour_counts": self.A_o.counts.copy(),
+            "pose_rows": self.A_p.rows.copy(),
+            "pose_counts": self.A_p.counts.copy(),
+            "entry_prior": self.entry_prior.copy(),
             "transition_rows": self.B.rows.copy(),
             "transition_counts": self.B.counts.copy(),
         }
@@ -114,14 +170,16 @@ class PoseStateModel:
         """Build the graph, its factors and the bookkeeping from checked map arrays."""
         self.config = config
         num_states = arrays["state_pose"].size
+        num_pose_rows = max(arrays["poses"].shape[0], int(arrays["state_pose"].max()) + 1)
         graph = FactorGraph()
         self.graph = graph
         self.state = graph.add_variable("state", num_states)
         self.colour = graph.add_variable("colour", arrays["colours"].size)
-        self.pose = graph.add_variable("pose", arrays["poses"].shape[0])
+        self.pose = graph.add_variable("pose", num_pose_rows)
         self.action = graph.add_variable("action", NUM_ACTIONS)
         self.A_o = graph.add_conditional(self.colour, [self.state], counts=arrays["colour_counts"], name="A_o")
-        self.A_p = graph.add(SparseConditionalFactor(self.pose, [self.state], capacity=1, name="A_p"))
+        self.A_p = graph.add(SparseConditionalFactor.from_slots(
+            self.pose, [self.state], arrays["pose_rows"], arrays["pose_counts"], name="A_p"))
         self.B = graph.add(SparseConditionalFactor.from_slots(
             self.state, [self.state, self.action], arrays["transition_rows"], arrays["transition_counts"],
             name="B_s"))
@@ -132,7 +190,13 @@ class PoseStateModel:
         self._visited = GrowableArray(arrays["visited"], dtype=bool)
         self._imagined = GrowableArray(arrays["imagined"], dtype=bool)
         self._state_pose = GrowableArray(arrays["state_pose"], dtype=np.int64)
-        self.A_p.learn_entries(self.state_pose, [np.arange(num_states)], 1.0)
+        prior = arrays["entry_prior"]
+        self._entry_prior = GrowableArray(prior)
+        # column sums of the implicit prior: sum_i min(c_i, c_j)
+        self._prior_sums = GrowableArray(np.minimum(prior[:, None], prior[None, :]).sum(axis=0))
+        self.recorded: dict[Pose, int] = {}
+        """Pose -> the state recorded for it: the belief's most probable state when the agent was last there,
+        or the imagined posterior's when it was imagined (the authors' ``agent_state_mapping``)."""
 
     # --- sizes and lookups -------------------------------------------------------------------------------
 
@@ -151,32 +215,76 @@ class PoseStateModel:
 
     @property
     def state_pose(self) -> np.ndarray:
-        """``(num_states,)`` the pose index each state was created at (its certain ``A_p`` entry)."""
+        """``(num_states,)`` the pose index each state was created at."""
         return self._state_pose.array
 
+    @property
+    def entry_prior(self) -> np.ndarray:
+        """``(num_states,)`` ``c``: without ``sparse_transitions``, ``pB[i, j, a]`` starts at ``c[max(i, j)]``."""
+        return self._entry_prior.array
+
     def pose_index(self, pose: Pose) -> int | None:
-        """The index of ``pose`` (agent frame), or None if no state was ever placed there."""
+        """The index of ``pose`` (agent frame), or None if it has none."""
         return self._pose_index.get(pose)
 
     def state_at(self, pose: Pose) -> int | None:
         """The state created at ``pose``, or None."""
         index = self._pose_index.get(pose)
-        return None if index is None else int(np.flatnonzero(self.state_pose == index)[0])
+        if index is None:
+            return None
+        found = np.flatnonzero(self.state_pose == index)
+        return int(found[0]) if found.size else None
+
+    def map_states(self) -> dict[Pose, int]:
+        """Pose -> state: the state created at each pose, overridden by :attr:`recorded`."""
+        created = {self.poses[int(p)]: s for s, p in enumerate(self.state_pose) if p < len(self.poses)}
+        return {**created, **self.recorded}
+
+    def believed_pose(self, state: int) -> Pose:
+        """The pose of ``state``: the most probable pose under its ``A_p`` column."""
+        rows, counts = self.A_p.rows[state], self.A_p.counts[state]
+        index = int(rows[int(np.argmax(np.where(rows != EMPTY, counts, -1.0)))])
+        return self.poses[index] if index < len(self.poses) else self.poses[int(self.state_pose[state])]
 
     def colour_outcome(self, colour: int) -> int:
         """The outcome index of ``colour``, growing ``A_o``'s outcomes when it is new.
 
-        A new colour gets ``colour_prior`` counts in every unvisited state (they may be of any colour) and
-        none in the visited ones (their colour has been seen).
+        With ``accumulate_colour_counts``, a new colour gets ``colour_prior`` counts in every unvisited state
+        (they may be of any colour) and none in the visited ones. Without, rows up to the colour's value are
+        added, each giving every state ``1 / (2 rows)``.
         """
         colour = int(colour)
         if colour in self._colour_index:
             return self._colour_index[colour]
-        fill = np.where(self.visited, 0.0, self.config.colour_prior)[None, :]
-        self.graph.grow(self.colour, 1, fill={self.A_o.name: fill})
-        self._colour_index[colour] = len(self.colours)
-        self.colours.append(colour)
-        return self._colour_index[colour]
+        if self.config.accumulate_colour_counts:
+            fill = np.where(self.visited, 0.0, self.config.colour_prior)[None, :]
+            self.graph.grow(self.colour, 1, fill={self.A_o.name: fill})
+            self._colour_index[colour] = len(self.colours)
+            self.colours.append(colour)
+            return self._colour_index[colour]
+        _check_colour_value(colour)
+        rows = colour + 1
+        added = rows - self.num_colours
+        self.graph.grow(self.colour, added, fill={self.A_o.name: np.full((added, self.num_states), 0.5 / rows)})
+        for value in range(len(self.colours), rows):
+            self._colour_index[value] = value
+            self.colours.append(value)
+        return colour
+
+    def index_pose(self, pose: Pose) -> int:
+        """The index of ``pose``, giving it one when it has none: the reserved second row of the blank start
+        state if still free, else a new row (without ``certain_pose``, every state gets ``1 / (2 poses)``
+        on it)."""
+        if pose in self._pose_index:
+            return self._pose_index[pose]
+        index = len(self.poses)
+        if index >= self.pose.num_states:
+            self.graph.grow(self.pose, 1)
+            if not self.config.certain_pose:
+                self.A_p.learn_entries(index, [np.arange(self.num_states)], 0.5 / self.pose.num_states)
+        self.poses.append(pose)
+        self._pose_index[pose] = index
+        return index
 
     # --- growth ------------------------------------------------------------------------------------------
 
@@ -184,22 +292,25 @@ class PoseStateModel:
         """A new state for the unindexed ``pose``: certain on it, uniform on colour; returns its index."""
         if pose in self._pose_index:
             raise ValueError(f"pose {pose} already has a state")
-        pose_index = self.pose.num_states
-        self.graph.grow(self.pose, 1)
-        self.graph.grow(self.state, 1, fill={self.A_o.name: np.full((self.num_colours, 1), self.config.colour_prior)})
+        pose_index = self.index_pose(pose)
+        fill = self.config.colour_prior if self.config.accumulate_colour_counts else 1.0 / self.num_colours
+        self.graph.grow(self.state, 1, fill={self.A_o.name: np.full((self.num_colours, 1), fill)})
         state = self.num_states - 1
-        self.poses.append(pose)
-        self._pose_index[pose] = pose_index
         self._visited.grow(0, 1, False)
         self._imagined.grow(0, 1, False)
         self._state_pose.grow(0, 1, pose_index)
+        concentration = 1.0 / self.num_states
+        self._prior_sums.array[:] += concentration
+        self._prior_sums.grow(0, 1, concentration * self.num_states)
+        self._entry_prior.grow(0, 1, concentration)
         self.A_p.learn_entries(pose_index, [state], 1.0)
         self._initialise_columns(state)
         return state
 
     def _initialise_columns(self, state: int) -> None:
-        """Self-loop prior on every move of ``state``, identity for STAY."""
-        self.B.learn_entries(state, [state, np.array(MOVES)], self.config.transition_prior)
+        """Identity for STAY; with ``sparse_transitions`` also the self-loop prior on every move."""
+        if self.config.sparse_transitions:
+            self.B.learn_entries(state, [state, np.array(MOVES)], self.config.transition_prior)
         self.B.learn_entries(state, [state, STAY], 1.0)
 
     # --- learning ----------------------------------------------------------------------------------------
@@ -208,8 +319,24 @@ class PoseStateModel:
         self._visited.array[state] = True
 
     def learn_colour(self, belief: np.ndarray, outcome: int) -> None:
-        """``pA_o += lr_observation * onehot(outcome) (x) q(s)`` (only the belief's support is touched)."""
-        self.A_o.learn_outer(np.eye(self.num_colours)[outcome], belief, lr=self.config.lr_observation)
+        """Learn the colour seen at ``belief``: ``pA_o += lr_observation onehot(outcome) (x) q(s)``, or the
+        authors' moving average without ``accumulate_colour_counts`` (module docstring)."""
+        onehot = np.eye(self.num_colours)[outcome]
+        if self.config.accumulate_colour_counts:
+            self.A_o.learn_outer(onehot, belief, lr=self.config.lr_observation)
+            return
+        statistics = np.outer(onehot, belief) * (self.A_o.counts > 0)
+        self.A_o.learn(statistics, lr=2.0 * self.config.lr_observation)
+        self.A_o.rescale_counts(1.0)
+
+    def learn_pose(self, belief: np.ndarray, pose_index: int) -> None:
+        """Without ``certain_pose``: the authors' moving average of ``A_p`` toward ``pose_index`` (module
+        docstring); with it, nothing (poses are certain)."""
+        if self.config.certain_pose:
+            return
+        states = np.flatnonzero((belief > 0) & (self.A_p.likelihood(pose_index) > 0))
+        self.A_p.learn_entries(pose_index, [states], belief[states], lr=2.0 * self.config.lr_observation)
+        self.A_p.rescale_counts(1.0)
 
     def learn_move(self, previous: np.ndarray, current: np.ndarray, action: int, changed: bool) -> None:
         """An experienced move: ``pB[:, :, a] += lr_move * q(s_t) (x) q(s_t-1)``; its reverse at
@@ -219,56 +346,158 @@ class PoseStateModel:
         if changed and REVERSE[action] >= 0:
             self.B.learn_outer(previous, current, np.eye(NUM_ACTIONS)[REVERSE[action]], lr=self.config.lr_move_reverse)
 
-    def learn_walls(self, belief: np.ndarray, blocked: np.ndarray) -> None:
-        """Self-loops of the blocked moves ``blocked`` (action indices) at ``lr_wall * q(s)``."""
-        support = np.flatnonzero(belief)
-        if not support.size or not np.size(blocked):
-            return
-        states = np.repeat(support, np.size(blocked))
-        moves = np.tile(np.asarray(blocked, dtype=np.int64), support.size)
-        self.B.learn_entries(states, [states, moves], np.repeat(belief[support], np.size(blocked)),
-                             lr=self.config.lr_wall)
+    def learn_walls(self, belief: np.ndarray, blocked) -> None:
+        """Self-loops of the blocked moves ``blocked`` (action indices): ``pB[:, :, m] += lr_wall q (x) q``."""
+        for move in np.asarray(blocked, dtype=np.int64).reshape(-1):
+            self.B.learn_outer(belief, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_wall)
 
-    def imagine(self, state: int, open_moves: np.ndarray) -> list[int]:
-        """Growth by imagination from ``state`` through the open moves ``open_moves`` (action indices).
+    def learn_surroundings(self, pose: Pose, belief: np.ndarray, open_moves, last_action: int | None) -> np.ndarray:
+        """Walls and growth by imagination around the agent at ``pose`` with belief ``belief``, move by move
+        in action order (as the authors): a blocked move learns its wall (:meth:`learn_walls`); an open move
+        to a pose with no index creates a state there (:meth:`add_state`), learns the imagined move at
+        ``lr_imagined`` toward the imagined posterior (:meth:`imagined_posterior`) and its reverse at
+        ``lr_imagined_reverse``; with ``imagine_known_links``, an open move to a state that exists is
+        imagined too, once per (state, move).
 
-        A target pose with no state gets a new one, with the imagined move learnt at ``lr_imagined`` and its
-        reverse at ``lr_imagined_reverse``. With ``imagine_known_links`` an open move to an existing state
-        is imagined too, once per (state, move). Returns the new states.
+        Args:
+            open_moves: ``(4,)`` bools (the door sense), or None (every move is a candidate, no wall known).
+            last_action: the action that led here (the imagined posterior's prior), or None.
+
+        Returns:
+            ``belief`` padded to the new number of states.
         """
-        pose = self.poses[int(self.state_pose[state])]
-        new = []
-        for move in np.asarray(open_moves, dtype=np.int64):
-            target = moved(pose, int(move))
+        state = int(np.argmax(belief))
+        for move in MOVES:
+            if open_moves is not None and not open_moves[move]:
+                self.learn_walls(belief, [move])
+                continue
+            target = moved(pose, move)
             if target not in self._pose_index:
+                prior = self.predict(belief, last_action) if last_action is not None else belief
                 created = self.add_state(target)
-                new.append(created)
-                self.B.learn_entries(created, [state, move], 1.0, lr=self.config.lr_imagined)
-                self.B.learn_entries(state, [created, REVERSE[move]], 1.0, lr=self.config.lr_imagined_reverse)
+                belief = np.pad(belief, (0, self.num_states - belief.size))
+                imagined = self.imagined_posterior(created, np.pad(prior, (0, 1)), belief.sum())
+                self.recorded[target] = int(np.argmax(imagined))
+                self.B.learn_outer(imagined, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_imagined)
+                self.B.learn_outer(belief, imagined, np.eye(NUM_ACTIONS)[REVERSE[move]],
+                                   lr=self.config.lr_imagined_reverse)
                 self._imagined.array[state, move] = True
             elif self.config.imagine_known_links and not self._imagined.array[state, move]:
-                self.B.learn_entries(self.state_at(target), [state, move], 1.0, lr=self.config.lr_imagined)
-                self._imagined.array[state, move] = True
-        return new
+                known = self.state_at(target)
+                if known is not None:
+                    self.B.learn_entries(known, [state, move], 1.0, lr=self.config.lr_imagined)
+                    self._imagined.array[state, move] = True
+        return belief
+
+    def imagined_posterior(self, created: int, prior: np.ndarray, mass: float) -> np.ndarray:
+        """The belief over the state reached by an imagined move, ``(num_states,)``.
+
+        With ``certain_pose`` or ``sparse_transitions``: the new state ``created``. Otherwise the authors'
+        (their VANILLA ``partial_ob=1``): ``softmax(ln A_p[p, :] + ln prior)`` from the new pose ``p`` alone,
+        with ``prior`` the prediction under the *last executed* action (``(num_states,)``, the new state's
+        entry filled here with what the grown ``B`` gives a new row, ``1/N`` per unit of belief ``mass``).
+        """
+        if self.config.certain_pose or self.config.sparse_transitions:
+            return np.eye(self.num_states)[created]
+        prior = prior.copy()
+        prior[created] = self.entry_prior[created] * mass
+        likelihood = self.pose_likelihood(self.poses[int(self.state_pose[created])])
+        log_posterior = np.log(likelihood + LOG_FLOOR) + np.log(prior + LOG_FLOOR)
+        posterior = np.exp(log_posterior - log_posterior.max())
+        return posterior / posterior.sum()
 
     # --- inference pieces --------------------------------------------------------------------------------
 
+    def _learnt_totals(self, states: np.ndarray, actions) -> np.ndarray:
+        """``(len(states), len(actions))`` learnt counts of each column."""
+        return self.B.counts[np.ix_(states, np.asarray(actions, dtype=np.int64))].sum(axis=-1)
+
+    def _counts_block(self, factor: SparseConditionalFactor, child_states, *parent_states) -> np.ndarray:
+        """Like ``factor.dense_block`` but of the counts, not the probabilities."""
+        child_states = np.asarray(child_states, dtype=np.int64)
+        local = np.full(factor.shape[0], EMPTY, dtype=np.int64)
+        local[child_states] = np.arange(child_states.size)
+        grid = np.ix_(*[np.asarray(p, dtype=np.int64) for p in parent_states])
+        rows, counts = factor.rows[grid], factor.counts[grid]
+        target = np.where(rows != EMPTY, local[np.maximum(rows, 0)], EMPTY)
+        keep = target != EMPTY
+        out = np.zeros((child_states.size,) + rows.shape[:-1])
+        np.add.at(out, (target[keep],) + np.nonzero(keep)[:-1], counts[keep])
+        return out
+
+    def transition_block(self, next_states, prev_states, actions) -> np.ndarray:
+        """Dense ``B[next, prev, action]`` on the given states and actions, ``(len(next), len(prev),
+        len(actions))``, prior included (columns sum to 1 when ``next_states`` covers them)."""
+        next_states = np.asarray(next_states, dtype=np.int64)
+        prev_states = np.asarray(prev_states, dtype=np.int64)
+        actions = np.asarray(actions, dtype=np.int64).reshape(-1)
+        if self.config.sparse_transitions:
+            return self.B.dense_block(next_states, prev_states, actions)
+        c = self.entry_prior
+        learnt = self._counts_block(self.B, next_states, prev_states, actions)
+        prior = np.minimum(c[next_states][:, None], c[prev_states][None, :])
+        totals = self._prior_sums.array[prev_states][:, None] + self._learnt_totals(prev_states, actions)
+        block = (learnt + prior[:, :, None]) / totals[None, :, :]
+        stay = actions == STAY
+        if stay.any():
+            block[:, :, stay] = (next_states[:, None] == prev_states[None, :])[:, :, None]
+        return block
+
     def predict(self, belief: np.ndarray, action: int) -> np.ndarray:
-        """``B[:, :, action] q``, ``(num_states,)`` (linear; sums to the mass of columns with entries)."""
-        return self.B.predict(belief, int(action))
+        """``B[:, :, action] q``, ``(num_states,)`` (linear; with ``sparse_transitions`` it sums to the mass
+        of the columns with entries)."""
+        action = int(action)
+        if self.config.sparse_transitions:
+            return self.B.predict(belief, action)
+        belief = np.asarray(belief, dtype=np.float64)
+        if action == STAY:
+            return belief.copy()
+        support = np.flatnonzero(belief)
+        totals = self._prior_sums.array[support] + self.B.counts[support, action].sum(axis=-1)
+        weights = belief[support] / totals
+        rows, counts = self.B.rows[support, action], self.B.counts[support, action]
+        keep = rows != EMPTY
+        out = np.bincount(rows[keep], (counts * weights[:, None])[keep], minlength=self.num_states)
+        # prior: sum_j w_j min(c_i, c_j) = c_i sum_{j <= i} w_j + sum_{j > i} w_j c_j (c does not increase)
+        w = np.zeros(self.num_states)
+        w[support] = weights
+        c = self.entry_prior
+        below = np.cumsum(w)
+        weighted = w * c
+        return out + c * below + (weighted.sum() - np.cumsum(weighted))
 
     def likelihood_of_colour(self, colour: int) -> np.ndarray:
         """``P(colour | s)``, ``(num_states,)``, without growing the model.
 
-        For a colour already seen, ``A_o[outcome, :]``; for a colour never seen, what that row will be once
-        :meth:`colour_outcome` adds it: ``colour_prior / (column total + colour_prior)`` at unvisited states,
-        0 at visited ones.
+        For a colour already seen, the row of :meth:`colour_table`; for a colour never seen, what that row
+        will be once :meth:`colour_outcome` adds it.
         """
         colour = int(colour)
         if colour in self._colour_index:
-            return self.A_o.table[self._colour_index[colour]]
+            return self.colour_table()[self._colour_index[colour]]
+        if not self.config.accumulate_colour_counts:
+            return np.full(self.num_states, 0.5 / (colour + 1))
         prior = self.config.colour_prior
         return np.where(self.visited, 0.0, prior / (self.A_o.counts.sum(axis=0) + prior))
+
+    def colour_table(self) -> np.ndarray:
+        """``A_o`` as inference and planning read it, ``(num_colours, num_states)``: the normalised counts,
+        or, without ``accumulate_colour_counts``, the counts themselves (the authors' ``A``)."""
+        return self.A_o.table if self.config.accumulate_colour_counts else self.A_o.counts
+
+    def pose_block(self, pose_rows, states) -> np.ndarray:
+        """``A_p`` on the given pose rows and states, ``(len(pose_rows), len(states))``: certain, or, without
+        ``certain_pose``, the counts (the authors' ``A``)."""
+        if self.config.certain_pose:
+            return self.A_p.dense_block(pose_rows, states)
+        return self._counts_block(self.A_p, pose_rows, states)
+
+    def pose_likelihood(self, pose: Pose) -> np.ndarray:
+        """``A_p[pose, :]``, ``(num_states,)``; all zero for a pose with no index."""
+        index = self._pose_index.get(pose)
+        if index is None:
+            return np.zeros(self.num_states)
+        return self.pose_block([index], np.arange(self.num_states))[0]
 
     def blocked_probabilities(self, states: np.ndarray | None = None) -> np.ndarray:
         """``B[s, s, m]`` for each of ``states`` (default: all) and move, ``(len(states), 4)``: the
@@ -276,7 +505,11 @@ class PoseStateModel:
         states = np.arange(self.num_states) if states is None else np.asarray(states, dtype=np.int64)
         rows = self.B.rows[states[:, None], list(MOVES), :]
         own = rows == states[:, None, None]
-        return np.where(own, self.B.probs[states[:, None], list(MOVES), :], 0.0).sum(axis=-1)
+        if self.config.sparse_transitions:
+            return np.where(own, self.B.probs[states[:, None], list(MOVES), :], 0.0).sum(axis=-1)
+        learnt = np.where(own, self.B.counts[states[:, None], list(MOVES), :], 0.0).sum(axis=-1)
+        totals = self._prior_sums.array[states][:, None] + self._learnt_totals(states, MOVES)
+        return (learnt + self.entry_prior[states][:, None]) / totals
 
     def predict_felt(self, belief: np.ndarray, action: int, did_move: bool) -> np.ndarray:
         """``P(s_t | s_t-1, action, did_move) q(s_t-1)``, ``(num_states,)``: the prediction given what
@@ -291,6 +524,11 @@ class PoseStateModel:
         if not did_move or action == STAY:
             return belief.copy()
         support = np.flatnonzero(belief)
+        if not self.config.sparse_transitions:
+            columns = self.transition_block(np.arange(self.num_states), support, [action])[:, :, 0]
+            columns[support, np.arange(support.size)] = 0.0
+            columns /= columns.sum(axis=0, keepdims=True)
+            return columns @ belief[support]
         rows = self.B.rows[support, action]
         probs = self.B.probs[support, action]
         elsewhere = np.where(rows != support[:, None], probs, 0.0)
@@ -300,20 +538,22 @@ class PoseStateModel:
         keep = (rows != EMPTY) & (weights > 0)
         return np.bincount(rows[keep], weights[keep], minlength=self.num_states)
 
-    def pose_likelihood(self, pose: Pose) -> np.ndarray:
-        """``A_p[pose, :]``, ``(num_states,)``; all zero for a pose with no index."""
-        index = self._pose_index.get(pose)
-        return np.zeros(self.num_states) if index is None else self.A_p.likelihood(index)
-
     # --- exports -----------------------------------------------------------------------------------------
 
     def transition_tensor(self) -> np.ndarray:
         """Dense ``B[next, prev, action]``, ``(num_states, num_states, 5)`` (quadratic: for scoring and tests)."""
-        return self.B.dense()
+        every = np.arange(self.num_states)
+        return self.transition_block(every, every, np.arange(NUM_ACTIONS))
 
     def pose_tensor(self) -> np.ndarray:
-        """Dense ``A_p[pose, state]``."""
-        return self.A_p.dense()
+        """Dense ``A_p[pose, state]`` as inference reads it (:meth:`pose_block`)."""
+        return self.pose_block(np.arange(self.pose.num_states), np.arange(self.num_states))
+
+
+def _check_colour_value(colour: int) -> None:
+    if colour > MAX_COLOUR_VALUE:
+        raise ValueError(f"colour {colour} > {MAX_COLOUR_VALUE}: without accumulate_colour_counts an outcome row "
+                         f"is a colour value (the authors' A_o); use colours 0..{MAX_COLOUR_VALUE} or turn it on")
 
 
 def _checked_map_arrays(arrays) -> dict[str, np.ndarray]:
@@ -326,8 +566,8 @@ def _checked_map_arrays(arrays) -> dict[str, np.ndarray]:
         raise ValueError(f"map arrays: missing {missing} (expected {sorted(MAP_ARRAYS)})")
     out = {}
     for name, kind in (("poses", "i"), ("colours", "i"), ("state_pose", "i"), ("visited", "b"),
-                       ("imagined", "b"), ("colour_counts", "f"), ("transition_rows", "i"),
-                       ("transition_counts", "f")):
+                       ("imagined", "b"), ("colour_counts", "f"), ("pose_rows", "i"), ("pose_counts", "f"),
+                       ("entry_prior", "f"), ("transition_rows", "i"), ("transition_counts", "f")):
         value = np.asarray(arrays[name])
         allowed = {"i": "iu", "b": "b", "f": "fiu"}[kind]
         if value.dtype.kind not in allowed:
@@ -343,6 +583,7 @@ def _checked_map_arrays(arrays) -> dict[str, np.ndarray]:
         "visited": (num_states,),
         "imagined": (num_states, len(MOVES)),
         "colour_counts": (out["colours"].size, num_states),
+        "entry_prior": (num_states,),
     }
     for name, shape in expected.items():
         if out[name].shape != shape or min(shape) < 1:
@@ -352,13 +593,21 @@ def _checked_map_arrays(arrays) -> dict[str, np.ndarray]:
     if len(slots) != 3 or slots[:2] != (num_states, NUM_ACTIONS) or out["transition_counts"].shape != slots:
         raise ValueError(f"map arrays 'transition_rows' and 'transition_counts' must both have shape "
                          f"({num_states}, {NUM_ACTIONS}, K), got {slots} and {out['transition_counts'].shape}")
+    pose_slots = out["pose_rows"].shape
+    if len(pose_slots) != 2 or pose_slots[0] != num_states or out["pose_counts"].shape != pose_slots:
+        raise ValueError(f"map arrays 'pose_rows' and 'pose_counts' must both have shape ({num_states}, K), "
+                         f"got {pose_slots} and {out['pose_counts'].shape}")
+    prior = out["entry_prior"]
+    if not np.isfinite(prior).all() or (prior <= 0).any() or (np.diff(prior) > 0).any():
+        raise ValueError("map array 'entry_prior' must be finite, > 0 and non-increasing")
     if len({tuple(p) for p in out["poses"].tolist()}) != num_poses or tuple(out["poses"][0]) != (0, 0):
         raise ValueError("map array 'poses' must hold distinct poses, the start (0, 0) first")
     if len(set(out["colours"].tolist())) != out["colours"].size or (out["colours"] < 0).any():
         raise ValueError("map array 'colours' must hold distinct colours >= 0")
-    if (out["state_pose"] < 0).any() or (out["state_pose"] >= num_poses).any() \
+    pose_rows = max(num_poses, 2)  # the blank start state may hold the second row before any pose has it
+    if (out["state_pose"] < 0).any() or (out["state_pose"] >= pose_rows).any() \
             or np.unique(out["state_pose"]).size != num_states:
-        raise ValueError(f"map array 'state_pose' must give each state its own pose index in [0, {num_poses})")
+        raise ValueError(f"map array 'state_pose' must give each state its own pose index in [0, {pose_rows})")
     if not out["visited"].any():
         raise ValueError("map array 'visited' must mark at least one state (the start is always visited)")
     counts = out["colour_counts"]

@@ -26,7 +26,7 @@ from .model import MAP_ARRAYS, PoseStateModel
 
 FORMAT = "aifgraph-navigation-map"
 """The ``format`` of the header."""
-VERSION = 1
+VERSION = 2
 """The file version this module writes and reads."""
 HEADER = "header"
 """Name of the header array."""

@@ -20,9 +20,9 @@ Entropies use ``0 ln 0 = 0`` (no floor).
 
 :class:`GraphView` (from :func:`graph_view`) is the model as the max-product planner sees it
 (:class:`~planners.protocol.TransitionGraph`), on the states a path of ``max_steps`` can reach:
-``transition_graph(pseudocount_free=True)`` is ``B_s`` of the counts actually learnt or imagined, i.e. the
-Dirichlet counts less the ``transition_prior`` that every new state's moves get on their self-loop,
-renormalised (a move with nothing learnt has no successor); STAY stays the identity.
+``transition_graph(pseudocount_free=True)`` is ``B_s`` of the counts actually learnt or imagined (no prior:
+with ``sparse_transitions`` the Dirichlet counts less the ``transition_prior`` on each new state's
+self-loops), renormalised (a move with nothing learnt has no successor); STAY stays the identity.
 """
 
 from __future__ import annotations
@@ -131,7 +131,10 @@ class DensePlanningModel:
 
 
 def reachable_states(model: PoseStateModel, support: np.ndarray, depth: int) -> np.ndarray:
-    """The states within ``depth`` transitions (non-zero ``B`` entries) of ``support``, sorted."""
+    """The states within ``depth`` transitions (non-zero ``B`` entries) of ``support``, sorted (every state
+    when ``B`` has the authors' uniform prior, under which every entry is non-zero)."""
+    if not model.config.sparse_transitions:
+        return np.arange(model.num_states)
     reached = np.zeros(model.num_states, dtype=bool)
     reached[support] = True
     frontier = np.asarray(support, dtype=np.int64)
@@ -155,23 +158,26 @@ def local_view(model: PoseStateModel, belief: np.ndarray, depth: int, terms: Sco
         observe_pose: whether the agent will observe its pose (False while it is lost: ``A_p`` is then one
             outcome certain at every state, and the information gain is the colour's alone).
 
-    A move with nothing learnt or imagined leads, with ``config.unlearnt_moves == "uniform"``, to every state
-    of the view alike (see :class:`~models.navigation.config.NavigationConfig`).
+    ``B`` is the model's (prior included). With ``sparse_transitions`` and ``unlearnt_moves == "uniform"``, a
+    move with nothing learnt or imagined leads to every state of the view alike (see
+    :class:`~models.navigation.config.NavigationConfig`).
 
     Returns:
         The dense planning model and ``states`` ``(m,)``: local state ``i`` is model state ``states[i]``.
     """
     states = reachable_states(model, np.flatnonzero(belief), depth)
-    B = model.B.dense_block(states, states, np.arange(NUM_ACTIONS))
-    if model.config.unlearnt_moves == "uniform":
+    B = model.transition_block(states, states, np.arange(NUM_ACTIONS))
+    if model.config.sparse_transitions and model.config.unlearnt_moves == "uniform":
         _, counts = learnt_counts(model, states)
         prev, move = np.nonzero(counts[:, list(MOVES)].sum(axis=2) <= 0)
         B[:, prev, np.asarray(MOVES)[move]] = 1.0 / states.size
-    if observe_pose:
-        A_p = model.A_p.dense_block(np.unique(model.state_pose[states]), states)
-    else:
+    if not observe_pose:
         A_p = np.ones((1, states.size))
-    A_o = model.A_o.table[:, states]
+    elif model.config.certain_pose:
+        A_p = model.pose_block(np.unique(model.state_pose[states]), states)
+    else:
+        A_p = model.pose_block(np.arange(model.pose.num_states), states)
+    A_o = model.colour_table()[:, states]
     counts = model.A_o.counts[:, states] if terms.novelty else None
     return DensePlanningModel(B, A_o, A_p, terms, counts), states
 
@@ -204,12 +210,14 @@ class GraphView:
 def learnt_counts(model: PoseStateModel, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The slots of ``B_s`` at ``states``: ``rows`` and the counts learnt or imagined, both ``(m, 5, K)``.
 
-    The counts are ``B_s``'s less the ``transition_prior`` every new state's moves get on their self-loop.
+    The counts are ``B_s``'s learnt counts: with ``sparse_transitions``, less the ``transition_prior`` every new
+    state's moves get on their self-loop (the authors' uniform prior is not in the slots).
     """
     rows = model.B.rows[states]
     counts = model.B.counts[states].copy()
-    self_loop = rows == states[:, None, None]
-    counts[:, list(MOVES), :] -= np.where(self_loop[:, list(MOVES), :], model.config.transition_prior, 0.0)
+    if model.config.sparse_transitions:
+        self_loop = rows == states[:, None, None]
+        counts[:, list(MOVES), :] -= np.where(self_loop[:, list(MOVES), :], model.config.transition_prior, 0.0)
     return rows, np.maximum(counts, 0.0)
 
 
@@ -232,13 +240,11 @@ def graph_view(model: PoseStateModel, belief: np.ndarray, max_steps: int,
     # a move leads only to its most probable successors: a wall learnt by bumping (its self-loop) outweighs
     # the imagined room behind it, which then stops being reachable that way
     learnt_probs = np.where(learnt_probs >= learnt_probs.max(axis=2, keepdims=True), learnt_probs, 0.0)
-    graphs = []
-    for probs in (learnt_probs, model.B.probs[states]):
-        graph = np.zeros((NUM_ACTIONS, states.size, states.size))
-        inside = (rows != EMPTY) & (local[np.where(rows == EMPTY, 0, rows)] != EMPTY)
-        prev, action, slot = np.nonzero(inside)
-        graph[action, prev, local[rows[prev, action, slot]]] = probs[prev, action, slot]
-        graphs.append(graph)
+    learnt = np.zeros((NUM_ACTIONS, states.size, states.size))
+    inside = (rows != EMPTY) & (local[np.where(rows == EMPTY, 0, rows)] != EMPTY)
+    prev, action, slot = np.nonzero(inside)
+    np.add.at(learnt, (action, prev, local[rows[prev, action, slot]]), learnt_probs[prev, action, slot])
+    full = np.moveaxis(model.transition_block(states, states, np.arange(NUM_ACTIONS)), (2, 1, 0), (0, 1, 2))
     goals = np.asarray(goals, dtype=np.int64)
     goals = local[goals[local[goals] != EMPTY]] if goals.size else goals
-    return GraphView(graphs[0], graphs[1], goals), states
+    return GraphView(learnt, np.ascontiguousarray(full), goals), states

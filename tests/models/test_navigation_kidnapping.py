@@ -18,9 +18,9 @@ from envs import RoomsEnv, named_world
 from experiments.episode import cell_to_state, run_episode
 from models.navigation.agent import LOST, RELOCALISED, TRACKING, NavigationAgent
 from models.navigation.config import EXPLORER as EXPLORER_DEFAULT
-from models.navigation.config import PAPER as PAPER_DEFAULT
+from models.navigation.config import IMPROVED as IMPROVED_BASE
 
-PAPER = replace(PAPER_DEFAULT, unlearnt_moves="self-loop")
+IMPROVED = replace(IMPROVED_BASE, unlearnt_moves="self-loop")
 EXPLORER = replace(EXPLORER_DEFAULT, unlearnt_moves="self-loop")
 
 WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias",
@@ -73,8 +73,8 @@ SCENARIOS = [("grid_3x3", 0, (0, 0)), ("grid_3x3", 1, (1, 1)), ("grid_3x3", 2, (
 def kidnapped(request):
     name, seed, start = request.param
     world = named_world(name)
-    step, room = kidnapping_once_mostly_built(world, PAPER, seed, start)
-    agent, record = run_kidnapped(world, PAPER, seed, start, {"step": step, "to": room}, step + 12)
+    step, room = kidnapping_once_mostly_built(world, IMPROVED, seed, start)
+    agent, record = run_kidnapped(world, IMPROVED, seed, start, {"step": step, "to": room}, step + 12)
     return world, start, step, agent, record
 
 
@@ -106,8 +106,8 @@ def test_relocalisation_lands_on_the_true_room_and_tracking_stays_true(kidnapped
 @pytest.mark.parametrize("name, seed, start", SCENARIOS, ids=[f"{w}-seed{s}" for w, s, _ in SCENARIOS])
 def test_after_a_kidnapping_the_map_is_intact_and_exploration_finishes(name, seed, start):
     world = named_world(name)
-    step, room = kidnapping_once_mostly_built(world, PAPER, seed, start)
-    agent = NavigationAgent(PAPER, seed=seed)
+    step, room = kidnapping_once_mostly_built(world, IMPROVED, seed, start)
+    agent = NavigationAgent(IMPROVED, seed=seed)
     trace = run_episode(RoomsEnv(world, kidnap={"step": step, "to": room}), agent, max_steps=600, start=start)
     assert trace.poses[step] == room
     assert trace.steps_structure is not None
@@ -122,7 +122,7 @@ def test_without_the_displacement_prior_the_kidnapping_goes_unnoticed_and_corrup
     """The paper's model (weight 0) in three of the scenarios: the belief stays on the dead-reckoned state,
     so the agent learns the room it was carried to at the wrong pose and grows rooms that do not exist."""
     world = named_world(name)
-    config = replace(PAPER, displacement_weight=0.0)
+    config = replace(IMPROVED, displacement_weight=0.0)
     step, room = kidnapping_once_mostly_built(world, config, seed, start)
     agent, record = run_kidnapped(world, config, seed, start, {"step": step, "to": room}, step + 40)
     assert all(r.status == TRACKING for r in record)

@@ -1,4 +1,7 @@
-"""The pose-state-observation model: growth by imagination, counts and beliefs worked by hand."""
+"""The pose-state-observation model with our rules (`IMPROVED`): growth by imagination, counts and beliefs
+worked by hand. The authors' rules (`PAPER`) are worked in `test_navigation_paper_agent.py`."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -6,7 +9,7 @@ import pytest
 from envs.layout import parse_layout
 from envs.named_worlds import named_world
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, NavigationConfig
+from models.navigation.config import EXPLORER, IMPROVED
 from models.navigation.localisation import evidence, posterior
 from models.navigation.model import DOWN, LEFT, RIGHT, STAY, UP
 
@@ -25,7 +28,7 @@ def drive(world, start, agent, steps):
 
 
 def test_the_start_state_is_certain_on_the_first_colour_and_pose():
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     agent.step({"colour": 3, "doors": np.zeros(4, dtype=bool)})
     model = agent.model
     assert model.num_states == 1 and model.colours == [3]
@@ -37,7 +40,7 @@ def test_one_corridor_of_two_rooms_step_by_step():
     """A 1x2 corridor (colours 0, 1) from the left room; every count below is worked by hand from the
     paper's rates (10 / 7 / 10 / 5 / 3, A rate 1) and the priors (self-loop 1, colour 0.01)."""
     world = parse_layout("0 1")
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     action = agent.step(observe(world, (0, 0)))
     model = agent.model
     # Imagined: state 1 at pose (0, 1); RIGHT from 0 learnt at 5 against the self-loop prior 1,
@@ -69,7 +72,7 @@ def test_one_corridor_of_three_rooms_from_the_middle():
     """1x3 corridor from the middle: both neighbours are imagined at step 0; after going left the left
     room's colour is learnt and its RIGHT link is experienced-reverse + imagined."""
     world = parse_layout("4 5 6")
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     agent.step(observe(world, (0, 1)))
     model = agent.model
     assert model.poses == [(0, 0), (0, -1), (0, 1)]
@@ -113,7 +116,7 @@ def test_every_column_is_normalised_after_a_run():
 
 def test_states_and_colours_grow_through_the_engine():
     world = named_world("grid_3x3")
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     drive(world, (1, 1), agent, 3)
     model = agent.model
     assert model.state.num_states == model.num_states == model.A_o.table.shape[1]
@@ -122,7 +125,7 @@ def test_states_and_colours_grow_through_the_engine():
 
 
 def test_bump_mode_learns_a_wall_from_a_move_that_did_not_move():
-    config = NavigationConfig(door_sense=False)
+    config = replace(IMPROVED, door_sense=False)
     agent = NavigationAgent(config, seed=0)
     agent.step({"colour": 0})
     assert agent.model.num_states == 5  # all four neighbours imagined: no door sense
@@ -137,7 +140,7 @@ def test_bump_mode_learns_a_wall_from_a_move_that_did_not_move():
 
 
 def test_imagination_only_from_a_pose_without_a_state():
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     agent.step({"colour": 0, "doors": np.array([False, True, False, False])})
     with pytest.raises(ValueError, match="already has a state"):
         agent.model.add_state((0, 1))
@@ -145,7 +148,7 @@ def test_imagination_only_from_a_pose_without_a_state():
 
 def test_the_likelihood_of_a_colour_never_seen_is_its_row_once_seen():
     world = named_world("grid_3x3")
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     drive(world, (1, 1), agent, 5)
     model = agent.model
     before = model.likelihood_of_colour(99).copy()
@@ -166,7 +169,7 @@ def test_blocked_probabilities_are_the_self_loops_of_B():
 def test_a_felt_move_leaves_out_the_self_loop_and_an_unknown_move_keeps_the_belief():
     """1x3 corridor from the middle (state 0; imagined 1 on the left, 2 on the right)."""
     world = parse_layout("4 5 6")
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     agent.step(observe(world, (0, 1)))
     model = agent.model
     np.testing.assert_allclose(model.predict_felt(np.array([1.0, 0, 0]), LEFT, True), [0, 1, 0])
@@ -179,7 +182,7 @@ def test_door_evidence_worked_by_hand():
     """1x2 corridor after the first step: state 0 visited (walls LEFT, UP, DOWN at 10 + 1 self-loop, RIGHT
     imagined at 5 against 1, so blocked with probability 1/6); state 1 imagined, doors unknown."""
     world = parse_layout("0 1")
-    agent = NavigationAgent(seed=0)
+    agent = NavigationAgent(IMPROVED, seed=0)
     agent.step(observe(world, (0, 0)))
     noise = agent.config.door_noise
     read_right_open = noise + (1 - 2 * noise) * 5 / 6
@@ -192,7 +195,7 @@ def test_door_evidence_worked_by_hand():
 
 
 def test_the_localisation_posterior_is_evidence_times_prior_normalised():
-    config = NavigationConfig()
+    config = IMPROVED
     likelihood = np.array([0.5, 0.1, 0.02, 0.9])
     prior = np.array([0.1, 0.6, 0.2, 0.1])
     expected = likelihood * prior / (likelihood * prior).sum()

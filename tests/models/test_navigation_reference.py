@@ -1,10 +1,12 @@
 """The agent's inference and planning numbers against the dense POMDP and pymdp on the same snapshot.
 
-The snapshot: the paper's agent after a few steps in the 3x3 world, exported dense (``A = [A_o, A_p]``,
+The snapshot: our agent (`IMPROVED`) after a few steps in the 3x3 world, exported dense (``A = [A_o, A_p]``,
 ``B``, the belief). pymdp legacy's ``spm_MDP_G`` drops hidden states below ``exp(-16)`` and adds
 ``exp(-16)`` inside its logs, so its information gain differs from the exact one by ~1e-7 per step: the
 tolerance 1e-5 on a sum of six steps allows for that and nothing more.
 """
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,7 +14,7 @@ from pymdp.legacy import control, inference, utils
 
 from envs.named_worlds import named_world
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import NavigationConfig
+from models.navigation.config import IMPROVED
 from models.navigation.model import MOVES
 from models.navigation.planning import ScoreTerms, local_view
 from models.pomdp import PYMDP_LEGACY, POMDP
@@ -25,7 +27,7 @@ def snapshot(steps=4, seed=0, unlearnt_moves="self-loop"):
     """The agent after ``steps`` steps on grid_3x3 from (0, 0). With ``unlearnt_moves="self-loop"`` the
     planner's view holds the model's own ``B_s``, so it can be compared with a POMDP built from it."""
     world = named_world("grid_3x3")
-    agent = NavigationAgent(NavigationConfig(unlearnt_moves=unlearnt_moves), seed=seed)
+    agent = NavigationAgent(replace(IMPROVED, unlearnt_moves=unlearnt_moves), seed=seed)
     cell = (0, 0)
     for _ in range(steps):
         cell = world.move(cell, agent.step({"colour": world.colour(cell), "doors": world.open_moves(cell)}))
@@ -128,7 +130,7 @@ def test_fixed_point_posterior_equals_pymdp_legacy():
 
 def test_mmp_posterior_equals_the_dense_pomdp_on_the_window():
     world = named_world("grid_3x3")
-    config = NavigationConfig(inference="mmp")
+    config = replace(IMPROVED, inference="mmp")
     agent = NavigationAgent(config, seed=3)
     cell = (1, 1)
     for _ in range(9):  # past the first window, so that the window starts after an action

@@ -12,7 +12,7 @@ from experiments.episode import run_episode
 from models.cscg.agent import BaselineConfig
 from models.cscg.agent import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import PAPER
+from models.navigation.config import IMPROVED as PAPER
 from models.navigation.model import MOVES, PoseStateModel, STAY
 from models.navigation.planning import graph_view
 

@@ -1,0 +1,163 @@
+"""The ablation ladder: the authors' agent (``PAPER``), each of our switches added to it alone, and all of them
+(``IMPROVED``), on the paper's seven worlds, 10 seeded starts each.
+
+For each rung and world: steps until the structure is learned and until every room is visited (mean and
+std over the successful runs), failures (the paper's step limits, 400 and 600) and CPU milliseconds per
+agent step (median over the runs of the episode's CPU time divided by its steps, scoring excluded). The
+authors' measured means (``AUTHORS_MEASURED``, their code unchanged on a machine like ours) are context, not
+a baseline. Writes ``docs/results/ablation.md``, ``docs/results/ablation.json`` and
+``docs/results/ablation.png``, and prints the table with the machine's load.
+
+    python benchmarks/ablation.py [--seeds 10] [--jobs 2] [--out docs/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from envs import RoomsEnv, named_world, oracle
+from experiments.agents import start_room, step_limit
+from experiments.summary import PAPER_WORLDS
+from models.navigation.agent import NavigationAgent
+from models.navigation.config import IMPROVED, PAPER, SWITCHES
+
+AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 16.3)))
+"""Mean steps until the structure is learned of the authors' agent, measured on their code unchanged
+(``AUTHORS_AGENT.md`` of the project's specification; VANILLA inference): context for the ``PAPER`` row."""
+
+
+def ladder() -> dict[str, object]:
+    """Rung name -> config: ``PAPER``, ``PAPER`` plus each switch of ``SWITCHES`` alone, ``IMPROVED``."""
+    rungs = {"PAPER (the authors' agent)": PAPER}
+    for name in SWITCHES:
+        rungs[f"PAPER + {name}"] = replace(PAPER, **{name: getattr(IMPROVED, name)})
+    rungs["IMPROVED (every switch)"] = IMPROVED
+    return rungs
+
+
+def run(rung: str, world_name: str, seed: int) -> dict:
+    """One seeded episode; the agent's CPU time is measured around its steps only."""
+    world = named_world(world_name)
+    start = start_room(world, seed)
+    agent = NavigationAgent(ladder()[rung], seed=seed)
+    cpu = [0.0]
+    step = agent.step
+
+    def timed(observation):
+        began = time.process_time()
+        action = step(observation)
+        cpu[0] += time.process_time() - began
+        return action
+
+    agent.step = timed
+    from experiments.episode import run_episode
+    trace = run_episode(RoomsEnv(world), agent, max_steps=step_limit(world), start=start)
+    return {"rung": rung, "world": world_name, "seed": seed, "start": list(start),
+            "oracle": oracle(world, start).value, "steps_structure": trace.steps_structure,
+            "steps_discovery": trace.steps_discovery, "steps": len(trace.actions),
+            "cpu_ms_per_step": 1e3 * cpu[0] / len(trace.actions)}
+
+
+def summarise(records: list[dict]) -> dict:
+    cells = {}
+    for rung in ladder():
+        for world in PAPER_WORLDS:
+            mine = [r for r in records if r["rung"] == rung and r["world"] == world]
+            done = [r["steps_structure"] for r in mine if r["steps_structure"] is not None]
+            found = [r["steps_discovery"] for r in mine if r["steps_discovery"] is not None]
+            cells[rung, world] = {
+                "runs": len(mine), "failures": len(mine) - len(done),
+                "structure_mean": float(np.mean(done)) if done else None,
+                "structure_std": float(np.std(done)) if done else None,
+                "discovery_mean": float(np.mean(found)) if found else None,
+                "oracle_mean": float(np.mean([r["oracle"] for r in mine])),
+                "cpu_ms_per_step": float(np.median([r["cpu_ms_per_step"] for r in mine])),
+            }
+    return cells
+
+
+def _cell(c: dict, key: str) -> str:
+    if c[f"{key}_mean"] is None:
+        return f"— ({c['failures']}/{c['runs']} failed)"
+    text = f"{c[f'{key}_mean']:.1f}" + (f" ± {c['structure_std']:.1f}" if key == "structure" else "")
+    return text + (f" ({c['failures']}/{c['runs']} failed)" if c["failures"] and key == "structure" else "")
+
+
+def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
+    head = "| rung | " + " | ".join(PAPER_WORLDS) + " | CPU ms/step |"
+    rule = "|---|" + "---|" * (len(PAPER_WORLDS) + 1)
+    lines = [f"# Ablation ladder: the authors' agent, then each switch alone, then all", "",
+             f"`python benchmarks/ablation.py --seeds {seeds}`: {seeds} seeded starts per world (the starts of "
+             "`aifgraph reproduce`), the paper's step limits. Load average when run: "
+             f"{load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}. CPU ms/step: the median over the runs of the agent's "
+             "CPU time per step (scoring excluded), over all worlds.", "",
+             "The first row is the paper's agent as its authors' code runs it (`PAPER`); every other row is ours: "
+             "`PAPER` with one switch of `NavigationConfig` turned on, and the last row with all of them "
+             "(`IMPROVED`).", "",
+             "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]
+    for rung in ladder():
+        row = [_cell(cells[rung, w], "structure") for w in PAPER_WORLDS]
+        cpu = np.median([cells[rung, w]["cpu_ms_per_step"] for w in PAPER_WORLDS])
+        lines.append(f"| {rung} | " + " | ".join(row) + f" | {cpu:.1f} |")
+    lines.append("| *authors' agent, measured on their code (context)* | "
+                 + " | ".join(f"*{AUTHORS_MEASURED[w]}*" for w in PAPER_WORLDS) + " | *~560* |")
+    oracle_row = [f"{cells['IMPROVED (every switch)', w]['oracle_mean']:.1f}" for w in PAPER_WORLDS]
+    lines.append("| oracle (exact, same starts) | " + " | ".join(oracle_row) + " | |")
+    lines += ["", "## Steps until every room is visited (mean)", "", head.replace(" CPU ms/step |", ""),
+              "|---|" + "---|" * len(PAPER_WORLDS)]
+    for rung in ladder():
+        lines.append(f"| {rung} | " + " | ".join(_cell(cells[rung, w], "discovery") for w in PAPER_WORLDS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(cells: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rungs = list(ladder())
+    fig, ax = plt.subplots(figsize=(12, 4.8))
+    width = 0.8 / len(rungs)
+    x = np.arange(len(PAPER_WORLDS))
+    for k, rung in enumerate(rungs):
+        means = [cells[rung, w]["structure_mean"] or np.nan for w in PAPER_WORLDS]
+        ax.bar(x + (k - len(rungs) / 2 + 0.5) * width, means, width, label=rung)
+    ax.scatter(x, [AUTHORS_MEASURED[w] for w in PAPER_WORLDS], marker="_", s=900, color="black",
+               label="authors' agent, measured (context)", zorder=3)
+    ax.set_xticks(x, PAPER_WORLDS, rotation=15)
+    ax.set_ylabel("steps until the structure is learned (mean)")
+    ax.set_title("Ablation ladder (missing bar: every run failed)")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "docs" / "results")
+    args = parser.parse_args()
+    jobs = [(rung, world, seed) for rung in ladder() for world in PAPER_WORLDS for seed in range(args.seeds)]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        records = list(pool.map(run, *zip(*jobs)))
+    load = os.getloadavg()
+    cells = summarise(records)
+    args.out.mkdir(parents=True, exist_ok=True)
+    text = markdown(cells, load, args.seeds)
+    (args.out / "ablation.md").write_text(text)
+    (args.out / "ablation.json").write_text(json.dumps({"load_average": load, "runs": records}, indent=1) + "\n")
+    figure(cells, args.out / "ablation.png")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
