@@ -171,6 +171,8 @@ class NavigationAgent:
             return self._act(colour, open_moves)
         if self.pose is not None and did_move:
             self.pose = moved(self.pose, action)
+            if model.pose_index(self.pose) is None and len(model.poses) < model.pose.num_states:
+                model.index_pose(self.pose)  # the first room entered takes the blank start state's pose row
         likelihood = evidence(model, colour, open_moves, config)
         if self.pose is not None:
             prior = tracking_prior(model, previous, action, self.pose, config)
@@ -270,6 +272,25 @@ class NavigationAgent:
         model.learn_pose(belief, pose_index)
         model.recorded[self.pose] = int(np.argmax(belief))
         self._after_inference(open_moves, action)
+
+    def _relocalise(self, state: int, colour: int) -> None:
+        """Confident on ``state`` away from dead reckoning: take its pose; learn nothing this step."""
+        model = self.model
+        self.status = RELOCALISED
+        self.pose = model.poses[int(model.state_pose[state])]
+        self.belief = np.eye(model.num_states)[state]
+        self._history.clear()
+        self._window_prior.clear()
+        self._history.append(_Step(colour, self.pose, None))
+        self._window_prior.append(self.belief)
+
+    def _lose(self, belief: np.ndarray) -> None:
+        """Not confident: no pose, nothing learnt; the belief is carried on by ``B`` and the evidence."""
+        self.status = LOST
+        self.pose = None
+        self.belief = belief
+        self._history.clear()
+        self._window_prior.clear()
 
     def _parse(self, observation):
         try:

@@ -373,7 +373,7 @@ class PoseStateModel:
                 continue
             target = moved(pose, move)
             if target not in self._pose_index:
-                prior = self.predict(belief, last_action) if last_action is not None else belief
+                prior = self._imagination_prior(belief, last_action)
                 created = self.add_state(target)
                 belief = np.pad(belief, (0, self.num_states - belief.size))
                 imagined = self.imagined_posterior(created, np.pad(prior, (0, 1)), belief.sum())
@@ -388,6 +388,21 @@ class PoseStateModel:
                     self.B.learn_entries(known, [state, move], 1.0, lr=self.config.lr_imagined)
                     self._imagined.array[state, move] = True
         return belief
+
+    def _imagination_prior(self, belief: np.ndarray, last_action: int | None) -> np.ndarray:
+        """The prediction the imagined posterior starts from, over the states before the new one is added:
+        ``B[:, :, last_action] q`` as the authors' ``B`` stands right after it grew (their
+        ``update_B_matrix_size``): a column still exactly uniform, ``1/N`` everywhere (nothing learnt, its
+        state the newest), is lowered to ``0.1 / (N + 1)`` per entry."""
+        if last_action is None or last_action == STAY:
+            return belief.copy()
+        prior = self.predict(belief, last_action)
+        if self.config.sparse_transitions:
+            return prior
+        n = self.num_states
+        uniform = np.isclose(self.entry_prior, 1.0 / n) & (self.B.counts[:, last_action].sum(axis=-1) == 0)
+        mass = belief[uniform].sum()
+        return prior + mass * (0.1 / (n + 1) - 1.0 / n)
 
     def imagined_posterior(self, created: int, prior: np.ndarray, mass: float) -> np.ndarray:
         """The belief over the state reached by an imagined move, ``(num_states,)``.

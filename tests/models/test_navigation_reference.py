@@ -117,10 +117,7 @@ def test_fixed_point_posterior_equals_pymdp_legacy():
     previous = agent.belief
     prior = B[:, :, 1] @ previous
     outcome, pose = 0, model.poses[1]
-    agent_pose = agent.pose
-    agent.pose = pose
-    ours = agent._infer(model.likelihood_of_colour(model.colours[outcome]), prior)
-    agent.pose = agent_pose
+    ours = agent._infer(model.likelihood_of_colour(model.colours[outcome]), prior, pose)
     obs = [outcome, model.pose_index(pose)]
     legacy = inference.update_posterior_states(utils.obj_array_from_list(A), obs,
                                                prior=utils.obj_array_from_list([prior]))[0]
