@@ -31,15 +31,25 @@ from models.navigation.config import IMPROVED, PAPER, SWITCHES
 
 AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 16.3)))
 """Mean steps until the structure is learned of the authors' agent, measured on their code unchanged
-(``AUTHORS_AGENT.md`` of the project's specification; VANILLA inference): context for the ``PAPER`` row."""
+(``docs/paper_agent.md`` section 5; VANILLA inference): context for the ``PAPER`` row."""
+
+
+CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts", "imagine_at_start",
+              "support_floor", "sparse_transitions", "kidnap_detection")
+"""The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
 
 
 def ladder() -> dict[str, object]:
-    """Rung name -> config: ``PAPER``, ``PAPER`` plus each switch of ``SWITCHES`` alone, ``IMPROVED``."""
+    """Rung name -> config: ``PAPER``; ``PAPER`` plus each switch of ``SWITCHES`` alone; then the switches
+    added one after another in the order of :data:`CUMULATIVE`, the last of which is ``IMPROVED``."""
     rungs = {"PAPER (the authors' agent)": PAPER}
     for name in SWITCHES:
         rungs[f"PAPER + {name}"] = replace(PAPER, **{name: getattr(IMPROVED, name)})
-    rungs["IMPROVED (every switch)"] = IMPROVED
+    config = PAPER
+    for k, name in enumerate(CUMULATIVE):
+        config = replace(config, **{name: getattr(IMPROVED, name)})
+        rungs[f"{'PAPER' if k == 0 else '...'} + {name}" + (" = IMPROVED" if k == len(CUMULATIVE) - 1 else "")] = config
+    assert config == IMPROVED and set(CUMULATIVE) == set(SWITCHES)
     return rungs
 
 
@@ -92,6 +102,7 @@ def _cell(c: dict, key: str) -> str:
 
 
 def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
+    paper_3x3 = cells["PAPER (the authors' agent)", "grid_3x3"]["cpu_ms_per_step"]
     head = "| rung | " + " | ".join(PAPER_WORLDS) + " | CPU ms/step |"
     rule = "|---|" + "---|" * (len(PAPER_WORLDS) + 1)
     lines = [f"# Ablation ladder: the authors' agent, then each switch alone, then all", "",
@@ -100,8 +111,10 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
              f"{load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}. CPU ms/step: the median over the runs of the agent's "
              "CPU time per step (scoring excluded), over all worlds.", "",
              "The first row is the paper's agent as its authors' code runs it (`PAPER`); every other row is ours: "
-             "`PAPER` with one switch of `NavigationConfig` turned on, and the last row with all of them "
-             "(`IMPROVED`).", "",
+             "`PAPER` with one switch of `NavigationConfig` turned on alone (`PAPER + name`), then the switches "
+             "added one after another (`... + name` keeps every switch above it), the last of which is "
+             "`IMPROVED`, all of them.", "",
+             f"`PAPER`'s CPU per step on grid_3x3: {paper_3x3:.1f} ms (median over its runs).", "",
              "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]
     for rung in ladder():
         row = [_cell(cells[rung, w], "structure") for w in PAPER_WORLDS]
@@ -109,7 +122,7 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
         lines.append(f"| {rung} | " + " | ".join(row) + f" | {cpu:.1f} |")
     lines.append("| *authors' agent, measured on their code (context)* | "
                  + " | ".join(f"*{AUTHORS_MEASURED[w]}*" for w in PAPER_WORLDS) + " | *~560* |")
-    oracle_row = [f"{cells['IMPROVED (every switch)', w]['oracle_mean']:.1f}" for w in PAPER_WORLDS]
+    oracle_row = [f"{cells[next(iter(ladder())), w]['oracle_mean']:.1f}" for w in PAPER_WORLDS]
     lines.append("| oracle (exact, same starts) | " + " | ".join(oracle_row) + " | |")
     lines += ["", "## Steps until every room is visited (mean)", "", head.replace(" CPU ms/step |", ""),
               "|---|" + "---|" * len(PAPER_WORLDS)]
@@ -123,7 +136,7 @@ def figure(cells: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     rungs = list(ladder())
-    fig, ax = plt.subplots(figsize=(12, 4.8))
+    fig, ax = plt.subplots(figsize=(14, 5.5))
     width = 0.8 / len(rungs)
     x = np.arange(len(PAPER_WORLDS))
     for k, rung in enumerate(rungs):
@@ -134,7 +147,7 @@ def figure(cells: dict, path: Path) -> None:
     ax.set_xticks(x, PAPER_WORLDS, rotation=15)
     ax.set_ylabel("steps until the structure is learned (mean)")
     ax.set_title("Ablation ladder (missing bar: every run failed)")
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=6, ncol=3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

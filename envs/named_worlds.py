@@ -1,4 +1,4 @@
-"""The eight worlds of the paper and its authors' code (PAPER_METHOD.md, section 1), by name."""
+"""The eight worlds of the paper and its authors' code (docs/paper_agent.md, section 1), by name."""
 
 from __future__ import annotations
 

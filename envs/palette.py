@@ -1,6 +1,6 @@
 """Floor colours: names and RGB for every colour index, without touching MiniGrid's colour tables.
 
-Indices 0..15 are the paper's colours (PAPER_METHOD.md, section 1). Their RGB is the colour a floor tile shows.
+Indices 0..15 are the paper's colours (docs/paper_agent.md, section 1). Their RGB is the colour a floor tile shows.
 For the six colours MiniGrid knows (red, green, blue, purple, yellow, grey) it is exactly the shade MiniGrid's own
 ``Floor`` tile draws (half its wall colour), so a room floor and a MiniGrid floor of the same colour render to the
 same tile: MiniGrid caches tiles by their encoding, and the two can share that cache without either looking

@@ -169,7 +169,7 @@ def make_env(world: World, options: AgentOptions = AgentOptions()):
 
 @dataclass(frozen=True)
 class PlanSnapshot:
-    """What our agent imagined at one step, over the paper's policy set (PAPER_METHOD.md section 3).
+    """What our agent imagined at one step, over the paper's policy set (docs/paper_agent.md section 3).
 
     Attributes:
         step: the step.
@@ -303,7 +303,7 @@ def _finite_or_none(value: float) -> float | None:
 def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_steps: int | None = None,
         options: AgentOptions = AgentOptions(), record_plans: bool = False,
         on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
-    """One exploration episode of ``agent`` in ``world``, scored (PAPER_METHOD.md section 5).
+    """One exploration episode of ``agent`` in ``world``, scored (docs/paper_agent.md section 5).
 
     Args:
         world: the world.

@@ -498,7 +498,7 @@ def summary_markdown(records: list[dict], quick: bool = False) -> str:
         "|---|---|---|---|",
         *[f"| {name} | {np.mean(v):.2f} | {np.max(v):.2f} | {np.sum(v):.0f} |" for name, v in cpu.items()],
         "",
-        "## The paper's numbers (PAPER_METHOD.md section 5)",
+        "## The paper's numbers (docs/paper_agent.md section 5)",
         "",
         published_markdown([w for w in PAPER_WORLDS if w in worlds] or PAPER_WORLDS),
     ]

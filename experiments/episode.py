@@ -2,7 +2,7 @@
 
 Any environment with the interface of `envs.room_level` (``RoomsEnv``, ``MiniGridRooms``) and any agent
 with ``step(observation) -> action`` work. The observation handed to the agent is the environment's, plus
-``"moved"`` from ``info`` (proprioception). Scoring is `experiments.scoring`'s (PAPER_METHOD.md section 5):
+``"moved"`` from ``info`` (proprioception). Scoring is `experiments.scoring`'s (docs/paper_agent.md section 5):
 steps count actions, step ``t`` being the moment after the ``t``-th action, once the agent has taken in
 the observation of step ``t``.
 

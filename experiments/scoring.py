@@ -1,4 +1,4 @@
-"""How a run is scored (PAPER_METHOD.md, section 5): when the structure is learned, when every room was seen.
+"""How a run is scored (docs/paper_agent.md, section 5): when the structure is learned, when every room was seen.
 
 Plain arrays in, plain answers out, so every agent is scored by the same code:
 

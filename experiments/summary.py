@@ -31,7 +31,7 @@ PUBLISHED_STRUCTURE: dict[str, dict[str, float]] = {
         "ours, fixed-point": (16.8, 20.7, 35.5, 45.9, 13.2, 14.6, 19.8),
     }.items()
 }
-"""The paper's mean steps until the structure is learned (PAPER_METHOD.md section 5; their notebook, 10 to 25
+"""The paper's mean steps until the structure is learned (docs/paper_agent.md section 5; their notebook, 10 to 25
 runs each, no standard deviations published)."""
 PUBLISHED_DISCOVERY: dict[str, dict[str, float]] = {
     "ours": dict(zip(PAPER_WORLDS, (13.3, 12.5, 25.3, 24.9, 10.5, 10.8, 13.0))),

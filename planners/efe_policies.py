@@ -1,6 +1,6 @@
 """Expected free energy over a fixed set of policies, each shared prefix predicted and scored once.
 
-The paper's set (PAPER_METHOD.md section 3): paths of length ``L`` with at most one turn, toward the four
+The paper's set (docs/paper_agent.md section 3): paths of length ``L`` with at most one turn, toward the four
 ``(+-L, +-L)`` corners, every prefix also padded with STAY, plus all-STAY: ``4 L**2 + 1`` policies (145 for
 ``L = 6``). A move is never followed by its reverse, and STAY is only ever padding.
 

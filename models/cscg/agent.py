@@ -1,6 +1,6 @@
 """The paper's CSCG baselines as agents: observe, retrain on the whole history, act, and score.
 
-Four variants (PAPER_METHOD.md section 4), chosen by :class:`BaselineConfig`:
+Four variants (docs/paper_agent.md section 4), chosen by :class:`BaselineConfig`:
 
 - ``observation="colour"``: the CSCG sees the room colour (aliased worlds repeat colours).
 - ``observation="pose"`` ("pose ob"): each visited cell is its own symbol, the index of the agent's

@@ -91,7 +91,7 @@ TRACKING, LOST, RELOCALISED = "tracking", "lost", "relocalised"
 
 
 class NavigationAgent:
-    """The pose-state-observation agent (PAPER_METHOD.md section 2) with an EFE planner.
+    """The pose-state-observation agent (docs/paper_agent.md section 2) with an EFE planner.
 
     Args:
         config: hyper-parameters; the default is the paper's agent.
@@ -190,6 +190,15 @@ class NavigationAgent:
         else:
             self._lose(belief)
         return self._act(colour, open_moves)
+
+    def replace_action(self, action: int) -> None:
+        """Take ``action`` instead of the one :meth:`step` just returned (to replay a given path, as the
+        authors' ``given_policy``): the next step takes it as the action that led there."""
+        if self.model is None:
+            raise ValueError("replace_action comes after a step: nothing has been planned yet")
+        if isinstance(action, bool) or not isinstance(action, (int, np.integer)) or not 0 <= action < NUM_ACTIONS:
+            raise ValueError(f"action must be an int in [0, {NUM_ACTIONS}), got {action!r}")
+        self.last_action = int(action)
 
     def _begin(self, colour: int, open_moves) -> None:
         """The first step on an empty map. With ``imagine_at_start``: the start state certain, its walls and

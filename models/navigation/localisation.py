@@ -1,6 +1,6 @@
 """Where am I: what one observation says about every state, and the hypothesis that the agent was displaced.
 
-Beyond the authors' code (PAPER_METHOD.md section 2, "Confidence and kidnapping"). Every array here is over
+Beyond the authors' code (docs/paper_agent.md section 6, `kidnap_detection`). Every array here is over
 the model's states, ``(num_states,)``, in linear space.
 
 Evidence of an observation, :func:`evidence`: ``E(s) = P(colour | s) P(doors | s)``.

@@ -39,6 +39,8 @@ plain arrays (:data:`MAP_ARRAYS` names them; `models.navigation.persistence` wri
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from factorgraph.graph import FactorGraph
@@ -392,15 +394,17 @@ class PoseStateModel:
     def _imagination_prior(self, belief: np.ndarray, last_action: int | None) -> np.ndarray:
         """The prediction the imagined posterior starts from, over the states before the new one is added:
         ``B[:, :, last_action] q`` as the authors' ``B`` stands right after it grew (their
-        ``update_B_matrix_size``): a column still exactly uniform, ``1/N`` everywhere (nothing learnt, its
-        state the newest), is lowered to ``0.1 / (N + 1)`` per entry."""
+        ``update_B_matrix_size``): entries equal to ``1/N`` are lowered to ``0.1 / (N + 1)``. That is a column
+        with nothing learnt whose state is the newest, and only for the ``N`` at which normalising ``N``
+        entries of ``1/N`` gives ``1/N`` back exactly in floating point (their code tests equality; N = 2, 3,
+        4, 5, 8, 12, 16, 17, ...: :func:`_normalises_exactly`)."""
         if last_action is None or last_action == STAY:
             return belief.copy()
         prior = self.predict(belief, last_action)
-        if self.config.sparse_transitions:
-            return prior
         n = self.num_states
-        uniform = np.isclose(self.entry_prior, 1.0 / n) & (self.B.counts[:, last_action].sum(axis=-1) == 0)
+        if self.config.sparse_transitions or not _normalises_exactly(n):
+            return prior
+        uniform = (self.entry_prior == 1.0 / n) & (self.B.counts[:, last_action].sum(axis=-1) == 0)
         mass = belief[uniform].sum()
         return prior + mass * (0.1 / (n + 1) - 1.0 / n)
 
@@ -563,6 +567,13 @@ class PoseStateModel:
     def pose_tensor(self) -> np.ndarray:
         """Dense ``A_p[pose, state]`` as inference reads it (:meth:`pose_block`)."""
         return self.pose_block(np.arange(self.pose.num_states), np.arange(self.num_states))
+
+
+@functools.cache
+def _normalises_exactly(n: int) -> bool:
+    """Whether ``n`` entries of ``1/n``, normalised as numpy does (``x / x.sum(axis=0)``), give ``1/n`` again."""
+    column = np.full((n, 1), 1.0 / n)
+    return bool((column / column.sum(axis=0))[0, 0] == 1.0 / n)
 
 
 def _check_colour_value(colour: int) -> None:

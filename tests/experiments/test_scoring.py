@@ -1,4 +1,4 @@
-"""The scoring of PAPER_METHOD.md section 5, on hand-made worlds and models."""
+"""The scoring of docs/paper_agent.md section 5, on hand-made worlds and models."""
 
 import numpy as np
 import pytest
