@@ -572,7 +572,7 @@ class PoseStateModel:
 @functools.cache
 def _normalises_exactly(n: int) -> bool:
     """Whether ``n`` entries of ``1/n``, normalised as numpy does (``x / x.sum(axis=0)``), give ``1/n`` again."""
-    column = np.full((n, 1), 1.0 / n)
+    column = np.full((n, 2), 1.0 / n)  # reduced row by row, as numpy reduces their (n, n, 5) B over axis 0
     return bool((column / column.sum(axis=0))[0, 0] == 1.0 / n)
 
 
