@@ -2,10 +2,9 @@
 
 Agent names (:data:`AGENTS`):
 
-- ``ours``: our pose-state-observation agent with the explorer configuration (``models.navigation.config.
-  EXPLORER``: the paper's agent plus the novelty of the colour counts); beyond the paper. It and ``ours_paper``
-  are within a step or two of each other (docs/results/summary.md).
-- ``ours_paper``: the same agent with the paper's defaults (``PAPER``); the paper's "ours" rows.
+- ``ours``: our pose-state-observation agent with every improvement on (``models.navigation.config.IMPROVED``;
+  beyond the paper: ``benchmarks/ablation.py`` measures each switch beside ``PAPER``).
+- ``ours_paper``: the paper's agent as its authors' code runs it (``PAPER``); the paper's "ours" rows.
 - ``cscg``: the CSCG baseline on colours, navigating by its learned graph (the paper's "CSCG Viterbi nav"
   row, with navigation where the authors' code walks at random; see ``models.cscg.agent``).
 - ``cscg_random``: the CSCG on colours with a random policy ("CSCG random policy").
@@ -45,11 +44,11 @@ from experiments.scoring import UNMAPPED
 from models.cscg.agent import BaselineConfig, CSCGBaseline
 from models.cscg.agent import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, PAPER, NavigationConfig
+from models.navigation.config import IMPROVED, PAPER, NavigationConfig
 from models.navigation.planning import local_view
 from planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
-OURS_CONFIGS: dict[str, NavigationConfig] = {"ours": EXPLORER, "ours_paper": PAPER}
+OURS_CONFIGS: dict[str, NavigationConfig] = {"ours": IMPROVED, "ours_paper": PAPER}
 """The configurations of our agent, by agent name."""
 CSCG_CONFIGS: dict[str, BaselineConfig] = {
     "cscg": BaselineConfig(observation="colour", policy="navigate"),
@@ -59,8 +58,8 @@ CSCG_CONFIGS: dict[str, BaselineConfig] = {
 }
 """The CSCG baselines, by agent name."""
 AGENTS: dict[str, str] = {
-    "ours": "our agent, explorer config (the paper's + novelty of the colour counts; beyond the paper)",
-    "ours_paper": "our agent, the paper's defaults",
+    "ours": "our agent, every improvement on (IMPROVED; beyond the paper)",
+    "ours_paper": "the paper's agent, rule for rule as its authors' code runs it (PAPER)",
     "cscg": "CSCG on colours, navigating by its learned graph (paper: 'CSCG Viterbi nav')",
     "cscg_random": "CSCG on colours, random policy (paper: 'CSCG random policy')",
     "cscg_pose_ob": "CSCG on pose symbols, navigating (paper: 'CSCG pose ob')",

@@ -7,7 +7,7 @@ from envs import named_world, parse_layout
 from experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions, check_agent, goal_distance, label,
                                 navigation_config, run, run_goal, run_spec, snapshot_plan, start_room, step_limit)
 from experiments.sweep import RunSpec
-from models.navigation.config import EXPLORER, PAPER
+from models.navigation.config import IMPROVED, PAPER
 
 SQUARE = parse_layout("0 1\n2 3\n", name="square")
 
@@ -16,8 +16,8 @@ def test_every_agent_name_is_ours_or_a_cscg_baseline():
     assert set(AGENTS) == set(OURS_CONFIGS) | set(CSCG_CONFIGS)
 
 
-def test_ours_is_the_explorer_config_and_ours_paper_the_papers_defaults():
-    assert navigation_config("ours") == EXPLORER
+def test_ours_is_the_improved_config_and_ours_paper_the_papers_agent():
+    assert navigation_config("ours") == IMPROVED
     assert navigation_config("ours_paper") == PAPER
 
 
