@@ -10,9 +10,8 @@ its memory as the map grows.
    growth, planning, action), so the ratio is conservative. The two must give the same best ``neg_efe``
    per first action (checked, the largest gap reported). A second same-run baseline is the authors' actual
    code path: pymdp legacy's ``control.update_posterior_policies`` on the same dense model and belief.
-   Both baselines score the model's own ``B_s``, so these runs plan unlearnt moves as self-loops
-   (``unlearnt_moves="self-loop"``; with the default ``"uniform"`` the planner scores a ``B`` whose unlearnt
-   moves are uniform over its view, at the same cost per step).
+   Both baselines score the model's own ``B_s`` (``PAPER``'s, the authors' uniform prior included), the
+   ``B`` the planner scores too.
 2. A seeded random 30x30 world (``envs.random_world(30, 30, 16, seed=0)``, 900 rooms), the explorer
    configuration until the structure is learned: median step time overall and by map size, the bytes of
    ``B_s``, ``A_o`` and ``A_p`` when the map reaches 100, 400 and 900 states (linear in the states: the
@@ -148,7 +147,7 @@ class BaselineCheckedAgent(TimedAgent):
 def small_world(config: BenchmarkConfig) -> dict:
     world = named_world(config.small_world)
     rows, baseline, gaps, legacy, legacy_gaps = {}, [], [], [], []
-    paper = replace(PAPER, unlearnt_moves="self-loop")
+    paper = PAPER
     for name, agent_config, agent_class in (("paper (fixed point)", paper, BaselineCheckedAgent),
                                             ("paper (MMP)", replace(paper, inference="mmp"), TimedAgent)):
         ours, steps = [], 0

@@ -17,7 +17,7 @@ from experiments.episode import run_episode
 from experiments.agents import start_room, step_limit
 from experiments.summary import PAPER_WORLDS, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, markdown_table, summarise
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, PAPER
+from models.navigation.config import EXPLORER, IMPROVED, PAPER
 from results_file import write_results
 
 WORLDS = PAPER_WORLDS
@@ -28,8 +28,10 @@ PAPER_DISCOVERY = PUBLISHED_DISCOVERY["ours"]
 CONFIGS = {
     "paper": PAPER,
     "paper-mmp": replace(PAPER, inference="mmp"),
-    "paper-self-loop-unlearnt": replace(PAPER, unlearnt_moves="self-loop"),
-    "paper-trust-imagined": replace(PAPER, lr_imagined=20.0, lr_imagined_reverse=15.0),
+    "improved": IMPROVED,
+    "improved-mmp": replace(IMPROVED, inference="mmp"),
+    "improved-self-loop-unlearnt": replace(IMPROVED, unlearnt_moves="self-loop"),
+    "improved-trust-imagined": replace(IMPROVED, lr_imagined=20.0, lr_imagined_reverse=15.0),
     "explorer": EXPLORER,
     "explorer-tree": replace(EXPLORER, planner="tree"),
     "explorer-self-loop-unlearnt": replace(EXPLORER, unlearnt_moves="self-loop"),
