@@ -9,7 +9,11 @@
   ``info["moved"]``). Without it the agent assumes a move moved it (with the door sense it only takes
   open moves).
 
-One step, after the first:
+One step, after the first. Without ``config.kidnap_detection`` (``PAPER``, the authors' order,
+``docs/paper_agent.md`` section 2): the pose is reset to the believed state's pose when the last belief was
+confident, moved by dead reckoning, and the step is always learnt from (:meth:`NavigationAgent._learn_step`:
+the posterior, the experienced move, the posterior again, colour and pose, walls and imagination). With it
+(``IMPROVED``):
 
 1. dead reckoning: the pose moves by the last action if the agent moved;
 2. where am I (`models.navigation.localisation`): the posterior over states from the colour and door
@@ -17,17 +21,14 @@ One step, after the first:
    displacement prior over the visited states (without a pose: the prediction by ``B`` alone);
 3. confidence: the margin between the two largest entries of that posterior. The step's ``status``:
 
-   - ``"tracking"``: confident, on the state at the dead-reckoned pose. The paper's step: the posterior
-     ``q(s_t) = softmax(ln A_o[o_t] + ln A_p[p_t] + ln(B[:, :, a] q(s_t-1)))`` by the POMDP's fixed-point
-     iteration (or MMP over the last steps) and the model learns (colour counts, the experienced move and
-     its reverse, walls, then growth by imagination);
+   - ``"tracking"``: confident, on the state at the dead-reckoned pose: the paper's step, as above;
    - ``"lost"``: not confident (the observations stopped matching, e.g. after a kidnapping): no pose,
      nothing learnt, no growth; the next steps re-localise from colour, doors and the learnt ``B``;
    - ``"relocalised"``: confident on a state away from the dead-reckoned pose, or confident again after
      being lost: the pose is set from the belief (the pose of the state it believes in), nothing is learnt
      at this step, tracking resumes at the next;
 
-4. planning on the model restricted to what the plan can reach, among the allowed actions (open moves
+4. (both) planning on the model restricted to what the plan can reach, among the allowed actions (open moves
    and STAY; every action in bump mode). Without a pose the agent plans by information gain alone, the
    colour's (it does not observe its pose), to re-localise.
 
@@ -91,7 +92,7 @@ TRACKING, LOST, RELOCALISED = "tracking", "lost", "relocalised"
 
 
 class NavigationAgent:
-    """The pose-state-observation agent (docs/paper_agent.md section 2) with an EFE planner.
+    """The pose-state-observation agent (docs/paper_agent.md sections 2 and 6) with an EFE planner.
 
     Args:
         config: hyper-parameters; the default is the paper's agent.

@@ -86,17 +86,18 @@ class NavigationConfig:
             saved map), the margin at which its pose is set from the belief and learning resumes (0.5, the
             authors').
 
-    Confidence and kidnapping (beyond the authors' code, which never implements it; see
-    `models.navigation.localisation`):
+    Confidence and kidnapping, with ``kidnap_detection`` (beyond the authors' code, which never implements
+    it; see `models.navigation.localisation`):
 
     Attributes:
         displacement_weight: prior probability, each step, that the agent was carried to a room it knows
             rather than where its last action took it: the state prior is ``(1 - this)`` times the
-            dead-reckoned prediction plus ``this`` spread evenly over the visited states. 0 is the paper's
-            model: a kidnapping is then noticed only when the colour seen has probability exactly 0 at
-            the dead-reckoned state (pymdp's log floor then leaves the evidence to decide). The default (5e-3) is small enough that no step of
-            ``benchmarks/agent_sweep.py`` (every configuration, world and seed) loses confidence, its
-            smallest margin 0.87, so every run is the one the paper's model gives; and large enough that
+            dead-reckoned prediction plus ``this`` spread evenly over the visited states. With 0 a
+            kidnapping is noticed only when the colour seen has probability exactly 0 at the dead-reckoned
+            state (pymdp's log floor then leaves the evidence to decide). The default (5e-3) is small enough
+            that ``IMPROVED`` never loses confidence without a kidnapping in the paper's worlds (the
+            ablation: it and the same config without ``kidnap_detection`` give the same runs); and large
+            enough that
             being carried into a visited room of another colour or other doors than the dead-reckoned
             room, itself visited, is noticed (on grid_3x3 and grid_4x4, every such kidnapping tried).
         door_noise: probability that the door sense misreads one door, in the evidence the doors give

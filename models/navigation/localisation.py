@@ -23,7 +23,7 @@ states ("carried to a room it knows"):
 Posterior, :func:`posterior`: ``q(s) = softmax(ln E + ln prior)`` (one fixed-point update, the POMDP's,
 with pymdp legacy's log floor), entries below ``support_floor`` set to 0.
 
-With ``kappa = 0`` a tracking posterior is the paper's: ``A_p`` is certain, so the pose leaves one state and
+With ``kappa = 0`` and ``certain_pose`` a tracking posterior is the paper's step: the pose leaves one state and
 the evidence cannot move the belief off it, unless the evidence there is exactly 0 (a colour never seen in
 that visited room), when only the log floors remain and the evidence decides.
 
