@@ -8,7 +8,7 @@ authors' measured means (``AUTHORS_MEASURED``, their code unchanged on a machine
 a baseline. Writes ``docs/results/ablation.md``, ``docs/results/ablation.json`` and
 ``docs/results/ablation.png``, and prints the table with the machine's load.
 
-    python benchmarks/ablation.py [--seeds 10] [--jobs 2] [--out docs/results]
+    python benchmarks/ablation.py [--seeds 10] [--jobs 2] [--out docs/results] [--replot]
 """
 
 from __future__ import annotations
@@ -112,7 +112,8 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
              "CPU time per step (scoring excluded), over all worlds.", "",
              "The first row is the paper's agent as its authors' code runs it (`PAPER`); every other row is ours: "
              "`PAPER` with one switch of `NavigationConfig` turned on alone (`PAPER + name`), then the switches "
-             "added one after another (`... + name` keeps every switch above it), the last of which is "
+             "added one after another from `PAPER + certain_pose` (`... + name` keeps it and every switch above "
+             "it), the last of which is "
              "`IMPROVED`, all of them.", "",
              f"`PAPER`'s CPU per step on grid_3x3: {paper_3x3:.1f} ms (median over its runs).", "",
              "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]
@@ -132,25 +133,49 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
 
 
 def figure(cells: dict, path: Path) -> None:
+    """A heat map, rungs by worlds: mean steps until the structure is learned over the oracle (log colour
+    scale), each cell annotated with the mean and the failures."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
     rungs = list(ladder())
-    fig, ax = plt.subplots(figsize=(14, 5.5))
-    width = 0.8 / len(rungs)
-    x = np.arange(len(PAPER_WORLDS))
-    for k, rung in enumerate(rungs):
-        means = [cells[rung, w]["structure_mean"] or np.nan for w in PAPER_WORLDS]
-        ax.bar(x + (k - len(rungs) / 2 + 0.5) * width, means, width, label=rung)
-    ax.scatter(x, [AUTHORS_MEASURED[w] for w in PAPER_WORLDS], marker="_", s=900, color="black",
-               label="authors' agent, measured (context)", zorder=3)
-    ax.set_xticks(x, PAPER_WORLDS, rotation=15)
-    ax.set_ylabel("steps until the structure is learned (mean)")
-    ax.set_title("Ablation ladder (missing bar: every run failed)")
-    ax.legend(fontsize=6, ncol=3)
+    ratio = np.full((len(rungs), len(PAPER_WORLDS)), np.nan)
+    for i, rung in enumerate(rungs):
+        for j, world in enumerate(PAPER_WORLDS):
+            c = cells[rung, world]
+            if c["structure_mean"] is not None:
+                ratio[i, j] = c["structure_mean"] / c["oracle_mean"]
+    fig, ax = plt.subplots(figsize=(11, 0.45 * len(rungs) + 1.8))
+    image = ax.imshow(ratio, cmap="viridis_r", norm=LogNorm(vmin=1.0, vmax=max(4.0, np.nanmax(ratio))), aspect="auto")
+    for i, rung in enumerate(rungs):
+        for j, world in enumerate(PAPER_WORLDS):
+            c = cells[rung, world]
+            text = "all failed" if c["structure_mean"] is None else f"{c['structure_mean']:.1f}"
+            if c["failures"] and c["structure_mean"] is not None:
+                text += f"\n{c['failures']}/{c['runs']} failed"
+            ax.text(j, i, text, ha="center", va="center", fontsize=7,
+                    color="white" if not np.isnan(ratio[i, j]) and ratio[i, j] > 2 else "black")
+    ax.set_xticks(range(len(PAPER_WORLDS)), PAPER_WORLDS, rotation=15)
+    ax.set_yticks(range(len(rungs)), rungs, fontsize=8)
+    fig.colorbar(image, ax=ax, label="mean steps / oracle (successful runs)")
+    ax.set_title("Steps until the structure is learned: PAPER, each switch alone, then added in turn")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def write(records: list[dict], load, seeds: int, out: Path) -> str:
+    """``ablation.md``, ``ablation.json`` and ``ablation.png`` in ``out`` from the run records."""
+    cells = summarise(records)
+    out.mkdir(parents=True, exist_ok=True)
+    text = markdown(cells, load, seeds)
+    (out / "ablation.md").write_text(text)
+    (out / "ablation.json").write_text(json.dumps({"load_average": list(load), "seeds": seeds, "runs": records},
+                                                  indent=1) + "\n")
+    figure(cells, out / "ablation.png")
+    return text
 
 
 def main() -> None:
@@ -158,18 +183,17 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "docs" / "results")
+    parser.add_argument("--replot", action="store_true",
+                        help="rewrite the table and figure from OUT/ablation.json without running")
     args = parser.parse_args()
+    if args.replot:
+        saved = json.loads((args.out / "ablation.json").read_text())
+        print(write(saved["runs"], saved["load_average"], saved.get("seeds", args.seeds), args.out))
+        return
     jobs = [(rung, world, seed) for rung in ladder() for world in PAPER_WORLDS for seed in range(args.seeds)]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         records = list(pool.map(run, *zip(*jobs)))
-    load = os.getloadavg()
-    cells = summarise(records)
-    args.out.mkdir(parents=True, exist_ok=True)
-    text = markdown(cells, load, args.seeds)
-    (args.out / "ablation.md").write_text(text)
-    (args.out / "ablation.json").write_text(json.dumps({"load_average": load, "runs": records}, indent=1) + "\n")
-    figure(cells, args.out / "ablation.png")
-    print(text)
+    print(write(records, os.getloadavg(), args.seeds, args.out))
 
 
 if __name__ == "__main__":
