@@ -21,6 +21,19 @@ with ``w_t = 1/2`` when a transition leaves ``t`` and 1 at the last step, ``B~``
 marginalised over the child's other parents and normalised over the parent ``f``. All marginals are
 updated together, ``ln q <- ln q + tau (target - ln q)``, until no entry moves by more than ``tolerance``
 or ``num_iter`` iterations.
+
+Sequential message passing (pymdp legacy's ``run_mmp``, one factor; the scheme the paper's authors run,
+:func:`sequential_message_passing`): a different fixed point and schedule. Over a window of ``T`` steps of
+which the first ``T_obs`` are observed, each iteration sweeps ``t = 0 .. T - 1`` in order, each marginal
+updated from its neighbours' current values:
+
+    err_t = c_t ln(lik_t) + ln(B[a_t] q_{t-1}) + ln(B~[a_{t+1}] q_{t+1}) - c_t ln q_t
+    ln q_t <- ln q_t + tau (err_t - mean(err_t))
+
+with ``ln lik_t = 0`` for the unobserved steps, ``ln prior`` for the past message at ``t = 0``, no future
+message and ``c_t = 1`` at the last two steps (``c_t = 2`` elsewhere), ``B~`` the transition transposed and
+normalised over the previous state (with ``1e-16`` added), and every log ``ln(x + 1e-16)``. Its free
+energy is ``F = sum_t q_t . err_t / 2`` over the last sweep (``q_t`` before its update).
 """
 
 from __future__ import annotations
@@ -33,6 +46,9 @@ from factorgraph.kernel import contract
 
 from .conventions import EPS, LogFloor
 from .maths import softmax
+
+LEGACY_LOG_FLOOR = 1e-16
+"""pymdp legacy's ``spm_log_single`` floor, ``ln(x + 1e-16)``, and the ``1e-16`` of its ``spm_norm``."""
 
 MMP_HALF_WEIGHT = 0.5
 """Weight of each transition's forward and backward message in MMP, so that each is counted once."""
@@ -143,6 +159,66 @@ def marginal_message_passing(
         if change <= tolerance:
             break
     return qs
+
+
+def sequential_message_passing(
+    likelihood: np.ndarray,
+    transitions: np.ndarray,
+    actions: np.ndarray,
+    prior: np.ndarray,
+    num_iter: int,
+    tau: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """pymdp legacy's ``run_mmp`` (one factor, gradient descent) for a batch of action sequences at once.
+
+    Args:
+        likelihood: ``(T_obs, n)`` ``P(o_t | s)`` of the observed steps, linear (the joint of every
+            modality).
+        transitions: ``(n, n, num_actions)`` ``B[next, prev, action]``, linear (not necessarily normalised).
+        actions: ``(P, T - 1)`` per sequence, the action from step ``t`` to ``t + 1``; ``T >= T_obs``, the
+            steps after ``T_obs`` are unobserved (a policy's future).
+        prior: ``(n,)`` linear prior over the first step.
+        num_iter: sweeps over the window.
+        tau: gradient step in log space.
+
+    Returns:
+        ``(P, T, n)`` marginals and ``(P,)`` free energies (see the module docstring).
+    """
+    likelihood = np.asarray(likelihood, dtype=np.float64)
+    actions = np.asarray(actions, dtype=np.int64)
+    num_sequences, num_steps = actions.shape[0], actions.shape[1] + 1
+    n = likelihood.shape[1]
+    floor = LEGACY_LOG_FLOOR
+    log_likelihood = np.zeros((num_steps, n))
+    log_likelihood[:likelihood.shape[0]] = np.log(likelihood + floor)
+    forward = np.moveaxis(np.asarray(transitions, dtype=np.float64), 2, 0)  # [a, next, prev]
+    backward = np.swapaxes(forward, 1, 2) + floor  # [a, prev, next]
+    backward = backward / backward.sum(axis=1, keepdims=True)
+    log_prior = np.log(np.asarray(prior, dtype=np.float64) + floor)
+    qs = np.full((num_sequences, num_steps, n), 1.0 / n)
+    cutoff = num_steps - 2
+    free_energy = np.zeros(num_sequences)
+    for _ in range(num_iter):
+        free_energy = np.zeros(num_sequences)
+        for t in range(num_steps):
+            if t == 0:
+                past = np.broadcast_to(log_prior, (num_sequences, n))
+            else:
+                past = np.log(np.einsum("pij,pj->pi", forward[actions[:, t - 1]], qs[:, t - 1]) + floor)
+            if t >= cutoff:
+                future, weight = 0.0, 1.0
+            else:
+                future = np.log(np.einsum("pij,pj->pi", backward[actions[:, t]], qs[:, t + 1]) + floor)
+                weight = 2.0
+            before = qs[:, t]
+            log_q = np.log(before + floor)
+            error = weight * log_likelihood[t] + past + future - weight * log_q
+            log_q = log_q + tau * (error - error.mean(axis=1, keepdims=True))
+            free_energy += (before * 0.5 * error).sum(axis=1)
+            log_q -= log_q.max(axis=1, keepdims=True)
+            q = np.exp(log_q)
+            qs[:, t] = q / q.sum(axis=1, keepdims=True)
+    return qs, free_energy
 
 
 def _backward_message(transition: np.ndarray, deps: Sequence[int], qs, f: int, child: int) -> np.ndarray:

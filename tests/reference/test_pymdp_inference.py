@@ -20,6 +20,7 @@ from pymdp.legacy import maths as legacy_maths
 from pymdp.legacy import utils as legacy_utils
 
 from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
+from models.pomdp.inference import sequential_message_passing
 
 from reference_models import random_beliefs, random_model
 
@@ -144,6 +145,30 @@ def test_marginal_message_passing_matches_legacy_run_mmp_at_convergence():
         )
     for t in range(4):
         np.testing.assert_allclose(ours[0][t], theirs[t][0], atol=TOLERANCE, rtol=0)
+
+
+@pytest.mark.parametrize("iterations", [1, 6])
+def test_sequential_message_passing_equals_legacy_run_mmp_sweep_for_sweep(iterations):
+    """The authors' scheme: legacy run_mmp after a fixed number of sweeps (not at convergence), for several
+    policies over the window's past actions plus their own future, marginals and free energy alike."""
+    rng = np.random.default_rng(4)
+    n, num_actions = 6, 5
+    B = rng.random((n, n, num_actions))
+    B /= B.sum(axis=0, keepdims=True)
+    likelihood = rng.random((4, n))
+    prior = random_beliefs(rng, [n])[0]
+    past = rng.integers(0, num_actions, 3)
+    policies = rng.integers(0, num_actions, (5, 6))
+    ours, free_energy = sequential_message_passing(
+        likelihood, B, np.hstack([np.tile(past, (5, 1)), policies]), prior, iterations, 0.25)
+    for p, policy in enumerate(policies):
+        with contextlib.redirect_stdout(io.StringIO()):  # run_mmp prints on every inner step
+            theirs, F = legacy_algos.run_mmp(obj(list(likelihood)), obj([B]), policy[:, None], prev_actions=past[:, None],
+                                             prior=obj([prior]), num_iter=iterations, grad_descent=True, tau=0.25)
+        assert len(theirs) == ours.shape[1]
+        for t in range(ours.shape[1]):
+            np.testing.assert_allclose(ours[p, t], theirs[t][0], atol=1e-14, rtol=0)
+        assert abs(free_energy[p] - F) < 1e-12
 
 
 def test_legacy_agent_mmp_has_another_fixed_point():
