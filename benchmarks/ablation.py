@@ -37,19 +37,26 @@ AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 1
 CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts", "imagine_at_start",
               "support_floor", "sparse_transitions", "kidnap_detection")
 """The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
+MMP_ONLY = ("mmp_shared_window",)
+"""Switches that change MMP inference only: the ladder runs fixed point, so they get no rung of their own and
+are set with the last one (the MMP rows of ``docs/results/summary.md`` compare ``PAPER`` and ``IMPROVED``
+there)."""
 
 
 def ladder() -> dict[str, object]:
     """Rung name -> config: ``PAPER``; ``PAPER`` plus each switch of ``SWITCHES`` alone; then the switches
     added one after another in the order of :data:`CUMULATIVE`, the last of which is ``IMPROVED``."""
     rungs = {"PAPER (the authors' agent)": PAPER}
-    for name in SWITCHES:
+    for name in CUMULATIVE:
         rungs[f"PAPER + {name}"] = replace(PAPER, **{name: getattr(IMPROVED, name)})
     config = PAPER
     for k, name in enumerate(CUMULATIVE):
         config = replace(config, **{name: getattr(IMPROVED, name)})
+        if k == len(CUMULATIVE) - 1:
+            config = replace(config, **{other: getattr(IMPROVED, other) for other in MMP_ONLY})
         rungs[f"{'PAPER' if k == 0 else '...'} + {name}" + (" = IMPROVED" if k == len(CUMULATIVE) - 1 else "")] = config
-    assert config == IMPROVED and set(CUMULATIVE) == set(SWITCHES)
+    if config != IMPROVED or set(CUMULATIVE) | set(MMP_ONLY) != set(SWITCHES):
+        raise AssertionError("the ladder must end at IMPROVED and name every switch")
     return rungs
 
 

@@ -107,9 +107,12 @@ class PolicySetPlanner:
         return policy_neg_efe(model, belief, self.tree)
 
     def plan(self, model: PlanningModel, belief: np.ndarray, allowed: np.ndarray,
-             rng: np.random.Generator) -> Plan:
+             rng: np.random.Generator, log_prior: np.ndarray | None = None) -> Plan:
+        """Choose an action; ``log_prior`` ``(P,)`` is added to ``gamma * neg_efe`` in ``q(pi)`` (pymdp's
+        ``ln E``, or ``-F`` of per-policy MMP)."""
         belief, allowed = check_plan_inputs(model, belief, allowed)
         if self.policies.max() >= model.num_actions:
             raise ValueError(f"policies use action {self.policies.max()}, the model has {model.num_actions}")
         neg_efe = self.neg_efe(model, belief)
-        return choose(neg_efe, self.policies[:, 0], allowed, self.gamma, self.alpha, rng, self.tree.num_nodes)
+        return choose(neg_efe, self.policies[:, 0], allowed, self.gamma, self.alpha, rng, self.tree.num_nodes,
+                      log_prior)

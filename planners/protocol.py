@@ -102,6 +102,8 @@ class Plan:
         num_nodes: how many beliefs were predicted and scored (shared prefixes counted once); for a
             max-product planner, how many messages it computed.
         path: the planned :class:`Path` of a planner that plans one (max-product), else None.
+        policy_posterior: ``(P,)`` ``q(pi)`` over every policy of a policy-set planner, before the policies
+            whose first action is not allowed are left out (pymdp's ``q_pi``), else None.
     """
 
     action: int
@@ -111,6 +113,7 @@ class Plan:
     num_policies: int
     num_nodes: int
     path: Path | None = None
+    policy_posterior: np.ndarray | None = None
 
 
 class Planner(Protocol):

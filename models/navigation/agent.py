@@ -54,7 +54,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from models.pomdp.inference import fixed_point_iteration, marginal_message_passing
+from models.pomdp.inference import fixed_point_iteration, marginal_message_passing, sequential_message_passing
 from planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
 from planners.protocol import Path, Plan
 
@@ -132,6 +132,14 @@ class NavigationAgent:
         self.done = False
         self._history: deque[_Step] = deque(maxlen=config.mmp_window)
         self._window_prior: deque[np.ndarray] = deque(maxlen=config.mmp_window)
+        # per-policy MMP (inference="mmp" without mmp_shared_window, the authors'): the policies it is solved
+        # for, the window's first prior, the last saved solution (P, T, n) and its free energies (P,)
+        self._per_policy = config.inference == "mmp" and not config.mmp_shared_window
+        self._mmp_policies = corner_policies(config.lookahead)
+        self._latest_belief: np.ndarray | None = None
+        self._policy_beliefs: np.ndarray | None = None
+        self._policy_free_energy: np.ndarray | None = None
+        self._plans = 0
         if model is not None:
             self._start_from(model, pose)
         elif pose is not None:
@@ -209,12 +217,18 @@ class NavigationAgent:
         self._history.append(_Step(colour, self.pose, None))
         if self.config.imagine_at_start:
             self.belief = np.ones(1)
+            self._latest_belief = self.belief
             self._window_prior.append(self.belief)
             self._after_inference(open_moves)
             return
         uniform = np.full(model.num_states, 1.0 / model.num_states)
         self._window_prior.append(uniform)
-        self.belief = self._infer(model.likelihood_of_colour(colour), uniform)
+        if self._per_policy:
+            self._latest_belief = uniform
+            self.belief = self._solve_per_policy(list(self._history), model.transition_tensor(), save=True,
+                                                 iterations=self.config.mmp_first_iterations)
+        else:
+            self.belief = self._infer(model.likelihood_of_colour(colour), uniform)
         self.margin = belief_margin(self.belief)
         self.confident = self.margin >= self.config.confidence_margin
 
@@ -267,14 +281,24 @@ class NavigationAgent:
         model = self.model
         outcome = model.colour_outcome(colour)
         pose_index = model.index_pose(self.pose)
-        belief = self._infer(model.colour_table()[outcome], model.predict(previous, action), self.pose)
-        if action != STAY:
-            if did_move:
-                changed = int(np.argmax(previous)) != int(np.argmax(belief))
-                model.learn_move(previous, belief, action, changed)
-                belief = self._infer(model.colour_table()[outcome], model.predict(previous, action), self.pose)
+        if self._per_policy:
+            belief = self._solve_per_policy(list(self._history), model.transition_tensor(), save=False)
+        else:
+            belief = self._infer(model.colour_table()[outcome], model.predict(previous, action), self.pose)
+        authors_stay = action == STAY and not self.config.sparse_transitions
+        if action != STAY and not did_move:
+            model.learn_walls(belief, [action])
+        elif action != STAY or authors_stay:
+            if action == STAY:
+                model.learn_stay(belief, previous)
             else:
-                model.learn_walls(belief, [action])
+                model.learn_move(previous, belief, action, int(np.argmax(previous)) != int(np.argmax(belief)))
+            if self._per_policy:
+                belief = self._solve_per_policy(list(self._history), model.mid_step_transitions(), save=True)
+            else:
+                prior = (model.mid_step_transitions()[:, :, STAY] @ previous if authors_stay
+                         else model.predict(previous, action))
+                belief = self._infer(model.colour_table()[outcome], prior, self.pose)
         self.belief = belief
         self.margin = belief_margin(belief)
         self.confident = self.margin >= self.config.confidence_margin
@@ -371,7 +395,47 @@ class NavigationAgent:
         """Walls from the door sense and growth by imagination from the current (confident) state."""
         model = self.model
         model.mark_visited(int(np.argmax(self.belief)))
-        self.belief = model.learn_surroundings(self.pose, self._padded(self.belief), open_moves, action)
+        hook = self._imagined_per_policy if self._per_policy else None
+        self.belief = model.learn_surroundings(self.pose, self._padded(self.belief), open_moves, action, hook)
+
+    def _solve_per_policy(self, steps: list, transitions: np.ndarray, save: bool, pose_only: bool = False,
+                          extra=None, iterations: int | None = None) -> np.ndarray:
+        """The authors' MMP over ``steps`` (the window, oldest first) for every policy: pymdp legacy's
+        sequential scheme (`models.pomdp.inference.sequential_message_passing`) over the window's actions
+        then the policy's own, from the latest belief; returns the average over policies of each policy's
+        belief at the window's last step. ``transitions``: dense ``B`` ``(n, n, 5)`` as it stands. With
+        ``save`` the solution and its free energies are kept (for the policy posterior and the next
+        window's prior). ``extra``: ``(likelihood, action)`` of one more step after ``steps`` (an imagined
+        move); ``pose_only``: the likelihood of the pose alone; ``iterations``: default ``mmp_iterations``."""
+        model = self.model
+        rows = []
+        for step in steps:
+            likelihood = model.pose_likelihood(step.pose)
+            if not pose_only:
+                likelihood = likelihood * model.colour_table()[model.colour_outcome(step.colour)]
+            rows.append(likelihood)
+        actions = [step.action for step in steps[1:]]
+        if extra is not None:
+            rows.append(extra[0])
+            actions.append(extra[1])
+        prior = np.pad(self._latest_belief, (0, model.num_states - self._latest_belief.size))
+        policies = self._mmp_policies
+        sequences = np.hstack([np.tile(np.asarray(actions, dtype=np.int64), (len(policies), 1)), policies])
+        iterations = self.config.mmp_iterations if iterations is None else iterations
+        beliefs, free_energy = sequential_message_passing(np.array(rows), transitions, sequences, prior,
+                                                          iterations, self.config.mmp_tau)
+        if save:
+            self._policy_beliefs, self._policy_free_energy = beliefs, free_energy
+        return beliefs[:, len(rows) - 1].mean(axis=0)
+
+    def _imagined_per_policy(self, created: int, move: int, transitions: np.ndarray) -> np.ndarray:
+        """The authors' MMP agent's belief over the state an imagined ``move`` reaches: the window's poses
+        alone (its last ``mmp_window - 1`` steps), then the new state's pose after ``move``, on ``B`` as it
+        stands right after growing."""
+        model = self.model
+        steps = list(self._history)[-(self.config.mmp_window - 1):]
+        new_pose = model.pose_likelihood(model.poses[int(model.state_pose[created])])
+        return self._solve_per_policy(steps, transitions, save=False, pose_only=True, extra=(new_pose, move))
 
     def _act(self, colour: int, open_moves) -> int:
         model = self.model
@@ -385,12 +449,29 @@ class NavigationAgent:
         else:
             view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
                                       observe_pose=self.pose is not None)
-            plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
+            if self._per_policy and self._policy_free_energy is not None and isinstance(self.planner, PolicySetPlanner):
+                plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng,
+                                         log_prior=-self._policy_free_energy)
+            else:
+                plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
+            self._advance_window_prior(plan)
         self.last_plan = plan
         self.last_action = plan.action
         if self.config.goal_colour is not None and plan.action == STAY and colour == self.config.goal_colour:
             self.done = True
         return plan.action
+
+    def _advance_window_prior(self, plan: Plan) -> None:
+        """Per-policy MMP: once ``mmp_window`` plans were made, the window's first prior becomes the
+        policy-averaged first belief of the last saved solution (pymdp legacy's ``set_latest_beliefs``,
+        averaged under ``q(pi)``)."""
+        self._plans += 1
+        if not self._per_policy or self._plans < self.config.mmp_window or self._policy_beliefs is None \
+                or plan.policy_posterior is None:
+            return
+        first = self._policy_beliefs[:, 0]
+        first = np.pad(first, ((0, 0), (0, self.model.num_states - first.shape[1])))
+        self._latest_belief = plan.policy_posterior @ first
 
     def _plan_path(self, allowed: np.ndarray) -> Plan:
         """The Viterbi planner's step (module docstring), its path in model state indices."""

@@ -65,6 +65,14 @@ class NavigationConfig:
         imagine_at_start: the first observation already learns the walls of the start room and imagines its
             neighbours. False (the authors'): the model starts with the start state and one blank state
             (taken by the first room entered), and learns and imagines from the first move on.
+        mmp_shared_window: with ``inference="mmp"``, one MMP over the window of past steps, shared by every
+            policy (pymdp JAX's parallel scheme, ``models.pomdp.inference.marginal_message_passing``), and
+            the policy posterior from expected free energy alone. False (the authors'): pymdp legacy's
+            sequential MMP solved for every policy over the past window and the policy's own future actions
+            (``sequential_message_passing``), the belief the average over policies, each policy's free energy
+            subtracted from its score (``q(pi) = softmax(gamma G - F)``), the window's first prior the
+            policy-averaged first belief of the last window (pymdp legacy's ``latest_belief``). No effect with
+            fixed-point inference.
         kidnap_detection: each step first asks where the agent is (colour, doors, a displacement prior of
             weight ``displacement_weight``; `models.navigation.localisation`) and stops learning while lost.
             False (the authors'): the posterior from colour, pose and ``B`` is always learnt from, and the pose
@@ -76,7 +84,9 @@ class NavigationConfig:
         inference: ``"fpi"`` (one-step fixed point, exact for one factor) or ``"mmp"`` (marginal message
             passing over the last ``mmp_window`` steps).
         mmp_window: steps of the MMP window (6).
-        mmp_iterations: at most this many MMP iterations (16, pymdp's default).
+        mmp_iterations: MMP iterations (6, the authors'; the shared window stops earlier once converged).
+        mmp_first_iterations: per-policy MMP iterations of the very first inference (10: the authors' code
+            infers the start state before it applies its own settings, with pymdp's default).
         mmp_tau: MMP step size in log space (0.25, pymdp's default).
         support_floor: posterior entries below this are set to 0 (and the rest renormalised), so that
             learning touches only the states the belief is really on (0, the authors'; ``IMPROVED``: 1e-9).
@@ -146,10 +156,12 @@ class NavigationConfig:
     certain_pose: bool = False
     imagine_at_start: bool = False
     kidnap_detection: bool = False
+    mmp_shared_window: bool = False
 
     inference: str = "fpi"
     mmp_window: int = 6
-    mmp_iterations: int = 16
+    mmp_iterations: int = 6
+    mmp_first_iterations: int = 10
     mmp_tau: float = 0.25
     support_floor: float = 0.0
     confidence_margin: float = 0.7
@@ -184,10 +196,11 @@ class NavigationConfig:
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         for name in ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
-                     "imagine_at_start", "kidnap_detection", "use_param_info_gain", "door_sense"):
+                     "imagine_at_start", "kidnap_detection", "mmp_shared_window", "use_param_info_gain",
+                     "door_sense"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        for name in ("mmp_window", "mmp_iterations", "lookahead", "tree_node_budget", "viterbi_max_steps"):
+        for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget", "viterbi_max_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")
@@ -210,7 +223,7 @@ class NavigationConfig:
 
 
 SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
-            "imagine_at_start", "kidnap_detection", "support_floor")
+            "imagine_at_start", "kidnap_detection", "support_floor", "mmp_shared_window")
 """The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
 PAPER = NavigationConfig()
@@ -218,7 +231,8 @@ PAPER = NavigationConfig()
 ``A`` and ``B``, fixed-point inference, the 145 policies, precisions and action choice."""
 
 IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
-                            certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9)
+                            certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
+                            mmp_shared_window=True)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
 EXPLORER = replace(IMPROVED, use_param_info_gain=True)

@@ -353,7 +353,8 @@ class PoseStateModel:
         for move in np.asarray(blocked, dtype=np.int64).reshape(-1):
             self.B.learn_outer(belief, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_wall)
 
-    def learn_surroundings(self, pose: Pose, belief: np.ndarray, open_moves, last_action: int | None) -> np.ndarray:
+    def learn_surroundings(self, pose: Pose, belief: np.ndarray, open_moves, last_action: int | None,
+                           infer_imagined=None) -> np.ndarray:
         """Walls and growth by imagination around the agent at ``pose`` with belief ``belief``, move by move
         in action order (as the authors): a blocked move learns its wall (:meth:`learn_walls`); an open move
         to a pose with no index creates a state there (:meth:`add_state`), learns the imagined move at
@@ -364,6 +365,10 @@ class PoseStateModel:
         Args:
             open_moves: ``(4,)`` bools (the door sense), or None (every move is a candidate, no wall known).
             last_action: the action that led here (the imagined posterior's prior), or None.
+            infer_imagined: optional ``(created, move, transitions) -> (num_states,)`` belief over the state
+                an imagined move reaches, given the dense ``B`` as it stands right after growing
+                (:meth:`grown_transitions`); by default :meth:`imagined_posterior`. (The agent passes its
+                per-policy MMP here, as the authors' MMP agent infers it.)
 
         Returns:
             ``belief`` padded to the new number of states.
@@ -375,10 +380,17 @@ class PoseStateModel:
                 continue
             target = moved(pose, move)
             if target not in self._pose_index:
-                prior = self._imagination_prior(belief, last_action)
+                dense = infer_imagined is not None and not (self.config.certain_pose or self.config.sparse_transitions)
+                if dense:
+                    before = self.mid_step_transitions()
+                else:
+                    prior = self._imagination_prior(belief, last_action)
                 created = self.add_state(target)
                 belief = np.pad(belief, (0, self.num_states - belief.size))
-                imagined = self.imagined_posterior(created, np.pad(prior, (0, 1)), belief.sum())
+                if dense:
+                    imagined = infer_imagined(created, move, self.grown_transitions(before))
+                else:
+                    imagined = self.imagined_posterior(created, np.pad(prior, (0, 1)), belief.sum())
                 self.recorded[target] = int(np.argmax(imagined))
                 self.B.learn_outer(imagined, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_imagined)
                 self.B.learn_outer(belief, imagined, np.eye(NUM_ACTIONS)[REVERSE[move]],
@@ -390,6 +402,55 @@ class PoseStateModel:
                     self.B.learn_entries(known, [state, move], 1.0, lr=self.config.lr_imagined)
                     self._imagined.array[state, move] = True
         return belief
+
+    @property
+    def initial_states(self) -> int:
+        """How many states the model started with (1, or 2 with the blank start state)."""
+        return int(np.sum(self.entry_prior == self.entry_prior[0]))
+
+    def learn_stay(self, current: np.ndarray, previous: np.ndarray) -> None:
+        """Without ``sparse_transitions``, the authors' learning of a STAY step: their update is masked to the
+        entries of ``B[:, :, STAY]`` that are > 0, the identity, so ``pB[s, s, STAY] += lr_move q_t(s)
+        q_t-1(s)``. (``B[:, :, STAY]`` is the identity again at the end of every step.)"""
+        diagonal = np.asarray(current) * np.asarray(previous)
+        states = np.flatnonzero(diagonal)
+        self.B.learn_entries(states, [states, STAY], diagonal[states], lr=self.config.lr_move)
+
+    def mid_step_transitions(self) -> np.ndarray:
+        """Without ``sparse_transitions``: dense ``B[next, prev, action]``, ``(n, n, 5)``, as the authors' code
+        holds it between its first update of a step and the end of that step, STAY included: every action's
+        ``pB`` normalised. Their ``pB[:, :, STAY]`` is the identity on the start states, ``c[max(i, j)]``
+        elsewhere, plus what STAY steps learnt on its diagonal (:meth:`learn_stay`)."""
+        every = np.arange(self.num_states)
+        B = self.transition_block(every, every, np.arange(NUM_ACTIONS))
+        c = self.entry_prior
+        stay = np.minimum(c[:, None], c[None, :])
+        n0 = self.initial_states
+        stay[:n0, :n0] = np.eye(n0)
+        stay += self._counts_block(self.B, every, every, [STAY])[:, :, 0] - np.eye(self.num_states)
+        B[:, :, STAY] = stay / stay.sum(axis=0, keepdims=True)
+        return B
+
+    def grown_transitions(self, before: np.ndarray) -> np.ndarray:
+        """``B`` right after the newest state was added, ``(n, n, 5)``, from ``before`` (``(n - 1, n - 1, 5)``,
+        :meth:`mid_step_transitions` before it was added), as the authors' ``update_B_matrix_size`` leaves it:
+        every new entry ``1/n``; the old columns that were exactly uniform, ``1/(n - 1)`` everywhere (nothing
+        learnt, their state the newest), lowered to ``0.1/n`` where their float equality holds
+        (:func:`_normalises_exactly`)."""
+        n = self.num_states
+        old = n - 1
+        grown = np.full((n, n, NUM_ACTIONS), 1.0 / n)
+        block = np.array(before, dtype=np.float64)
+        if _normalises_exactly(old):
+            newest = np.flatnonzero(self.entry_prior[:old] == 1.0 / old)
+            for action in range(NUM_ACTIONS):
+                marker = 1.0 if action == STAY else 0.0  # the identity count every STAY column holds
+                untouched = newest[self.B.counts[newest, action].sum(axis=-1) == marker]
+                if action == STAY:
+                    untouched = untouched[untouched >= self.initial_states]
+                block[:, untouched, action] = 0.1 / n
+        grown[:old, :old] = block
+        return grown
 
     def _imagination_prior(self, belief: np.ndarray, last_action: int | None) -> np.ndarray:
         """The prediction the imagined posterior starts from, over the states before the new one is added:
