@@ -112,6 +112,9 @@ class NavigationAgent:
         last_plan: the planner's :class:`~planners.protocol.Plan` of the last step (with the Viterbi
             planner, its ``path`` in the model's state indices).
         done: goal mode only: the agent chose STAY in a room of the goal colour.
+        policy_free_energy: with the authors' per-policy MMP (``inference="mmp"`` without
+            ``mmp_shared_window``), ``(P,)`` each policy's free energy at the last step (the order of
+            ``corner_policies(config.lookahead)``); else None.
     """
 
     def __init__(self, config: NavigationConfig = NavigationConfig(), seed=None, *,
@@ -138,7 +141,7 @@ class NavigationAgent:
         self._mmp_policies = corner_policies(config.lookahead)
         self._latest_belief: np.ndarray | None = None
         self._policy_beliefs: np.ndarray | None = None
-        self._policy_free_energy: np.ndarray | None = None
+        self.policy_free_energy: np.ndarray | None = None
         self._plans = 0
         if model is not None:
             self._start_from(model, pose)
@@ -425,7 +428,7 @@ class NavigationAgent:
         beliefs, free_energy = sequential_message_passing(np.array(rows), transitions, sequences, prior,
                                                           iterations, self.config.mmp_tau)
         if save:
-            self._policy_beliefs, self._policy_free_energy = beliefs, free_energy
+            self._policy_beliefs, self.policy_free_energy = beliefs, free_energy
         return beliefs[:, len(rows) - 1].mean(axis=0)
 
     def _imagined_per_policy(self, created: int, move: int, transitions: np.ndarray) -> np.ndarray:
@@ -449,9 +452,9 @@ class NavigationAgent:
         else:
             view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
                                       observe_pose=self.pose is not None)
-            if self._per_policy and self._policy_free_energy is not None and isinstance(self.planner, PolicySetPlanner):
+            if self._per_policy and self.policy_free_energy is not None and isinstance(self.planner, PolicySetPlanner):
                 plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng,
-                                         log_prior=-self._policy_free_energy)
+                                         log_prior=-self.policy_free_energy)
             else:
                 plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
             self._advance_window_prior(plan)

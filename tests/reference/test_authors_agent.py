@@ -1,14 +1,18 @@
-"""``PAPER`` against the authors' own agent, number for number, along two of its exploration episodes.
+"""``PAPER`` against the authors' own agent, number for number, along four of its exploration episodes
+(two worlds, fixed-point and MMP inference).
 
 The numbers in ``tests/reference/authors/*.npz`` were computed by the authors' code (its README there says
-how). The same actions are replayed through ``NavigationAgent(PAPER)``, and after every step its belief,
-``B`` (the authors' ``pB`` normalised), ``A_o`` and ``A_p`` must equal theirs to 1e-9, and the policies'
-``neg_efe`` to 2e-4 nats: their ``spm_MDP_G`` adds ``exp(-16)`` inside its logarithms and drops states below
-``exp(-16)``, which moves a six-step sum over up to 16 x 16 joint outcomes by ~1e-4 at most (measured: 5e-5),
-while every other step of the computation is the same arithmetic. The structure check must first hold at the
+how). The same actions are replayed through ``NavigationAgent(PAPER)`` (``inference="mmp"`` for the
+``mmp_*`` files), and after every step its belief, ``B`` (the authors' ``pB`` normalised), ``A_o`` and
+``A_p`` must equal theirs to 1e-9, and the policies' ``neg_efe`` to 2e-4 nats: their ``spm_MDP_G`` adds
+``exp(-16)`` inside its logarithms and drops states below ``exp(-16)``, which moves a six-step sum over up
+to 16 x 16 joint outcomes by ~1e-4 at most (measured: 5e-5), while every other step of the computation is
+the same arithmetic. With MMP, each policy's free energy must equal theirs to 1e-9 and the policy posterior
+to 1e-4 (the same ``spm_MDP_G`` floors, times ``gamma = 16``). The structure check must first hold at the
 step theirs did.
 """
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,17 +28,20 @@ from models.navigation.planning import local_view
 from planners import PrefixTree, corner_policies, policy_neg_efe
 
 FIXTURES = Path(__file__).parent / "authors"
-CASES = {"grid_3x3": "grid_3x3_seed0.npz", "grid_4x4_alias": "grid_4x4_alias_seed0.npz"}
+CASES = {("grid_3x3", "fpi"): "grid_3x3_seed0.npz", ("grid_4x4_alias", "fpi"): "grid_4x4_alias_seed0.npz",
+         ("grid_3x3", "mmp"): "mmp_grid_3x3_seed0.npz", ("grid_4x4_alias", "mmp"): "mmp_grid_4x4_alias_seed0.npz"}
+IDS = [f"{world}-{inference}" for world, inference in CASES]
 
 
-def replay(world_name):
-    """Yield ``(t, agent, reference)`` after each step of the authors' episode replayed through PAPER."""
-    reference = np.load(FIXTURES / CASES[world_name])
+def replay(case):
+    """Yield ``(t, agent, reference, world)`` after each step of the authors' episode replayed through PAPER."""
+    world_name, inference = case
+    reference = np.load(FIXTURES / CASES[case])
     world = named_world(world_name)
     rooms = reference["rooms"]
     assert all(world.colour((r, c)) == rooms[r, c] for r in range(rooms.shape[0]) for c in range(rooms.shape[1])
                if rooms[r, c] >= 0)
-    agent = NavigationAgent(PAPER, seed=0)
+    agent = NavigationAgent(replace(PAPER, inference=inference), seed=0)
     cell = (0, 0)
     actions = reference["actions"]
     for t in range(actions.size + 1):
@@ -45,9 +52,9 @@ def replay(world_name):
             cell = world.move(cell, int(actions[t]))
 
 
-@pytest.mark.parametrize("world_name", CASES)
-def test_belief_and_every_learnt_table_equal_the_authors_after_every_step(world_name):
-    for t, agent, reference, _ in replay(world_name):
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_belief_and_every_learnt_table_equal_the_authors_after_every_step(case):
+    for t, agent, reference, _ in replay(case):
         model = agent.model
         pB = reference[f"pB_{t}"]
         B = pB / pB.sum(axis=0, keepdims=True)
@@ -59,11 +66,11 @@ def test_belief_and_every_learnt_table_equal_the_authors_after_every_step(world_
         assert np.array_equal(model.transition_tensor()[:, :, 4], np.eye(model.num_states))
 
 
-@pytest.mark.parametrize("world_name", CASES)
-def test_policy_scores_equal_the_authors_at_every_step(world_name):
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_policy_scores_equal_the_authors_at_every_step(case):
     policies = np.asarray(corner_policies(PAPER.lookahead))
     tree = PrefixTree.from_policies(policies)
-    for t, agent, reference, _ in replay(world_name):
+    for t, agent, reference, _ in replay(case):
         if f"G_{t}" not in reference:
             continue
         view, states = local_view(agent.model, agent.belief, PAPER.lookahead, agent.score_terms())
@@ -75,10 +82,22 @@ def test_policy_scores_equal_the_authors_at_every_step(world_name):
         assert worst < 2e-4, (t, worst)
 
 
-@pytest.mark.parametrize("world_name", CASES)
-def test_the_structure_is_first_learned_at_the_authors_step(world_name):
+@pytest.mark.parametrize("case", [c for c in CASES if c[1] == "mmp"], ids=lambda c: c[0])
+def test_mmp_free_energies_and_policy_posterior_equal_the_authors(case):
+    policies = np.asarray(corner_policies(PAPER.lookahead)).reshape(-1, PAPER.lookahead)
+    for t, agent, reference, _ in replay(case):
+        order = {p: i for i, p in enumerate(map(tuple, policies.tolist()))}
+        theirs = [order[p] for p in map(tuple, reference["policies"].tolist())]
+        np.testing.assert_allclose(agent.policy_free_energy[theirs], reference[f"F_{t}"], atol=1e-9, err_msg=f"F at {t}")
+        if f"qpi_{t}" in reference:
+            np.testing.assert_allclose(agent.last_plan.policy_posterior[theirs], reference[f"qpi_{t}"], atol=1e-4,
+                                       err_msg=f"q(pi) at step {t}")
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_the_structure_is_first_learned_at_the_authors_step(case):
     learned = None
-    for t, agent, reference, world in replay(world_name):
+    for t, agent, reference, world in replay(case):
         B_true, _ = true_transitions(world)
         mapping = cell_to_state(agent, world, (0, 0))
         if (mapping >= 0).all() and structure_learned(agent.model.transition_tensor(), mapping, B_true):
