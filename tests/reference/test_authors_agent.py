@@ -1,5 +1,5 @@
-"""``PAPER`` against the authors' own agent, number for number, along four of its exploration episodes
-(two worlds, fixed-point and MMP inference).
+"""``PAPER`` against the authors' own agent, number for number, along five of its exploration episodes
+(three worlds, fixed-point and MMP inference).
 
 The numbers in ``tests/reference/authors/*.npz`` were computed by the authors' code (its README there says
 how). The same actions are replayed through ``NavigationAgent(PAPER)`` (``inference="mmp"`` for the
@@ -29,7 +29,11 @@ from planners import PrefixTree, corner_policies, policy_neg_efe
 
 FIXTURES = Path(__file__).parent / "authors"
 CASES = {("grid_3x3", "fpi"): "grid_3x3_seed0.npz", ("grid_4x4_alias", "fpi"): "grid_4x4_alias_seed0.npz",
-         ("grid_3x3", "mmp"): "mmp_grid_3x3_seed0.npz", ("grid_4x4_alias", "mmp"): "mmp_grid_4x4_alias_seed0.npz"}
+         ("grid_3x3", "mmp"): "mmp_grid_3x3_seed0.npz", ("grid_4x4_alias", "mmp"): "mmp_grid_4x4_alias_seed0.npz",
+         ("grid_t_maze_alias", "mmp"): "mmp_grid_t_maze_alias_seed7_replayed.npz"}
+"""The episodes: the authors' free runs from (0, 0); and the first 50 actions of one of our ``PAPER`` MMP runs
+that fails (seed 7 from (3, 2)), replayed through their code: theirs does not learn the structure either
+(``steps_structure`` -1)."""
 IDS = [f"{world}-{inference}" for world, inference in CASES]
 
 
@@ -42,7 +46,7 @@ def replay(case):
     assert all(world.colour((r, c)) == rooms[r, c] for r in range(rooms.shape[0]) for c in range(rooms.shape[1])
                if rooms[r, c] >= 0)
     agent = NavigationAgent(replace(PAPER, inference=inference), seed=0)
-    cell = (0, 0)
+    cell = tuple(int(v) for v in reference["start"]) if "start" in reference else (0, 0)
     actions = reference["actions"]
     for t in range(actions.size + 1):
         agent.step({"colour": world.colour(cell), "doors": world.open_moves(cell)})
@@ -96,10 +100,11 @@ def test_mmp_free_energies_and_policy_posterior_equal_the_authors(case):
 
 @pytest.mark.parametrize("case", CASES, ids=IDS)
 def test_the_structure_is_first_learned_at_the_authors_step(case):
-    learned = None
+    learned = -1
     for t, agent, reference, world in replay(case):
         B_true, _ = true_transitions(world)
-        mapping = cell_to_state(agent, world, (0, 0))
+        start = tuple(int(v) for v in reference["start"]) if "start" in reference else (0, 0)
+        mapping = cell_to_state(agent, world, start)
         if (mapping >= 0).all() and structure_learned(agent.model.transition_tensor(), mapping, B_true):
             learned = t
             break
