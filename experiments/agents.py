@@ -44,7 +44,7 @@ from experiments.scoring import UNMAPPED
 from models.cscg.agent import BaselineConfig, CSCGBaseline
 from models.cscg.agent import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED, PAPER, NavigationConfig
+from models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, NavigationConfig
 from models.navigation.planning import local_view
 from planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
@@ -393,7 +393,8 @@ def goal_distance(world: World, start: Cell, colour: int) -> int | None:
 def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
              max_steps: int = GOAL_STEP_LIMIT, options: AgentOptions = AgentOptions(),
              map_model=None, on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
-    """Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour,
+    """Goal-directed navigation of our agent (the paper's defaults in goal mode, with a map's own
+    ``MAP_SWITCHES`` when it starts from one: utility on the goal colour,
     information gain off; or, with ``options.planner="viterbi"``, max-product paths to the goal-coloured
     states) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
     the agent starts lost and re-localises from what it sees).
@@ -409,6 +410,8 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
     start = start_room(world, seed) if start is None else world.check_room(start, "start")
     agent_name = "ours_paper"
     config = navigation_config(agent_name, options, goal_colour=colour)
+    if map_model is not None:  # a map is read with the rules it was made with
+        config = replace(config, **{name: getattr(map_model.config, name) for name in MAP_SWITCHES})
     navigator = NavigationAgent(config, seed=seed, model=map_model)
     began = time.process_time()
     watched = navigator if on_step is None else _WatchedAgent(navigator, lambda _a, t, _x: on_step(t, max_steps))

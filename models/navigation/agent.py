@@ -58,7 +58,7 @@ from models.pomdp.inference import fixed_point_iteration, marginal_message_passi
 from planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
 from planners.protocol import Path, Plan
 
-from .config import NavigationConfig
+from .config import MAP_SWITCHES, NavigationConfig
 from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
                            tracking_prior)
 from .model import MOVES, NUM_ACTIONS, STAY, PoseStateModel, moved
@@ -152,6 +152,11 @@ class NavigationAgent:
         """Start on a given map: at ``pose`` (its state certain) or lost (the displacement prior)."""
         if not isinstance(model, PoseStateModel):
             raise TypeError(f"model must be a PoseStateModel, got {type(model).__name__}")
+        differ = [name for name in MAP_SWITCHES if getattr(model.config, name) != getattr(self.config, name)]
+        if differ:
+            made = ", ".join(f"{name}={getattr(model.config, name)}" for name in differ)
+            raise ValueError(f"the map was made with {made}, which decide how its tables are held; "
+                             f"run it with the same values")
         model.config = self.config
         self.model = model
         self.last_action = STAY

@@ -226,6 +226,10 @@ SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_coun
             "imagine_at_start", "kidnap_detection", "support_floor", "mmp_shared_window")
 """The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
+MAP_SWITCHES = ("sparse_transitions", "accumulate_colour_counts", "certain_pose")
+"""The switches that decide how a map's tables are held: a saved map is only used with the values it was
+made with (``NavigationAgent(model=...)`` checks)."""
+
 PAPER = NavigationConfig()
 """The authors' agent, rule for rule (``docs/paper_agent.md``): their rates, priors, imagination, learning of
 ``A`` and ``B``, fixed-point inference, the 145 policies, precisions and action choice."""

@@ -9,7 +9,8 @@ import pytest
 from envs import RoomsEnv, named_world
 from experiments.episode import run_episode
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER
+from experiments.agents import run_goal
+from models.navigation.config import EXPLORER, MAP_SWITCHES
 from models.navigation.model import STAY
 from models.navigation.persistence import FORMAT, VERSION, load_map, save_map
 
@@ -84,6 +85,22 @@ def test_a_loaded_agent_placed_anywhere_localises_and_goes_straight_to_the_goal(
     goal = (2, 2)
     assert agent.done and trace.poses[-1] == goal and trace.actions[-1] == STAY
     assert len(trace.actions) - 1 == abs(goal[0] - start[0]) + abs(goal[1] - start[1])
+
+
+@pytest.mark.parametrize("switch", MAP_SWITCHES)
+def test_a_map_is_refused_under_other_rules_for_its_tables(saved, switch):
+    """A map made with ``IMPROVED``'s table rules cannot be read under ``PAPER``'s: the error names the switch."""
+    model, config = load_map(saved)
+    other = replace(config, **{switch: not getattr(config, switch)})
+    with pytest.raises(ValueError, match=switch):
+        NavigationAgent(other, seed=0, model=model)
+
+
+def test_a_goal_run_on_a_saved_map_reads_it_with_its_own_rules(saved, explored):
+    _, world = explored
+    model, config = load_map(saved)
+    outcome = run_goal(world, 8, seed=0, start=(0, 0), map_model=model)
+    assert outcome.summary["success"] and outcome.summary["from_map"]
 
 
 def test_a_missing_file_is_a_file_not_found_error(tmp_path):
