@@ -20,6 +20,7 @@ from envs.oracle import EXACT_ROOM_LIMIT, OracleResult, oracle
 from envs.palette import COLOUR_NAMES, colour_name, colour_rgb, palette
 from envs.rooms_env import RoomsEnv
 from envs.truth import room_graph, true_transitions
+from envs.uncertainty import NOISE_OPTIONS, Uncertainty
 from envs.world import ACTION_NAMES, DOWN, LEFT, MOVES, N_ACTIONS, RIGHT, STAY, UP, VOID, World
 
 ROOMS_ENV_ID = "aifgraph/Rooms-v0"
@@ -46,6 +47,7 @@ __all__ = [
     "LEFT",
     "MINIGRID_ROOMS_ENV_ID",
     "MOVES",
+    "NOISE_OPTIONS",
     "N_ACTIONS",
     "RIGHT",
     "ROOMS_ENV_ID",
@@ -59,6 +61,7 @@ __all__ = [
     "RoomFloor",
     "RoomWorldMiniGrid",
     "RoomsEnv",
+    "Uncertainty",
     "World",
     "colour_name",
     "colour_rgb",

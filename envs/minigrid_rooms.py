@@ -20,6 +20,7 @@ from minigrid.core.constants import OBJECT_TO_IDX, STATE_TO_IDX, TILE_PIXELS
 from envs.minigrid_world import RoomWorldMiniGrid
 from envs.named_worlds import resolve_world
 from envs.room_level import RoomLevelEnv
+from envs.uncertainty import Uncertainty
 from envs.world import DOWN, LEFT, MOVES, RIGHT, STAY, UP, Cell, World
 
 MINIGRID_DIRECTION = {RIGHT: 0, DOWN: 1, LEFT: 2, UP: 3}
@@ -36,7 +37,8 @@ class MiniGridRooms(RoomLevelEnv):
         world: a `World` or a built-in world name; or instead ``layout``: layout text.
         room_size: floor tiles per room side (odd, >= 3).
         agent_view_size: MiniGrid's view (odd); at least ``room_size + 2`` so that the side walls are in view.
-        door_sense, kidnap, max_steps: see `envs.room_level`.
+        door_sense, kidnap, max_steps, uncertainty: see `envs.room_level` and `envs.uncertainty`; ``changes``
+            is not supported here yet (the MiniGrid walls are built once), use `RoomsEnv` for it.
         render_mode: None or ``"rgb_array"`` (`render` then returns the picture of the whole world).
         tile_size: pixels per tile in renders.
 
@@ -58,9 +60,13 @@ class MiniGridRooms(RoomLevelEnv):
         max_steps: int | None = None,
         render_mode: str | None = None,
         tile_size: int = TILE_PIXELS,
+        uncertainty: Uncertainty | None = None,
     ) -> None:
         world = resolve_world(world, layout)
-        super().__init__(world, door_sense=door_sense, kidnap=kidnap, max_steps=max_steps)
+        if uncertainty is not None and uncertainty.changes:
+            raise ValueError("MiniGridRooms does not support uncertainty.changes yet (its walls are built once); "
+                             "use RoomsEnv")
+        super().__init__(world, door_sense=door_sense, kidnap=kidnap, max_steps=max_steps, uncertainty=uncertainty)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode

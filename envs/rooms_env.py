@@ -6,6 +6,7 @@ import numpy as np
 
 from envs.named_worlds import resolve_world
 from envs.room_level import RoomLevelEnv
+from envs.uncertainty import Uncertainty
 from envs.world import Cell, World
 
 
@@ -15,7 +16,7 @@ class RoomsEnv(RoomLevelEnv):
     Args:
         world: a `World` or the name of a built-in world (`WORLD_NAMES`); or instead
         layout: layout text (`parse_layout`).
-        door_sense, kidnap, max_steps: see `envs.room_level`.
+        door_sense, kidnap, max_steps, uncertainty: see `envs.room_level` and `envs.uncertainty`.
 
     Spaces, observations and ``info`` are described in `envs.room_level`.
     """
@@ -30,8 +31,10 @@ class RoomsEnv(RoomLevelEnv):
         door_sense: bool = True,
         kidnap: dict | list[dict] | None = None,
         max_steps: int | None = None,
+        uncertainty: Uncertainty | None = None,
     ) -> None:
-        super().__init__(resolve_world(world, layout), door_sense=door_sense, kidnap=kidnap, max_steps=max_steps)
+        super().__init__(resolve_world(world, layout), door_sense=door_sense, kidnap=kidnap, max_steps=max_steps,
+                         uncertainty=uncertainty)
         self._cell: Cell | None = None
 
     def _start_at(self, cell: Cell) -> None:

@@ -20,7 +20,10 @@ summary) is the agent name with its non-default options, and the inference mode 
 
 Seeds: run ``seed`` starts in the room ``start_room(world, seed)`` (drawn with its own generator, so every
 agent of a sweep starts in the same rooms, and the starts are those of ``benchmarks/agent_sweep.py``); the
-agent's own generator is seeded with ``seed`` too.
+agent's own generator and the environment's (its noise, `envs.uncertainty`) are seeded with ``seed`` too.
+
+Options (:class:`AgentOptions`) also carry the world's uncertainty (``slip``, ``colour_noise``,
+``door_noise``, ``kidnap_rate``; every agent takes them): they are part of a run's label and key.
 
 A run gives a :class:`RunOutcome`: its summary (the fields of ``summary.json`` and of a ``runs.jsonl``
 record), one JSON-able row per step (``trace.jsonl``), and what the figures of one episode need.
@@ -37,7 +40,8 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from envs import WORLD_NAMES, MiniGridRooms, RoomsEnv, World, named_world, oracle, parse_layout, room_graph
+from envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World, named_world, oracle,
+                  parse_layout, room_graph)
 from envs.world import Cell
 from experiments.episode import run_episode
 from experiments.scoring import UNMAPPED
@@ -74,8 +78,8 @@ ENVS = ("rooms", "minigrid")
 SMALL_WORLD_SHAPE = (3, 3)
 STEP_LIMITS = (400, 600)
 """The paper's step limits: for the 3x3 worlds, and for the others."""
-CSCG_OPTIONS = ("env",)
-"""The options a CSCG baseline takes."""
+CSCG_OPTIONS = ("env", *NOISE_OPTIONS)
+"""The options a CSCG baseline takes (the world's, not the agent's)."""
 GOAL_STEP_LIMIT = 200
 """Step limit of a goal-directed run."""
 
@@ -95,6 +99,10 @@ class AgentOptions:
     planner: str = "policies"
     door_sense: bool = True
     env: str = "rooms"
+    slip: float = 0.0
+    colour_noise: float = 0.0
+    door_noise: float = 0.0
+    kidnap_rate: float = 0.0
 
     def __post_init__(self) -> None:
         for name, allowed in (("inference", tuple(INFERENCE)), ("planner", PLANNERS), ("env", ENVS)):
@@ -102,6 +110,11 @@ class AgentOptions:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         if not isinstance(self.door_sense, bool):
             raise TypeError(f"door_sense must be a bool, got {self.door_sense!r}")
+        Uncertainty(**self.noise())  # checks the probabilities
+
+    def noise(self) -> dict[str, float]:
+        """The world's uncertainty options (`envs.uncertainty`), by name."""
+        return {name: float(getattr(self, name)) for name in NOISE_OPTIONS}
 
     def non_default(self) -> tuple[tuple[str, object], ...]:
         """The options that differ from the defaults, as sorted ``(name, value)`` pairs."""
@@ -122,8 +135,10 @@ def check_agent(agent: str, options: AgentOptions = AgentOptions()) -> None:
 
 def label(agent: str, options: AgentOptions = AgentOptions()) -> str:
     """The row name of a run in the summaries (module docstring)."""
+    noise = [f"{name.replace('_', ' ')} {value:g}" for name, value in options.noise().items() if value]
     if agent in CSCG_CONFIGS:
-        return agent if options.env == "rooms" else f"{agent} ({options.env})"
+        parts = ([] if options.env == "rooms" else [options.env]) + noise
+        return agent if not parts else f"{agent} ({', '.join(parts)})"
     parts = [options.inference]
     if options.planner != "policies":
         parts.append(f"{options.planner} planner")
@@ -131,7 +146,7 @@ def label(agent: str, options: AgentOptions = AgentOptions()) -> str:
         parts.append("no door sense")
     if options.env != "rooms":
         parts.append(options.env)
-    return f"{agent} ({', '.join(parts)})"
+    return f"{agent} ({', '.join(parts + noise)})"
 
 
 def navigation_config(agent: str, options: AgentOptions = AgentOptions(), **changes) -> NavigationConfig:
@@ -163,7 +178,7 @@ def start_room(world: World, seed: int) -> Cell:
 def make_env(world: World, options: AgentOptions = AgentOptions()):
     """The room-level environment ``options.env`` of ``world``."""
     kind = RoomsEnv if options.env == "rooms" else MiniGridRooms
-    return kind(world, door_sense=options.door_sense)
+    return kind(world, door_sense=options.door_sense, uncertainty=Uncertainty(**options.noise()))
 
 
 @dataclass(frozen=True)
@@ -349,7 +364,8 @@ def _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_st
         if on_step is not None:
             on_step(step, max_steps)
 
-    trace = run_episode(make_env(world, options), _WatchedAgent(navigator, watch), max_steps=max_steps, start=start)
+    trace = run_episode(make_env(world, options), _WatchedAgent(navigator, watch), max_steps=max_steps, seed=seed,
+                        start=start)
     steps = [
         {"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
          "belief_entropy": trace.belief_entropy[t], "map_size": trace.map_size[t],
@@ -415,7 +431,8 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
     navigator = NavigationAgent(config, seed=seed, model=map_model)
     began = time.process_time()
     watched = navigator if on_step is None else _WatchedAgent(navigator, lambda _a, t, _x: on_step(t, max_steps))
-    trace = run_episode(make_env(world, options), watched, max_steps=max_steps, start=start, score_structure=False)
+    trace = run_episode(make_env(world, options), watched, max_steps=max_steps, seed=seed, start=start,
+                        score_structure=False)
     steps = [{"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
               "map_size": trace.map_size[t]} for t in range(len(trace.poses))]
     summary = {"world": world.name, "agent": agent_name, "label": f"{label(agent_name, options)}, goal",

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from envs import WORLD_NAMES, World, colour_name, format_layout, named_world, oracle, parse_layout
+from envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle, parse_layout
 from envs.palette import COLOUR_NAMES
 from experiments import agents
 from experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
@@ -68,6 +68,17 @@ def _cell(text: str) -> tuple[int, int]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected ROW,COL (two ints), got {text!r}") from None
     return row, col
+
+
+def _probability(text: str) -> float:
+    """An argparse type: a probability in [0, 1)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1), got {text!r}")
+    return value
 
 
 def _int_at_least(minimum: int):
@@ -193,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", type=Path, metavar="DIR",
                            help="output directory (default: results/reproduce, or results/quick with --quick)")
     reproduce.add_argument("--resume", action="store_true", help=f"continue the sweep in DIR/{RUNS_FILE}")
+    _add_noise_arguments(reproduce)
     reproduce.add_argument("--quick", action="store_true", help="the short sweep of the README's quick start")
     reproduce.add_argument("--no-figures", action="store_true", help="write no figures")
     reproduce.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -215,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="the paper's 145 policies, a tree search, or max-product paths to the goal-coloured "
                            "rooms (policies)")
     goal.add_argument("--env", choices=agents.ENVS, default="rooms", help="room-level env or MiniGrid (rooms)")
+    _add_noise_arguments(goal)
     goal.add_argument("--out", type=Path, metavar="DIR",
                       help="output directory (default: results/goal/WORLD-COLOUR-sSEED)")
     goal.add_argument("--no-figures", action="store_true", help="write no figures")
@@ -243,11 +256,23 @@ def _add_ours_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", choices=agents.ENVS, help="room-level env, or MiniGrid underneath (rooms)")
     parser.add_argument("--no-door-sense", action="store_true",
                         help="our agent learns walls by bumping (default: it senses doors)")
+    _add_noise_arguments(parser)
+
+
+def _add_noise_arguments(parser: argparse.ArgumentParser) -> None:
+    """The world's uncertainty (`envs.uncertainty`), for every agent."""
+    helps = {"slip": "probability that a move slips: it fails, or goes through another door (0)",
+             "colour_noise": "probability that the colour seen is another colour (0)",
+             "door_noise": "probability that each door of the door sense is misread (0)",
+             "kidnap_rate": "probability, each step, of being carried to a random room (0)"}
+    for name in NOISE_OPTIONS:
+        parser.add_argument(f"--{name.replace('_', '-')}", type=_probability, metavar="P", help=helps[name])
 
 
 def _options(args) -> AgentOptions:
     given = {"inference": args.inference, "planner": args.planner, "env": args.env,
-             "door_sense": False if args.no_door_sense else None}
+             "door_sense": False if args.no_door_sense else None,
+             **{name: getattr(args, name) for name in NOISE_OPTIONS}}
     return AgentOptions(**{k: v for k, v in given.items() if v is not None})
 
 
@@ -393,12 +418,15 @@ def _load_map(path: Path):
 
 
 def reproduce_specs(worlds: Sequence[str], agent_names: Sequence[str], inference: Sequence[str], runs: int,
-                    cscg_runs: int, max_steps: int | None) -> list[RunSpec]:
+                    cscg_runs: int, max_steps: int | None, noise: dict | None = None) -> list[RunSpec]:
     """The sweep: for each agent (each inference mode for ours), world and seed ``0 .. runs - 1`` (``cscg_runs``
-    for the CSCG baselines), the paper's step limit unless ``max_steps``."""
+    for the CSCG baselines), the paper's step limit unless ``max_steps``, in worlds with ``noise`` (the
+    probabilities of `envs.uncertainty`, by name)."""
+    noise = {} if noise is None else dict(noise)
     specs = []
     for agent in agent_names:
-        variants = [AgentOptions(inference=mode) for mode in inference] if agent in OURS_CONFIGS else [AgentOptions()]
+        variants = ([AgentOptions(inference=mode, **noise) for mode in inference] if agent in OURS_CONFIGS
+                    else [AgentOptions(**noise)])
         for options in variants:
             for world_name in worlds:
                 limit = max_steps or agents.step_limit(agents.load_world(world_name))
@@ -421,7 +449,8 @@ def cmd_reproduce(args) -> int:
         raise UsageError(f"--worlds: {error}") from None
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
-    specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps)
+    noise = {name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None}
+    specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, noise)
     out = args.out or Path("results", "quick" if args.quick else "reproduce")
     if (out / RUNS_FILE).exists() and not args.resume and (out / RUNS_FILE).stat().st_size:
         raise UsageError(f"{out / RUNS_FILE} already holds runs: pass --resume to continue it, or choose --out")
@@ -510,7 +539,8 @@ def cmd_goal(args) -> int:
     _check_start(world, args.start)
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
-    options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env)
+    options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env,
+                           **{name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None})
     model = None if args.map is None else _load_map(args.map)
     out = args.out or Path("results", "goal", f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)

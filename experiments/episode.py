@@ -11,8 +11,9 @@ The agent is read, for the trace and the score, through: ``last_plan`` (its ``fi
 ``(0, 0)``, -> state), ``model.transition_tensor()`` (``B[next, prev, action]``) and, when it has one,
 ``status`` (e.g. the navigation agent's tracking / lost / relocalised).
 
-The environment may kidnap the agent (``envs.room_level``'s ``kidnap`` option): the trace's poses are the
-true ones, so a kidnapping shows as a jump; the agent is told nothing of it.
+The environment may kidnap the agent (``envs.room_level``'s ``kidnap`` option, or ``kidnap_rate``) or make
+it slip (`envs.uncertainty`): the trace's poses are the true ones, so a kidnapping shows as a jump; the agent
+is told nothing of it. When the doors change, the structure is scored against the world as it stands.
 """
 
 from __future__ import annotations
@@ -118,6 +119,9 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         trace.first_action_neg_efe.append([float(v) for v in plan.first_action_neg_efe])
         if trace.steps_discovery is None and first_step_all_visited(np.array(cells), world.n_rooms) is not None:
             trace.steps_discovery = t
+        if env.unwrapped.world is not world:  # the doors changed (envs.uncertainty changes)
+            world = env.unwrapped.world
+            B_true, _ = true_transitions(world)
         if score_structure and trace.steps_discovery is not None and trace.steps_structure is None:
             mapping = cell_to_state(agent, world, origin)
             if structure_learned(agent.model.transition_tensor(), mapping, B_true):

@@ -34,7 +34,7 @@ def test_reset_at_a_given_start_observes_its_colour_and_doors():
     observation, info = env.reset(options={"start": (0, 2)})
     assert observation["colour"] == 2
     np.testing.assert_array_equal(observation["doors"], [1, 0, 0, 1])  # LEFT, RIGHT, UP, DOWN
-    assert info == {"pose": (0, 2), "moved": False, "kidnapped": False}
+    assert info == {"pose": (0, 2), "moved": False, "kidnapped": False, "slipped": False}
 
 
 def test_random_start_is_seeded():
@@ -104,7 +104,7 @@ def test_kidnapping_moves_the_agent_at_the_given_step():
     infos = [env.step(RIGHT)[4] for _ in range(2)]
     assert [info["pose"] for info in infos] == [(0, 1), (0, 2)]
     observation, _, _, _, info = env.step(DOWN)
-    assert info == {"pose": (2, 2), "moved": True, "kidnapped": True}  # moved: the DOWN itself went through
+    assert info == {"pose": (2, 2), "moved": True, "kidnapped": True, "slipped": False}  # moved: the DOWN itself went through
     assert observation["colour"] == 8
     assert env.step(UP)[4]["pose"] == (1, 2)
 

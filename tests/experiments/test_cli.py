@@ -60,6 +60,26 @@ def test_explore_writes_a_summary_with_the_documented_fields(capsys, square, tmp
     assert summary["world"] == "square" and summary["agent"] == "ours" and summary["seed"] == 1
 
 
+def test_noise_options_reach_the_world_and_are_recorded_and_seeded(capsys, square, tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        code, _ = explore(capsys, square, tmp_path / name, "--no-figures", "--slip", "0.2", "--colour-noise", "0.1",
+                          "--max-steps", "30")
+        assert code == 0
+        lines = [json.loads(line) for line in (tmp_path / name / "trace.jsonl").read_text().splitlines()]
+        runs.append([{k: v for k, v in line.items() if k != "step_seconds"} for line in lines])
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["options"] == {"slip": 0.2, "colour_noise": 0.1}
+    assert summary["label"] == "ours (fixed-point, slip 0.2, colour noise 0.1)"
+    assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize("value", ["1", "-0.1", "x"])
+def test_a_noise_that_is_not_a_probability_is_a_usage_error(capsys, square, tmp_path, value):
+    assert run_cli("explore", "--layout", square, "--slip", value, "--out", tmp_path) == 2
+    assert "probability" in capsys.readouterr().err
+
+
 def test_explore_of_our_agent_learns_the_square_no_faster_than_the_oracle(capsys, square, tmp_path):
     explore(capsys, square, tmp_path, "--no-figures", "--start", "0,0")
     summary = json.loads((tmp_path / "summary.json").read_text())
