@@ -136,6 +136,11 @@ class RoomLevelEnv(gym.Env, ABC):
         return observation
 
     @property
+    def change_steps(self) -> tuple[int, ...]:
+        """The steps at which the doors change (``uncertainty.changes``), in order."""
+        return tuple(sorted(self._changes))
+
+    @property
     def _colours(self) -> list[int]:
         return sorted({int(c) for c in self.world.colours.ravel() if c >= 0})
 

@@ -331,7 +331,9 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
         on_step: called as ``on_step(step, max_steps)`` after each step.
 
     The summary has: ``world``, ``agent``, ``label``, ``options``, ``seed``, ``start``, ``max_steps``,
-    ``success`` (the structure was learned), ``steps_structure``, ``steps_discovery`` (ints or None),
+    ``success`` (the structure was learned), ``steps_structure``, ``steps_discovery`` (ints or None), for
+    ours also ``steps_lost``, ``steps_relearned``, ``rooms_mapped_twice`` and ``false_edges``
+    (`experiments.episode`),
     ``oracle`` (fewest moves that visit every room from the start), ``oracle_exact``, ``n_states`` (the
     agent's states at the end: map states, or clones), ``steps_run`` (moves made) and ``cpu_seconds``.
     """
@@ -373,9 +375,12 @@ def _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_st
          "step_seconds": trace.step_seconds[t]}
         for t in range(len(trace.poses))
     ]
+    scores = trace.summary()
     summary = {"success": trace.success, "steps_structure": trace.steps_structure,
                "steps_discovery": trace.steps_discovery, "n_states": trace.map_size[-1],
-               "steps_run": len(trace.poses) - 1}
+               "steps_run": len(trace.poses) - 1,
+               **{name: scores.get(name) for name in ("steps_lost", "steps_relearned", "rooms_mapped_twice",
+                                                      "false_edges")}}
     return RunOutcome(summary, steps, list(trace.poses), navigator, start, plans)
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envs.truth import true_transitions
-from experiments.scoring import UNMAPPED, first_step_all_visited, structure_learned
+from experiments.scoring import UNMAPPED, first_step_all_visited, map_errors, structure_learned
 
 
 @dataclass
@@ -41,9 +41,13 @@ class EpisodeTrace:
             action (nan where none).
         step_seconds: wall time of ``agent.step`` at each step.
         status: the agent's ``status`` after each step, or None for an agent without one.
+        states: the agent's most probable state after each step (for an agent with a ``belief``), else None.
         steps_discovery: first step at which every room had been visited, or None.
         steps_structure: first step at which every room had been visited and the structure was learned,
             or None.
+        steps_relearned: in a world whose doors change, the steps from the last change until the structure
+            of the changed world is learned, or None.
+        map_errors: `experiments.scoring.map_errors` of the final map (with ``states``), else None.
     """
 
     poses: list[tuple[int, int]] = field(default_factory=list)
@@ -54,8 +58,11 @@ class EpisodeTrace:
     first_action_neg_efe: list[list[float]] = field(default_factory=list)
     step_seconds: list[float] = field(default_factory=list)
     status: list[str | None] = field(default_factory=list)
+    states: list[int] | None = field(default_factory=list)
     steps_discovery: int | None = None
     steps_structure: int | None = None
+    steps_relearned: int | None = None
+    map_errors: dict | None = None
 
     @property
     def success(self) -> bool:
@@ -70,6 +77,9 @@ class EpisodeTrace:
             "steps": len(self.actions),
             "final_map_size": self.map_size[-1] if self.map_size else 0,
             "median_step_ms": float(np.median(self.step_seconds) * 1e3) if self.step_seconds else None,
+            "steps_lost": sum(status == "lost" for status in self.status),
+            "steps_relearned": self.steps_relearned,
+            **(self.map_errors or {}),
         }
 
 
@@ -98,9 +108,10 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
     """
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
+    observation, info = env.reset(seed=seed, options=None if start is None else {"start": tuple(start)})
     world = env.unwrapped.world
     B_true, _ = true_transitions(world)
-    observation, info = env.reset(seed=seed, options=None if start is None else {"start": tuple(start)})
+    last_change = max(getattr(env.unwrapped, "change_steps", ()), default=0)
     origin = tuple(info["pose"])
     trace = EpisodeTrace()
     cells = []
@@ -115,6 +126,9 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         trace.belief_entropy.append(agent.belief_entropy())
         trace.map_size.append(agent.model.num_states)
         trace.status.append(getattr(agent, "status", None))
+        belief = getattr(agent, "belief", None)
+        if trace.states is not None:
+            trace.states = None if belief is None else trace.states + [int(np.argmax(belief))]
         plan = agent.last_plan
         trace.first_action_neg_efe.append([float(v) for v in plan.first_action_neg_efe])
         if trace.steps_discovery is None and first_step_all_visited(np.array(cells), world.n_rooms) is not None:
@@ -122,13 +136,19 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         if env.unwrapped.world is not world:  # the doors changed (envs.uncertainty changes)
             world = env.unwrapped.world
             B_true, _ = true_transitions(world)
-        if score_structure and trace.steps_discovery is not None and trace.steps_structure is None:
-            mapping = cell_to_state(agent, world, origin)
-            if structure_learned(agent.model.transition_tensor(), mapping, B_true):
+        relearning = last_change and t >= last_change and trace.steps_relearned is None
+        if score_structure and trace.steps_discovery is not None and (trace.steps_structure is None or relearning):
+            learned = structure_learned(agent.model.transition_tensor(), cell_to_state(agent, world, origin), B_true)
+            if learned and trace.steps_structure is None:
                 trace.steps_structure = t
-        if stop_when_learned and (trace.steps_structure is not None or getattr(agent, "done", False)):
+            if learned and relearning:
+                trace.steps_relearned = t - last_change
+        done = trace.steps_structure is not None and (not last_change or trace.steps_relearned is not None)
+        if stop_when_learned and (done or getattr(agent, "done", False)):
             break
         if t == max_steps:
             break
         observation, _, _, _, info = env.step(action)
+    if score_structure and trace.states:
+        trace.map_errors = map_errors(agent.model.transition_tensor(), cells, trace.states, B_true)
     return trace

@@ -18,6 +18,12 @@ state has not learned the structure, even if the merged state's transitions happ
 
 **Rooms discovered**: the first step at which every room has been visited.
 
+**Map errors** (:func:`map_errors`), what an honest score under noise also counts: each state stands for
+the true room the agent was in most often while it believed that state (``states[t]``, its most probable
+state at step ``t``); *rooms mapped twice* is the number of rooms that two or more states stand for, and a
+*false edge* is a transition the model believes (probability at least the threshold) from a state to
+another whose rooms are not joined that way in the world.
+
 Steps count actions: step ``t`` is the moment after the ``t``-th action (step 0 is the start).
 """
 
@@ -109,6 +115,33 @@ def structure_learned(B_model, cell_to_state, B_true, config: ScoringConfig = Sc
     if (mapping == UNMAPPED).any() or np.unique(mapping).size != mapping.size:
         return False
     return bool((true_transition_probabilities(B_model, mapping, B_true) >= config.threshold).all())
+
+
+def map_errors(B_model, cells, states, B_true, config: ScoringConfig = ScoringConfig()) -> dict[str, int]:
+    """``rooms_mapped_twice``, ``false_edges`` and ``states_placed`` (states that stand for a room) of a map.
+
+    Args:
+        B_model: ``(n_states, n_states, n_actions)`` the agent's ``B[next, prev, action]``.
+        cells: ``(T,)`` the true cell index at each step.
+        states: ``(T,)`` the agent's most probable state at each step.
+        B_true: the world's transitions over cells (as it stands at the end).
+    """
+    B_true = _check_true_transitions(B_true)
+    n_cells, _, n_actions = B_true.shape
+    B_model = _check_model(B_model, n_actions)
+    cells, states = np.asarray(cells), np.asarray(states)
+    if cells.ndim != 1 or cells.shape != states.shape:
+        raise ValueError(f"cells and states must be 1-D of the same length, got {cells.shape} and {states.shape}")
+    if states.size and (states.min() < 0 or states.max() >= B_model.shape[0]):
+        raise ValueError(f"states must be in [0, {B_model.shape[0]}), got {states.min()}..{states.max()}")
+    room = most_frequent_state(states, cells, B_model.shape[0])  # state -> the cell it stands for
+    placed = np.flatnonzero(room != UNMAPPED)
+    twice = int((np.bincount(room[placed], minlength=n_cells) >= 2).sum())
+    successor = B_true.argmax(axis=0)  # (n_cells, n_actions): the true cell each action reaches
+    believed = B_model[np.ix_(placed, placed, np.arange(n_actions))] >= config.threshold  # [next, prev, action]
+    nxt, prev, action = np.nonzero(believed)
+    false_edges = int((room[placed[nxt]] != successor[room[placed[prev]], action]).sum())
+    return {"rooms_mapped_twice": twice, "false_edges": false_edges, "states_placed": int(placed.size)}
 
 
 def most_frequent_state(cells, states, n_cells: int) -> np.ndarray:

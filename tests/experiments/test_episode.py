@@ -5,11 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, named_world, true_transitions
+from envs import RoomsEnv, Uncertainty, named_world, true_transitions
 from experiments.episode import cell_to_state, run_episode
 from experiments.scoring import first_step_all_visited, structure_learned
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, PAPER
+from models.navigation.config import EXPLORER, IMPROVED, PAPER
 from models.navigation.model import STAY
 
 
@@ -134,3 +134,32 @@ def test_cell_to_state_maps_each_room_through_the_agents_poses(episode):
 def test_a_bad_step_limit_is_refused(max_steps):
     with pytest.raises(ValueError, match="max_steps"):
         run_episode(RoomsEnv(named_world("grid_3x3")), NavigationAgent(seed=0), max_steps=max_steps)
+
+
+def test_when_a_door_closes_the_episode_runs_on_until_the_changed_structure_is_learned():
+    """grid_3x3 from (0, 0): our agent learns the structure by step 8; the door between (1, 1) and (1, 2)
+    closes at step 20, so the episode goes on until the map holds the wall, and says how long that took."""
+    world = named_world("grid_3x3")
+    changes = [{"step": 20, "close": ((1, 1), (1, 2))}]
+    env = RoomsEnv(world, uncertainty=Uncertainty(changes=changes))
+    agent = NavigationAgent(IMPROVED, seed=0)
+    trace = run_episode(env, agent, max_steps=300, start=(0, 0))
+    assert trace.steps_structure is not None and trace.steps_structure < 20
+    assert trace.steps_relearned is not None and len(trace.actions) - 1 == 20 + trace.steps_relearned
+    changed = env.unwrapped.world
+    B_before, _ = true_transitions(world)
+    B_after, _ = true_transitions(changed)
+    mapping = cell_to_state(agent, changed, (0, 0))
+    assert structure_learned(agent.model.transition_tensor(), mapping, B_after)
+    assert not structure_learned(agent.model.transition_tensor(), mapping, B_before)
+    summary = trace.summary()
+    assert summary["steps_relearned"] == trace.steps_relearned and summary["false_edges"] == 0
+
+
+def test_a_noisy_episode_counts_its_map_errors_and_a_clean_one_has_none():
+    world = named_world("grid_3x3")
+    clean = run_episode(RoomsEnv(world), NavigationAgent(IMPROVED, seed=0), max_steps=100, start=(0, 0)).summary()
+    assert clean["rooms_mapped_twice"] == 0 and clean["false_edges"] == 0 and clean["steps_lost"] == 0
+    noisy = run_episode(RoomsEnv(world, uncertainty=Uncertainty(slip=0.2)), NavigationAgent(IMPROVED, seed=0),
+                        max_steps=100, start=(0, 0), seed=1).summary()
+    assert noisy["rooms_mapped_twice"] > 0 or noisy["false_edges"] > 0

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
+from envs import parse_layout, true_transitions
 from experiments.scoring import (
     ScoringConfig,
     first_step_all_visited,
+    map_errors,
     most_frequent_state,
     reorder_to_cells,
     structure_learned,
@@ -101,3 +103,24 @@ def test_rooms_discovered_is_the_step_of_the_last_first_visit():
 def test_bad_inputs_raise_naming_the_argument(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_map_errors_count_a_room_mapped_twice_and_the_false_edge_it_makes():
+    """A 1x3 corridor (cells 0-1-2). The agent believed state 3 while in cell 2 after believing 2 there (a
+    room mapped twice), and believes RIGHT from cell 1's state leads to state 3 (true) and LEFT from state 3
+    leads to state 0 (false: LEFT from cell 2 reaches cell 1)."""
+    world = parse_layout("0 1 2")
+    B_true, _ = true_transitions(world)
+    n = 4
+    B = np.zeros((n, n, 5))
+    B[np.arange(n), np.arange(n), :] = 1.0  # every move a self-loop ...
+    B[:, 1, 1] = np.eye(n)[3]  # ... but RIGHT from state 1 (cell 1) reaches state 3 (cell 2): a true edge
+    B[:, 3, 0] = np.eye(n)[0]  # LEFT from state 3 (cell 2) reaches state 0 (cell 0): false
+    cells = [0, 1, 2, 2, 2]
+    states = [0, 1, 2, 3, 3]
+    errors = map_errors(B, cells, states, B_true)
+    assert errors["rooms_mapped_twice"] == 1 and errors["states_placed"] == 4
+    # false: LEFT 3 -> 0, and the self-loops that claim a wall where there is a door: state 0 RIGHT,
+    # state 1 LEFT, state 2 LEFT (state 1's RIGHT and state 3's LEFT are not self-loops)
+    open_self_loops = 3
+    assert errors["false_edges"] == 1 + open_self_loops
