@@ -37,10 +37,10 @@ AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 1
 CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts", "imagine_at_start",
               "support_floor", "sparse_transitions", "kidnap_detection")
 """The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
-MMP_ONLY = ("mmp_shared_window",)
-"""Switches that change MMP inference only: the ladder runs fixed point, so they get no rung of their own and
-are set with the last one (the MMP rows of ``docs/results/summary.md`` compare ``PAPER`` and ``IMPROVED``
-there)."""
+MMP_ONLY = ("mmp_shared_window", "goal_preference")
+"""Switches that change nothing in fixed-point exploration (MMP inference only, goal mode only): they get no
+rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
+``PAPER`` and ``IMPROVED`` there)."""
 
 
 def ladder() -> dict[str, object]:
@@ -122,8 +122,9 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
              "added one after another from `PAPER + certain_pose` (`... + name` keeps it and every switch above "
              "it), the last of which is "
              "`IMPROVED`, all of them.", "",
-             f"`{'`, `'.join(MMP_ONLY)}` changes MMP inference only, so it has no rung of its own here (fixed point): "
-             "it is set with the last rung; the MMP rows of `summary.md` compare `PAPER` and `IMPROVED` there.", "",
+             f"`{'`, `'.join(MMP_ONLY)}` change nothing in fixed-point exploration (MMP inference only, goal mode "
+             "only), so they have no rung of their own: they are set with the last rung; the MMP rows of "
+             "`summary.md` compare `PAPER` and `IMPROVED` there.", "",
              f"`PAPER`'s CPU per step on grid_3x3: {paper_3x3:.1f} ms (median over its runs).", "",
              "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]
     for rung in ladder():

@@ -132,7 +132,8 @@ class NavigationConfig:
         goal_colour: ``None`` explores (information gain, no utility); a colour switches to goal mode:
             utility on that colour, information gain (of states and of parameters) off, done when the
             agent chooses STAY in a room of it.
-        goal_preference: log-preference of the goal colour over the others, ``C[goal] = this`` (4).
+        goal_preference: log-preference of the goal colour over the others, ``C[goal] = this`` (1, the
+            authors': their ``C`` is one-hot on the goal colour; ``IMPROVED``: 4, a sharper preference).
 
     Senses:
 
@@ -178,7 +179,7 @@ class NavigationConfig:
     viterbi_max_steps: int = 40
     use_param_info_gain: bool = False
     goal_colour: int | None = None
-    goal_preference: float = 4.0
+    goal_preference: float = 1.0
 
     door_sense: bool = True
 
@@ -223,7 +224,7 @@ class NavigationConfig:
 
 
 SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
-            "imagine_at_start", "kidnap_detection", "support_floor", "mmp_shared_window")
+            "imagine_at_start", "kidnap_detection", "support_floor", "mmp_shared_window", "goal_preference")
 """The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
 MAP_SWITCHES = ("sparse_transitions", "accumulate_colour_counts", "certain_pose")
@@ -236,7 +237,7 @@ PAPER = NavigationConfig()
 
 IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
                             certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
-                            mmp_shared_window=True)
+                            mmp_shared_window=True, goal_preference=4.0)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
 EXPLORER = replace(IMPROVED, use_param_info_gain=True)

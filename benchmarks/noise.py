@@ -1,0 +1,142 @@
+"""Exploring under uncertainty: success and steps against slip and colour noise (`envs.uncertainty`).
+
+For each agent, slip and colour-noise level and world of the grid, seeded runs of ``experiments.agents.run``
+(the starts of ``aifgraph reproduce``, the paper's step limits): the share of runs that learn the structure,
+the mean steps of those that do, and the mean rooms mapped twice and false edges of the final maps (our
+agents; the CSCG baselines are scored by their own runner, without map errors). Writes
+``docs/results/noise.md``, ``noise.json`` and ``noise.png``, and prints the table with the machine's load.
+
+    python benchmarks/noise.py [--agents ours,ours_paper] [--slips 0,0.05,0.1,0.2]
+                               [--colour-noises 0,0.05,0.1] [--seeds 10] [--jobs 2] [--replot]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from experiments.agents import AGENTS, AgentOptions, load_world, run
+from experiments.summary import PAPER_WORLDS
+
+
+def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int) -> dict:
+    outcome = run(load_world(world_name), agent, seed=seed,
+                  options=AgentOptions(slip=slip, colour_noise=colour_noise))
+    keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost")
+    return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
+            **{k: outcome.summary.get(k) for k in keep}}
+
+
+def cells(records: list[dict]) -> dict:
+    """``(agent, slip, colour_noise, world) -> {runs, success_rate, mean_steps, twice, false_edges}``."""
+    out = {}
+    keys = sorted({(r["agent"], r["slip"], r["colour_noise"], r["world"]) for r in records})
+    for key in keys:
+        mine = [r for r in records if (r["agent"], r["slip"], r["colour_noise"], r["world"]) == key]
+        done = [r["steps_structure"] for r in mine if r["success"]]
+        errors = [r for r in mine if r["false_edges"] is not None]
+        out[key] = {
+            "runs": len(mine), "success_rate": len(done) / len(mine),
+            "mean_steps": float(np.mean(done)) if done else None,
+            "twice": float(np.mean([r["rooms_mapped_twice"] for r in errors])) if errors else None,
+            "false_edges": float(np.mean([r["false_edges"] for r in errors])) if errors else None,
+        }
+    return out
+
+
+def markdown(records: list[dict], load, seeds: int) -> str:
+    table = cells(records)
+    agents = sorted({r["agent"] for r in records})
+    worlds = [w for w in PAPER_WORLDS if any(r["world"] == w for r in records)]
+    levels = sorted({(r["slip"], r["colour_noise"]) for r in records})
+    lines = ["# Exploring under uncertainty", "",
+             f"`python benchmarks/noise.py`: {seeds} seeded starts per world (the starts of `aifgraph reproduce`), "
+             f"the paper's step limits. Load average when run: {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}.", "",
+             "Each cell: share of runs that learned the structure, mean steps of those (in brackets), and the mean "
+             "rooms mapped twice / false edges of the final maps.", ""]
+    for agent in agents:
+        lines += [f"## {agent}: {AGENTS[agent]}", "", "| slip, colour noise | " + " | ".join(worlds) + " |",
+                  "|---|" + "---|" * len(worlds)]
+        for slip, colour in levels:
+            row = []
+            for world in worlds:
+                c = table.get((agent, slip, colour, world))
+                if c is None:
+                    row.append("")
+                    continue
+                steps = f" ({c['mean_steps']:.1f})" if c["mean_steps"] is not None else ""
+                errors = "" if c["twice"] is None else f"; {c['twice']:.1f} / {c['false_edges']:.1f}"
+                row.append(f"{100 * c['success_rate']:.0f}%{steps}{errors}")
+            lines.append(f"| {slip:g}, {colour:g} | " + " | ".join(row) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def figure(records: list[dict], path: Path) -> None:
+    """Success rate (over the worlds) against slip, one line per agent and colour-noise level."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for agent in sorted({r["agent"] for r in records}):
+        for colour in sorted({r["colour_noise"] for r in records}):
+            slips = sorted({r["slip"] for r in records if r["agent"] == agent and r["colour_noise"] == colour})
+            rate, steps = [], []
+            for slip in slips:
+                mine = [r for r in records if (r["agent"], r["colour_noise"], r["slip"]) == (agent, colour, slip)]
+                done = [r["steps_structure"] for r in mine if r["success"]]
+                rate.append(100 * len(done) / len(mine))
+                steps.append(np.mean(done) if done else np.nan)
+            axes[0].plot(slips, rate, marker="o", label=f"{agent}, colour noise {colour:g}")
+            axes[1].plot(slips, steps, marker="o", label=f"{agent}, colour noise {colour:g}")
+    axes[0].set(xlabel="slip", ylabel="runs that learned the structure (%)", ylim=(-5, 105))
+    axes[1].set(xlabel="slip", ylabel="mean steps of those runs")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Exploring under uncertainty (all seven worlds together)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",")]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agents", default="ours,ours_paper")
+    parser.add_argument("--worlds", default=",".join(PAPER_WORLDS))
+    parser.add_argument("--slips", type=_floats, default=[0.0, 0.05, 0.1, 0.2])
+    parser.add_argument("--colour-noises", type=_floats, default=[0.0, 0.05, 0.1])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "docs" / "results")
+    parser.add_argument("--replot", action="store_true", help="rewrite the table and figure from OUT/noise.json")
+    args = parser.parse_args()
+    if args.replot:
+        saved = json.loads((args.out / "noise.json").read_text())
+        records, load, seeds = saved["runs"], saved["load_average"], saved["seeds"]
+    else:
+        jobs = list(itertools.product(args.agents.split(","), args.worlds.split(","), args.slips,
+                                      args.colour_noises, range(args.seeds)))
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            records = list(pool.map(one, *zip(*jobs)))
+        load, seeds = os.getloadavg(), args.seeds
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "noise.json").write_text(json.dumps({"load_average": list(load), "seeds": seeds,
+                                                         "runs": records}, indent=1) + "\n")
+    text = markdown(records, load, seeds)
+    (args.out / "noise.md").write_text(text)
+    figure(records, args.out / "noise.png")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
