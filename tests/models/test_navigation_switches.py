@@ -138,3 +138,25 @@ def test_support_floor_drops_only_the_negligible_tail_of_the_belief():
     assert tail.any()
     assert (switched.belief[tail] == 0).all()
     np.testing.assert_allclose(switched.belief, np.where(tail, 0.0, paper.belief), atol=1e-15)
+
+
+def test_mmp_shared_window_replaces_the_per_policy_solution_and_changes_nothing_at_fixed_point():
+    mmp = replace(PAPER, inference="mmp")
+    per_policy, shared = after(mmp, [RIGHT, DOWN]), after(replace(mmp, mmp_shared_window=True), [RIGHT, DOWN])
+    assert per_policy.policy_free_energy is not None and per_policy.policy_free_energy.shape == (145,)
+    assert shared.policy_free_energy is None
+    assert not np.allclose(per_policy.belief, shared.belief)
+    fixed, fixed_switched = after(PAPER, [RIGHT, DOWN]), after(with_switch("mmp_shared_window"), [RIGHT, DOWN])
+    np.testing.assert_array_equal(fixed.belief, fixed_switched.belief)
+    np.testing.assert_array_equal(fixed.model.transition_tensor(), fixed_switched.model.transition_tensor())
+
+
+def test_goal_preference_is_the_goal_colours_log_preference_and_only_that():
+    for config in (PAPER, with_switch("goal_preference")):
+        agent = NavigationAgent(replace(config, goal_colour=1), seed=0)
+        agent.step({"colour": WORLD.colour((0, 1)), "doors": WORLD.open_moves((0, 1))})
+        preferences = agent.score_terms().preferences
+        goal = agent.model.colours.index(1)
+        assert preferences[goal] == config.goal_preference
+        assert (np.delete(preferences, goal) == 0).all()
+    assert PAPER.goal_preference == 1.0  # the authors' one-hot C
