@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.uncertainty import Uncertainty, change_schedule
+from envs.uncertainty import Uncertainty, change_schedule, scheduled_step
 from envs.world import ACTION_NAMES, MOVES, N_ACTIONS, STAY, Cell, World
 
 
@@ -180,10 +180,5 @@ def _kidnap_schedule(kidnap: object, world: World) -> dict[int, Cell]:
     for event in events:
         if not isinstance(event, dict) or set(event) != {"step", "to"}:
             raise ValueError(f"kidnap: each event must be a dict with keys 'step' and 'to', got {event!r}")
-        step = event["step"]
-        if isinstance(step, bool) or not isinstance(step, int) or step < 1:
-            raise ValueError(f"kidnap: 'step' must be an int >= 1 (1 = the first step after reset), got {step!r}")
-        if step in schedule:
-            raise ValueError(f"kidnap: two events at step {step}")
-        schedule[step] = world.check_room(event["to"], "kidnap 'to'")
+        schedule[scheduled_step(event, schedule, "kidnap")] = world.check_room(event["to"], "kidnap 'to'")
     return schedule

@@ -53,9 +53,16 @@ class Uncertainty:
             raise TypeError(f"changes must be a list of dicts, got {type(self.changes).__name__}")
         object.__setattr__(self, "changes", tuple(self.changes))
 
-    @property
-    def noiseless(self) -> bool:
-        return not any(getattr(self, name) for name in NOISE_OPTIONS) and not self.changes
+
+def scheduled_step(event: dict, schedule: dict, option: str) -> int:
+    """The ``"step"`` of one event of a schedule option (``kidnap``, ``changes``): an int >= 1, not already in
+    ``schedule``; ValueError naming ``option`` otherwise."""
+    step = event["step"]
+    if isinstance(step, bool) or not isinstance(step, int) or step < 1:
+        raise ValueError(f"{option}: 'step' must be an int >= 1 (1 = the first step after reset), got {step!r}")
+    if step in schedule:
+        raise ValueError(f"{option}: two events at step {step}")
+    return step
 
 
 def change_schedule(changes, world: World) -> dict[int, World]:
@@ -67,11 +74,7 @@ def change_schedule(changes, world: World) -> dict[int, World]:
     for event in events:
         if not isinstance(event, dict) or set(event) not in ({"step", "close"}, {"step", "open"}):
             raise ValueError(f"changes: each event must be a dict with 'step' and 'close' or 'open', got {event!r}")
-        step = event["step"]
-        if isinstance(step, bool) or not isinstance(step, int) or step < 1:
-            raise ValueError(f"changes: 'step' must be an int >= 1 (1 = the first step after reset), got {step!r}")
-        if step in schedule:
-            raise ValueError(f"changes: two events at step {step}")
+        step = scheduled_step(event, schedule, "changes")
         kind = "close" if "close" in event else "open"
         wall = _normalised_wall(event[kind])
         problem = wall_problem(current.colours, *wall)

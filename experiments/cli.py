@@ -269,11 +269,15 @@ def _add_noise_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(f"--{name.replace('_', '-')}", type=_probability, metavar="P", help=helps[name])
 
 
+def _noise(args) -> dict[str, float]:
+    """The uncertainty options given on the command line (`_add_noise_arguments`), by name."""
+    return {name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None}
+
+
 def _options(args) -> AgentOptions:
     given = {"inference": args.inference, "planner": args.planner, "env": args.env,
-             "door_sense": False if args.no_door_sense else None,
-             **{name: getattr(args, name) for name in NOISE_OPTIONS}}
-    return AgentOptions(**{k: v for k, v in given.items() if v is not None})
+             "door_sense": False if args.no_door_sense else None}
+    return AgentOptions(**{k: v for k, v in given.items() if v is not None}, **_noise(args))
 
 
 def _world(args) -> World:
@@ -449,8 +453,7 @@ def cmd_reproduce(args) -> int:
         raise UsageError(f"--worlds: {error}") from None
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
-    noise = {name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None}
-    specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, noise)
+    specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
     out = args.out or Path("results", "quick" if args.quick else "reproduce")
     if (out / RUNS_FILE).exists() and not args.resume and (out / RUNS_FILE).stat().st_size:
         raise UsageError(f"{out / RUNS_FILE} already holds runs: pass --resume to continue it, or choose --out")
@@ -539,8 +542,7 @@ def cmd_goal(args) -> int:
     _check_start(world, args.start)
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
-    options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env,
-                           **{name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None})
+    options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env, **_noise(args))
     model = None if args.map is None else _load_map(args.map)
     out = args.out or Path("results", "goal", f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)

@@ -127,8 +127,10 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         trace.map_size.append(agent.model.num_states)
         trace.status.append(getattr(agent, "status", None))
         belief = getattr(agent, "belief", None)
-        if trace.states is not None:
-            trace.states = None if belief is None else trace.states + [int(np.argmax(belief))]
+        if belief is None:
+            trace.states = None
+        elif trace.states is not None:
+            trace.states.append(int(np.argmax(belief)))
         plan = agent.last_plan
         trace.first_action_neg_efe.append([float(v) for v in plan.first_action_neg_efe])
         if trace.steps_discovery is None and first_step_all_visited(np.array(cells), world.n_rooms) is not None:

@@ -297,8 +297,9 @@ class SparseConditionalFactor:
         keep = rows != EMPTY
         return np.bincount(rows[keep], mass[keep], minlength=self._child_states)
 
-    def dense_block(self, child_states: np.ndarray, *parent_states: np.ndarray) -> np.ndarray:
-        """The dense sub-table on the given states: ``out[i, j_1, ...] = P(child_states[i] | parent_states...)``.
+    def dense_block(self, child_states: np.ndarray, *parent_states: np.ndarray, counts: bool = False) -> np.ndarray:
+        """The dense sub-table on the given states: ``out[i, j_1, ...] = P(child_states[i] | parent_states...)``
+        (with ``counts``, the Dirichlet counts of those entries instead).
 
         Entries whose child is not in ``child_states`` are dropped (so a column sums to less than 1 when
         ``child_states`` does not cover its support).
@@ -308,7 +309,7 @@ class SparseConditionalFactor:
         local[child_states] = np.arange(child_states.size)
         grid = np.ix_(*[np.asarray(p, dtype=np.int64) for p in parent_states])
         rows = self.rows[grid]
-        probs = self.probs[grid]
+        probs = (self.counts if counts else self.probs)[grid]
         target = np.where(rows != EMPTY, local[np.maximum(rows, 0)], EMPTY)
         keep = target != EMPTY
         out = np.zeros((child_states.size,) + rows.shape[:-1])

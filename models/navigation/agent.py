@@ -389,7 +389,10 @@ class NavigationAgent:
             log_likelihood_o.append(LOG.log(model.likelihood_of_colour(step.colour)[states]))
             log_likelihood_p.append(LOG.log(model.pose_likelihood(step.pose)[states]))
         first = steps[0].action
-        prior = start[states] if first is None else model.transition_block(states, states, [first])[:, :, 0] @ start[states]
+        if first is None:
+            prior = start[states]
+        else:
+            prior = model.transition_block(states, states, [first])[:, :, 0] @ start[states]
         transitions = model.transition_block(states, states, [s.action for s in steps[1:]])
         transitions = np.moveaxis(transitions, 2, 0)
         marginals = marginal_message_passing(
@@ -457,11 +460,11 @@ class NavigationAgent:
         else:
             view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
                                       observe_pose=self.pose is not None)
-            if self._per_policy and self.policy_free_energy is not None and isinstance(self.planner, PolicySetPlanner):
-                plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng,
-                                         log_prior=-self.policy_free_energy)
-            else:
-                plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng)
+            # the authors' MMP scores policies by q(pi) = softmax(gamma G - F)
+            scored = (self._per_policy and self.policy_free_energy is not None
+                      and isinstance(self.planner, PolicySetPlanner))
+            extra = {"log_prior": -self.policy_free_energy} if scored else {}
+            plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng, **extra)
             self._advance_window_prior(plan)
         self.last_plan = plan
         self.last_action = plan.action

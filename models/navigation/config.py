@@ -31,14 +31,14 @@ class NavigationConfig:
         transition_prior: with ``sparse_transitions``, the Dirichlet count put on the self-loop of every move
             of a new state, so that a learnt move keeps this much doubt (1). State inference and scoring use
             ``B_s`` with it.
-        unlearnt_moves: with ``sparse_transitions``, what a move of which nothing is learnt or imagined (its column holds only the
-            ``transition_prior``) leads to when the agent plans: ``"uniform"``, any state the plan can reach,
-            as the authors' code has it (its dense ``pB`` starts at ``1/N`` everywhere), so that a path into
-            unknown space spreads the predicted belief; or ``"self-loop"``, the same room, as good as
-            blocked. ``"uniform"`` learns the structure about twice as fast with the paper's scoring.
-        colour_prior: with ``accumulate_colour_counts``, the Dirichlet count per colour of a new state's colour column (uniform: the agent knows
-            where the room is, not what it looks like); also given to new colours in unvisited states. Small,
-            so that one visit makes the colour nearly certain (0.01).
+        unlearnt_moves: with ``sparse_transitions``, what a move of which nothing is learnt or imagined (its
+            column holds only the ``transition_prior``) leads to when the agent plans: ``"uniform"``, any
+            state the plan can reach, as the authors' dense ``pB`` has it, so that a path into unknown space
+            spreads the predicted belief; or ``"self-loop"``, the same room, as good as blocked.
+            ``"uniform"`` learns the structure about twice as fast with the paper's scoring.
+        colour_prior: with ``accumulate_colour_counts``, the Dirichlet count per colour of a new state's colour
+            column (uniform: the agent knows where the room is, not what it looks like); also given to new
+            colours in unvisited states. Small, so that one visit makes the colour nearly certain (0.01).
         imagine_known_links: also imagine (at ``lr_imagined``, once per state and move) an open move whose
             target pose already has a state. The authors imagine only moves to poses never indexed; an edge
             between two known poses is then learnt by walking it (False, ``PAPER``).
@@ -201,7 +201,8 @@ class NavigationConfig:
                      "door_sense"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget", "viterbi_max_steps"):
+        for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget",
+                     "viterbi_max_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")

@@ -47,10 +47,9 @@ from factorgraph.graph import FactorGraph
 from factorgraph.sparse import EMPTY, SparseConditionalFactor
 from factorgraph.storage import GrowableArray
 
-from .config import NavigationConfig
+from models.pomdp.conventions import PYMDP_LEGACY
 
-LOG_FLOOR = 1e-16
-"""pymdp legacy's log floor, ``ln(x + 1e-16)``."""
+from .config import NavigationConfig
 
 LEFT, RIGHT, UP, DOWN, STAY = 0, 1, 2, 3, 4
 NUM_ACTIONS = 5
@@ -87,11 +86,6 @@ def moved(pose: Pose, action: int) -> Pose:
     """The pose reached from ``pose`` by ``action`` when the move is open."""
     d_row, d_col = OFFSETS[action]
     return pose[0] + d_row, pose[1] + d_col
-
-
-def _normalised(values: np.ndarray) -> np.ndarray:
-    total = values.sum()
-    return values / total if total > 0 else values
 
 
 class PoseStateModel:
@@ -358,7 +352,8 @@ class PoseStateModel:
         """Walls and growth by imagination around the agent at ``pose`` with belief ``belief``, move by move
         in action order (as the authors): a blocked move learns its wall (:meth:`learn_walls`); an open move
         to a pose with no index creates a state there (:meth:`add_state`), learns the imagined move at
-        ``lr_imagined`` toward the imagined posterior (:meth:`imagined_posterior`) and its reverse at
+        ``lr_imagined`` toward the imagined posterior (the new state itself with ``certain_pose`` or
+        ``sparse_transitions``, else :meth:`imagined_posterior`) and its reverse at
         ``lr_imagined_reverse``; with ``imagine_known_links``, an open move to a state that exists is
         imagined too, once per (state, move).
 
@@ -380,17 +375,17 @@ class PoseStateModel:
                 continue
             target = moved(pose, move)
             if target not in self._pose_index:
-                dense = infer_imagined is not None and not (self.config.certain_pose or self.config.sparse_transitions)
-                if dense:
-                    before = self.mid_step_transitions()
-                else:
-                    prior = self._imagination_prior(belief, last_action)
+                inferred = not (self.config.certain_pose or self.config.sparse_transitions)
+                before = self.mid_step_transitions() if inferred else None
                 created = self.add_state(target)
                 belief = np.pad(belief, (0, self.num_states - belief.size))
-                if dense:
+                if not inferred:  # the pose alone identifies the new state
+                    imagined = np.eye(self.num_states)[created]
+                elif infer_imagined is not None:
                     imagined = infer_imagined(created, move, self.grown_transitions(before))
                 else:
-                    imagined = self.imagined_posterior(created, np.pad(prior, (0, 1)), belief.sum())
+                    grown = self.grown_transitions(before)[:, :, STAY if last_action is None else last_action]
+                    imagined = self.imagined_posterior(created, grown @ belief)
                 self.recorded[target] = int(np.argmax(imagined))
                 self.B.learn_outer(imagined, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_imagined)
                 self.B.learn_outer(belief, imagined, np.eye(NUM_ACTIONS)[REVERSE[move]],
@@ -427,7 +422,7 @@ class PoseStateModel:
         stay = np.minimum(c[:, None], c[None, :])
         n0 = self.initial_states
         stay[:n0, :n0] = np.eye(n0)
-        stay += self._counts_block(self.B, every, every, [STAY])[:, :, 0] - np.eye(self.num_states)
+        stay += self.B.dense_block(every, every, [STAY], counts=True)[:, :, 0] - np.eye(self.num_states)
         B[:, :, STAY] = stay / stay.sum(axis=0, keepdims=True)
         return B
 
@@ -452,37 +447,13 @@ class PoseStateModel:
         grown[:old, :old] = block
         return grown
 
-    def _imagination_prior(self, belief: np.ndarray, last_action: int | None) -> np.ndarray:
-        """The prediction the imagined posterior starts from, over the states before the new one is added:
-        ``B[:, :, last_action] q`` as the authors' ``B`` stands right after it grew (their
-        ``update_B_matrix_size``): entries equal to ``1/N`` are lowered to ``0.1 / (N + 1)``. That is a column
-        with nothing learnt whose state is the newest, and only for the ``N`` at which normalising ``N``
-        entries of ``1/N`` gives ``1/N`` back exactly in floating point (their code tests equality; N = 2, 3,
-        4, 5, 8, 12, 16, 17, ...: :func:`_normalises_exactly`)."""
-        if last_action is None or last_action == STAY:
-            return belief.copy()
-        prior = self.predict(belief, last_action)
-        n = self.num_states
-        if self.config.sparse_transitions or not _normalises_exactly(n):
-            return prior
-        uniform = (self.entry_prior == 1.0 / n) & (self.B.counts[:, last_action].sum(axis=-1) == 0)
-        mass = belief[uniform].sum()
-        return prior + mass * (0.1 / (n + 1) - 1.0 / n)
-
-    def imagined_posterior(self, created: int, prior: np.ndarray, mass: float) -> np.ndarray:
-        """The belief over the state reached by an imagined move, ``(num_states,)``.
-
-        With ``certain_pose`` or ``sparse_transitions``: the new state ``created``. Otherwise the authors'
-        (their VANILLA ``partial_ob=1``): ``softmax(ln A_p[p, :] + ln prior)`` from the new pose ``p`` alone,
-        with ``prior`` the prediction under the *last executed* action (``(num_states,)``, the new state's
-        entry filled here with what the grown ``B`` gives a new row, ``1/N`` per unit of belief ``mass``).
-        """
-        if self.config.certain_pose or self.config.sparse_transitions:
-            return np.eye(self.num_states)[created]
-        prior = prior.copy()
-        prior[created] = self.entry_prior[created] * mass
+    def imagined_posterior(self, created: int, prior: np.ndarray) -> np.ndarray:
+        """The authors' belief (their VANILLA ``partial_ob=1``) over the state an imagined move reaches,
+        ``(num_states,)``: ``softmax(ln A_p[p, :] + ln prior)`` from the new state's pose ``p`` alone, with
+        ``prior`` the prediction under the *last executed* action on ``B`` as it stands right after growing
+        (:meth:`grown_transitions`)."""
         likelihood = self.pose_likelihood(self.poses[int(self.state_pose[created])])
-        log_posterior = np.log(likelihood + LOG_FLOOR) + np.log(prior + LOG_FLOOR)
+        log_posterior = PYMDP_LEGACY.log.log(likelihood) + PYMDP_LEGACY.log.log(prior)
         posterior = np.exp(log_posterior - log_posterior.max())
         return posterior / posterior.sum()
 
@@ -491,19 +462,6 @@ class PoseStateModel:
     def _learnt_totals(self, states: np.ndarray, actions) -> np.ndarray:
         """``(len(states), len(actions))`` learnt counts of each column."""
         return self.B.counts[np.ix_(states, np.asarray(actions, dtype=np.int64))].sum(axis=-1)
-
-    def _counts_block(self, factor: SparseConditionalFactor, child_states, *parent_states) -> np.ndarray:
-        """Like ``factor.dense_block`` but of the counts, not the probabilities."""
-        child_states = np.asarray(child_states, dtype=np.int64)
-        local = np.full(factor.shape[0], EMPTY, dtype=np.int64)
-        local[child_states] = np.arange(child_states.size)
-        grid = np.ix_(*[np.asarray(p, dtype=np.int64) for p in parent_states])
-        rows, counts = factor.rows[grid], factor.counts[grid]
-        target = np.where(rows != EMPTY, local[np.maximum(rows, 0)], EMPTY)
-        keep = target != EMPTY
-        out = np.zeros((child_states.size,) + rows.shape[:-1])
-        np.add.at(out, (target[keep],) + np.nonzero(keep)[:-1], counts[keep])
-        return out
 
     def transition_block(self, next_states, prev_states, actions) -> np.ndarray:
         """Dense ``B[next, prev, action]`` on the given states and actions, ``(len(next), len(prev),
@@ -514,7 +472,7 @@ class PoseStateModel:
         if self.config.sparse_transitions:
             return self.B.dense_block(next_states, prev_states, actions)
         c = self.entry_prior
-        learnt = self._counts_block(self.B, next_states, prev_states, actions)
+        learnt = self.B.dense_block(next_states, prev_states, actions, counts=True)
         prior = np.minimum(c[next_states][:, None], c[prev_states][None, :])
         totals = self._prior_sums.array[prev_states][:, None] + self._learnt_totals(prev_states, actions)
         block = (learnt + prior[:, :, None]) / totals[None, :, :]
@@ -568,9 +526,7 @@ class PoseStateModel:
     def pose_block(self, pose_rows, states) -> np.ndarray:
         """``A_p`` on the given pose rows and states, ``(len(pose_rows), len(states))``: certain, or, without
         ``certain_pose``, the counts (the authors' ``A``)."""
-        if self.config.certain_pose:
-            return self.A_p.dense_block(pose_rows, states)
-        return self._counts_block(self.A_p, pose_rows, states)
+        return self.A_p.dense_block(pose_rows, states, counts=not self.config.certain_pose)
 
     def pose_likelihood(self, pose: Pose) -> np.ndarray:
         """``A_p[pose, :]``, ``(num_states,)``; all zero for a pose with no index."""

@@ -44,11 +44,8 @@ import numpy as np
 
 from factorgraph.kernel import contract
 
-from .conventions import EPS, LogFloor
+from .conventions import EPS, PYMDP_LEGACY, LogFloor
 from .maths import softmax
-
-LEGACY_LOG_FLOOR = 1e-16
-"""pymdp legacy's ``spm_log_single`` floor, ``ln(x + 1e-16)``, and the ``1e-16`` of its ``spm_norm``."""
 
 MMP_HALF_WEIGHT = 0.5
 """Weight of each transition's forward and backward message in MMP, so that each is counted once."""
@@ -188,13 +185,13 @@ def sequential_message_passing(
     actions = np.asarray(actions, dtype=np.int64)
     num_sequences, num_steps = actions.shape[0], actions.shape[1] + 1
     n = likelihood.shape[1]
-    floor = LEGACY_LOG_FLOOR
+    log = PYMDP_LEGACY.log  # spm_log_single's ln(x + 1e-16); its spm_norm adds the same 1e-16
     log_likelihood = np.zeros((num_steps, n))
-    log_likelihood[:likelihood.shape[0]] = np.log(likelihood + floor)
+    log_likelihood[:likelihood.shape[0]] = log.log(likelihood)
     forward = np.moveaxis(np.asarray(transitions, dtype=np.float64), 2, 0)  # [a, next, prev]
-    backward = np.swapaxes(forward, 1, 2) + floor  # [a, prev, next]
+    backward = log.floor(np.swapaxes(forward, 1, 2))  # [a, prev, next]
     backward = backward / backward.sum(axis=1, keepdims=True)
-    log_prior = np.log(np.asarray(prior, dtype=np.float64) + floor)
+    log_prior = log.log(np.asarray(prior, dtype=np.float64))
     qs = np.full((num_sequences, num_steps, n), 1.0 / n)
     cutoff = num_steps - 2
     free_energy = np.zeros(num_sequences)
@@ -204,14 +201,14 @@ def sequential_message_passing(
             if t == 0:
                 past = np.broadcast_to(log_prior, (num_sequences, n))
             else:
-                past = np.log(np.einsum("pij,pj->pi", forward[actions[:, t - 1]], qs[:, t - 1]) + floor)
+                past = log.log(np.einsum("pij,pj->pi", forward[actions[:, t - 1]], qs[:, t - 1]))
             if t >= cutoff:
                 future, weight = 0.0, 1.0
             else:
-                future = np.log(np.einsum("pij,pj->pi", backward[actions[:, t]], qs[:, t + 1]) + floor)
+                future = log.log(np.einsum("pij,pj->pi", backward[actions[:, t]], qs[:, t + 1]))
                 weight = 2.0
             before = qs[:, t]
-            log_q = np.log(before + floor)
+            log_q = log.log(before)
             error = weight * log_likelihood[t] + past + future - weight * log_q
             log_q = log_q + tau * (error - error.mean(axis=1, keepdims=True))
             free_energy += (before * 0.5 * error).sum(axis=1)

@@ -32,7 +32,7 @@ def after(config, actions, world=WORLD, start=(0, 0)):
 def learnt(model):
     """Dense learnt counts of the four moves, ``(n, n, 4)`` (no prior)."""
     n = model.num_states
-    return model._counts_block(model.B, np.arange(n), np.arange(n), list(MOVES))
+    return model.B.dense_block(np.arange(n), np.arange(n), list(MOVES), counts=True)
 
 
 def with_switch(name):
