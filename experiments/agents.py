@@ -5,6 +5,8 @@ Agent names (:data:`AGENTS`):
 - ``ours``: our pose-state-observation agent with every improvement on (``models.navigation.config.IMPROVED``;
   beyond the paper: ``benchmarks/ablation.py`` measures each switch beside ``PAPER``).
 - ``ours_paper``: the paper's agent as its authors' code runs it (``PAPER``); the paper's "ours" rows.
+- ``ours_robust``: ``ours`` with the pose a hidden variable, for worlds whose moves slip and senses err
+  (``models.navigation.config.ROBUST``; beyond the paper).
 - ``cscg``: the CSCG baseline on colours, navigating by its learned graph (the paper's "CSCG Viterbi nav"
   row, with navigation where the authors' code walks at random; see ``models.cscg.agent``).
 - ``cscg_random``: the CSCG on colours with a random policy ("CSCG random policy").
@@ -48,11 +50,11 @@ from experiments.scoring import UNMAPPED
 from models.cscg.agent import BaselineConfig, CSCGBaseline
 from models.cscg.agent import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, NavigationConfig
+from models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
 from models.navigation.planning import local_view
 from planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
-OURS_CONFIGS: dict[str, NavigationConfig] = {"ours": IMPROVED, "ours_paper": PAPER}
+OURS_CONFIGS: dict[str, NavigationConfig] = {"ours": IMPROVED, "ours_paper": PAPER, "ours_robust": ROBUST}
 """The configurations of our agent, by agent name."""
 CSCG_CONFIGS: dict[str, BaselineConfig] = {
     "cscg": BaselineConfig(observation="colour", policy="navigate"),
@@ -64,6 +66,7 @@ CSCG_CONFIGS: dict[str, BaselineConfig] = {
 AGENTS: dict[str, str] = {
     "ours": "our agent, every improvement on (IMPROVED; beyond the paper)",
     "ours_paper": "the paper's agent, rule for rule as its authors' code runs it (PAPER)",
+    "ours_robust": "our agent with the pose a hidden variable, for worlds with uncertainty (ROBUST; beyond the paper)",
     "cscg": "CSCG on colours, navigating by its learned graph (paper: 'CSCG Viterbi nav')",
     "cscg_random": "CSCG on colours, random policy (paper: 'CSCG random policy')",
     "cscg_pose_ob": "CSCG on pose symbols, navigating (paper: 'CSCG pose ob')",

@@ -151,6 +151,8 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         if t == max_steps:
             break
         observation, _, _, _, info = env.step(action)
+    if trace.states is not None and getattr(agent, "believed_states", None) is not None:
+        trace.states = list(agent.believed_states)  # as the agent believes them now (revised past steps)
     if score_structure and trace.states:
         trace.map_errors = map_errors(agent.model.transition_tensor(), cells, trace.states, B_true)
     return trace

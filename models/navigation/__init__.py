@@ -1,10 +1,13 @@
 """The paper's agent: a pose-state-observation model that grows by imagination, planning by expected free energy.
 
-- :mod:`models.navigation.config`: :class:`NavigationConfig`, every hyper-parameter (``PAPER``, ``EXPLORER``).
+- :mod:`models.navigation.config`: :class:`NavigationConfig`, every hyper-parameter (``PAPER``, ``IMPROVED``,
+  ``ROBUST``, ``EXPLORER``).
 - :mod:`models.navigation.model`: :class:`PoseStateModel`, the map on the engine (``A_o``, ``A_p``, ``B_s``)
   and its growth.
 - :mod:`models.navigation.localisation`: the evidence of an observation and the displaced-agent
   hypothesis (confidence and kidnapping).
+- :mod:`models.navigation.pose_tracking`: the posterior over the last steps' poses when moves slip and
+  senses err.
 - :mod:`models.navigation.planning`: the model as a planner sees it (dense, local).
 - :mod:`models.navigation.agent`: :class:`NavigationAgent`, one step = infer, learn, grow, plan, act.
 - :mod:`models.navigation.persistence`: :func:`save_map` / :func:`load_map` (``.npz`` + JSON header).
@@ -15,7 +18,7 @@ agent's own frame (the start is ``(0, 0)``, UP is row - 1); pymdp's axis order (
 """
 
 from .agent import LOST, RELOCALISED, TRACKING, NavigationAgent
-from .config import EXPLORER, PAPER, NavigationConfig
+from .config import EXPLORER, IMPROVED, PAPER, ROBUST, NavigationConfig
 from .model import DOWN, LEFT, MAP_ARRAYS, MOVES, RIGHT, STAY, UP, PoseStateModel
 from .persistence import load_map, save_map
 from .planning import DensePlanningModel, ScoreTerms, local_view
@@ -24,6 +27,7 @@ __all__ = [
     "DOWN",
     "DensePlanningModel",
     "EXPLORER",
+    "IMPROVED",
     "LEFT",
     "LOST",
     "MAP_ARRAYS",
@@ -33,6 +37,7 @@ __all__ = [
     "PAPER",
     "PoseStateModel",
     "RELOCALISED",
+    "ROBUST",
     "RIGHT",
     "STAY",
     "ScoreTerms",

@@ -49,6 +49,7 @@ given pose of it or lost (re-localising from its first observations).
 
 from __future__ import annotations
 
+import copy
 from collections import deque
 from dataclasses import dataclass, replace
 
@@ -61,7 +62,8 @@ from planners.protocol import Path, Plan
 from .config import MAP_SWITCHES, NavigationConfig
 from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
                            tracking_prior)
-from .model import MOVES, NUM_ACTIONS, STAY, PoseStateModel, moved
+from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved
+from .pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, effective_action
 from .planning import ScoreTerms, graph_view, local_view, reachable_states
 
 
@@ -75,6 +77,17 @@ def make_planner(config: NavigationConfig):
     if config.planner == "viterbi":
         return ViterbiPlanner(max_steps=config.viterbi_max_steps)
     return RandomPlanner()
+
+
+@dataclass
+class _WindowEntry:
+    """A step of the pose-tracking window: what happened, the pose it was learnt at (None before it is
+    learnt), and the agent as it stood before the step."""
+
+    step: WindowStep
+    pose: tuple[int, int] | None
+    snapshot: dict
+    index: int
 
 
 @dataclass(frozen=True)
@@ -143,6 +156,17 @@ class NavigationAgent:
         self._policy_beliefs: np.ndarray | None = None
         self.policy_free_energy: np.ndarray | None = None
         self._plans = 0
+        # pose tracking (config.pose_tracking): the window of steps, the anchor before it, what the steps
+        # before it saw, the assumed noise
+        self._window: deque[_WindowEntry] = deque()
+        self._record = PoseRecord()
+        self._tracker: PoseTracker | None = None
+        self._noise = NoiseBeliefs(slip=config.slip, colour_noise=config.colour_noise,
+                                   door_noise=config.door_noise, colour_prior=config.colour_prior,
+                                   max_slips=config.max_slips)
+        self.pose_belief: dict | None = None
+        self.revisions = 0
+        self.believed_states: list[int] = []
         if model is not None:
             self._start_from(model, pose)
         elif pose is not None:
@@ -170,6 +194,8 @@ class NavigationAgent:
             raise ValueError(f"pose {pose} has no state in the model (its poses: {model.poses[:8]}...)")
         self.pose = pose
         self.belief = np.eye(model.num_states)[state]
+        if self.config.pose_tracking:
+            self._tracker = PoseTracker(pose, None, self._noise, self._record, self.config.pose_window)
 
     # --- the step ----------------------------------------------------------------------------------------
 
@@ -186,10 +212,22 @@ class NavigationAgent:
         if not config.kidnap_detection:
             self._step_as_authors(previous, colour, open_moves, action, did_move)
             return self._act(colour, open_moves)
+        if config.pose_tracking and self.pose is not None:
+            self._step_on_window(colour, open_moves, action, moved_flag)
+            return self._act(colour, open_moves)
         if self.pose is not None and did_move:
             self.pose = moved(self.pose, action)
-            if model.pose_index(self.pose) is None and len(model.poses) < model.pose.num_states:
-                model.index_pose(self.pose)  # the first room entered takes the blank start state's pose row
+        self._localise(previous, colour, open_moves, action, did_move)
+        if config.pose_tracking and self.pose is not None:  # re-localised after being lost
+            self._restart_window(self._window_step(action, moved_flag, colour, open_moves))
+        return self._act(colour, open_moves)
+
+    def _localise(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
+        """Steps 2-3 of the module docstring at ``self.pose`` (reached by ``action``): where am I, then
+        track, re-localise or get lost."""
+        model, config = self.model, self.config
+        if self.pose is not None and model.pose_index(self.pose) is None and len(model.poses) < model.pose.num_states:
+            model.index_pose(self.pose)  # the first room entered takes the blank start state's pose row
         likelihood = evidence(model, colour, open_moves, config)
         if self.pose is not None:
             prior = tracking_prior(model, previous, action, self.pose, config)
@@ -206,7 +244,88 @@ class NavigationAgent:
             self._relocalise(state, colour)
         else:
             self._lose(belief)
-        return self._act(colour, open_moves)
+
+    # --- the pose as a hidden variable (config.pose_tracking) ---------------------------------------------
+
+    def _step_on_window(self, colour: int, open_moves, action: int, moved_flag) -> None:
+        """One step with ``pose_tracking``: the step joins the window (`models.navigation.pose_tracking`);
+        if the window's most probable trajectory now puts an earlier step elsewhere, the model is set back
+        to before that step and the steps since are learnt again at their revised poses; then this step is
+        localised at its pose, reached by the action that joins the two poses (STAY when the move slipped
+        into staying: nothing is learnt of the move). Steps on whose pose every trajectory agrees leave
+        the window."""
+        step = self._window_step(action, moved_flag, colour, open_moves)
+        self._window.append(_WindowEntry(step, None, self._snapshot(), len(self.believed_states)))
+        tracker = self._tracker
+        tracker.add(step, max(2, self.model.num_colours))
+        best = tracker.best
+        self.pose_belief = tracker.pose_belief()
+        window = list(self._window)
+        first = next((k for k in range(len(window) - 1) if window[k].pose != best[k]), len(window) - 1)
+        if first < len(window) - 1:
+            self._restore(window[first].snapshot)
+            self.revisions += 1
+        broken = False
+        for k in range(first, len(window)):
+            if k > first:
+                window[k].snapshot = self._snapshot()
+            if broken:  # an earlier step of the window stopped tracking: the rest by dead reckoning
+                self._dead_reckoned_step(window[k].step)
+                continue
+            previous_pose = tracker.anchor if k == 0 else best[k - 1]
+            self._learn_at(window[k].step, previous_pose, best[k])
+            window[k].pose = best[k]
+            if k < len(window) - 1:
+                self.believed_states[window[k].index] = int(np.argmax(self.belief))
+            broken = self.status != TRACKING
+        if broken:
+            self._restart_window(step)
+            return
+        for _ in tracker.commit():
+            self._window.popleft()
+
+    @staticmethod
+    def _window_step(action, moved_flag, colour, open_moves) -> WindowStep:
+        return WindowStep(action, True if moved_flag is None else moved_flag, colour,
+                          None if open_moves is None else tuple(bool(v) for v in open_moves))
+
+    def _restart_window(self, step: WindowStep) -> None:
+        """Tracking stopped (lost, or re-localised): the window starts again at the current pose, if any."""
+        self._window.clear()
+        self._tracker = None
+        if self.pose is not None:
+            self._record.add(self.pose, step, None)
+            self._tracker = PoseTracker(self.pose, step.doors, self._noise, self._record, self.config.pose_window)
+
+    def _dead_reckoned_step(self, step: WindowStep) -> None:
+        """A step without the window: the pose moved by the action if felt, then :meth:`_localise`."""
+        did_move = step.action != STAY and step.moved
+        if self.pose is not None and did_move:
+            self.pose = moved(self.pose, step.action)
+        doors = None if step.doors is None else np.array(step.doors)
+        self._localise(self._padded(self.belief), step.colour, doors, step.action, did_move)
+
+    def _learn_at(self, step: WindowStep, previous_pose: Pose, pose: Pose) -> None:
+        """One step at a given pose: :meth:`_localise` with the action carried out from ``previous_pose``."""
+        carried = effective_action(previous_pose, pose)
+        self.pose = pose
+        doors = None if step.doors is None else np.array(step.doors)
+        self._localise(self._padded(self.belief), step.colour, doors, carried, carried != STAY)
+
+    def _snapshot(self) -> dict:
+        """What a step changes: the model, the belief and pose, the status and the MMP window."""
+        return {"model": copy.deepcopy(self.model, {id(self.config): self.config}),
+                "belief": self.belief.copy(), "pose": self.pose, "status": self.status, "margin": self.margin,
+                "confident": self.confident, "history": list(self._history),
+                "window_prior": list(self._window_prior)}
+
+    def _restore(self, snapshot: dict) -> None:
+        self.model = copy.deepcopy(snapshot["model"], {id(self.config): self.config})
+        self.belief = snapshot["belief"].copy()
+        self.pose, self.status = snapshot["pose"], snapshot["status"]
+        self.margin, self.confident = snapshot["margin"], snapshot["confident"]
+        self._history = deque(snapshot["history"], maxlen=self.config.mmp_window)
+        self._window_prior = deque(snapshot["window_prior"], maxlen=self.config.mmp_window)
 
     def replace_action(self, action: int) -> None:
         """Take ``action`` instead of the one :meth:`step` just returned (to replay a given path, as the
@@ -223,6 +342,8 @@ class NavigationAgent:
         from the colour, the pose and a uniform prior, and nothing learnt."""
         model = self.model = PoseStateModel(self.config, colour)
         self._history.append(_Step(colour, self.pose, None))
+        if self.config.pose_tracking:
+            self._restart_window(self._window_step(STAY, False, colour, open_moves))
         if self.config.imagine_at_start:
             self.belief = np.ones(1)
             self._latest_belief = self.belief
@@ -468,6 +589,7 @@ class NavigationAgent:
             self._advance_window_prior(plan)
         self.last_plan = plan
         self.last_action = plan.action
+        self.believed_states.append(int(np.argmax(belief)))
         if self.config.goal_colour is not None and plan.action == STAY and colour == self.config.goal_colour:
             self.done = True
         return plan.action

@@ -113,6 +113,23 @@ class NavigationConfig:
         door_noise: probability that the door sense misreads one door, in the evidence the doors give
             about the state (0.05). It bounds how strongly one door mask can contradict a state.
 
+    The pose as a hidden variable, for worlds whose moves slip and whose senses err (`envs.uncertainty`;
+    beyond the paper, and off in ``IMPROVED``, whose noiseless runs it would change; ``ROBUST`` turns it on):
+
+    Attributes:
+        pose_tracking: the pose of each step of a window of recent steps is inferred jointly from the
+            actions, the ``moved`` signal, the colours and the doors, the map's unknowns integrated out
+            (`models.navigation.pose_tracking`), instead of dead reckoning; when a later step makes an
+            earlier one's most probable pose change, the model is set back to before that step and the
+            steps since are learnt again at their revised poses. A move that did not move the agent is a
+            slip, not a wall (with the door sense). Needs ``kidnap_detection`` and ``certain_pose``.
+        pose_window: the longest window (24): a step leaves it once every trajectory kept agrees on its
+            pose, or when the window is longer than this.
+        slip: the probability the agent assumes that a move is replaced by STAY or another open move (0).
+        colour_noise: the probability the agent assumes that the colour seen is another one; the colour
+            evidence is ``(1 - this) A_o + this / C`` (0).
+        max_slips: the most slips one trajectory of the window may hold (2).
+
     Planning:
 
     Attributes:
@@ -169,6 +186,11 @@ class NavigationConfig:
     relocalise_margin: float = 0.5
     displacement_weight: float = 5e-3
     door_noise: float = 0.05
+    pose_tracking: bool = False
+    pose_window: int = 24
+    slip: float = 0.0
+    colour_noise: float = 0.0
+    max_slips: int = 2
 
     planner: str = "policies"
     lookahead: int = 6
@@ -198,11 +220,11 @@ class NavigationConfig:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         for name in ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
                      "imagine_at_start", "kidnap_detection", "mmp_shared_window", "use_param_info_gain",
-                     "door_sense"):
+                     "door_sense", "pose_tracking"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget",
-                     "viterbi_max_steps"):
+                     "viterbi_max_steps", "pose_window"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")
@@ -217,6 +239,15 @@ class NavigationConfig:
             raise ValueError(f"displacement_weight must be in [0, 1), got {self.displacement_weight!r}")
         if not 0 < self.door_noise < 0.5:
             raise ValueError(f"door_noise must be in (0, 0.5), got {self.door_noise!r}")
+        for name in ("slip", "colour_noise"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1:
+                raise ValueError(f"{name} must be a probability in [0, 1), got {value!r}")
+        if isinstance(self.max_slips, bool) or not isinstance(self.max_slips, int) or self.max_slips < 0:
+            raise ValueError(f"max_slips must be an int >= 0, got {self.max_slips!r}")
+        if self.pose_tracking and not (self.kidnap_detection and self.certain_pose):
+            raise ValueError("pose_tracking needs kidnap_detection and certain_pose (it infers the pose that "
+                             "kidnap detection then checks, one state per pose)")
         if self.goal_colour is not None and (isinstance(self.goal_colour, bool)
                                              or not isinstance(self.goal_colour, int) or self.goal_colour < 0):
             raise ValueError(f"goal_colour must be None or an int >= 0, got {self.goal_colour!r}")
@@ -240,6 +271,11 @@ IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, a
                             certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
                             mmp_shared_window=True, goal_preference=4.0)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
+
+ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05)
+"""``IMPROVED`` with the pose a hidden variable (``pose_tracking``), assuming moves slip with probability 0.1
+and colours are misread with probability 0.05: the agent for worlds with uncertainty (`benchmarks/noise.py`
+measures it beside ``IMPROVED`` and ``PAPER``, in noiseless worlds too)."""
 
 EXPLORER = replace(IMPROVED, use_param_info_gain=True)
 """``IMPROVED`` with the novelty of the colour counts scored too, so that a room whose colour is unknown draws

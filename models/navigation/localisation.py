@@ -5,7 +5,8 @@ the model's states, ``(num_states,)``, in linear space.
 
 Evidence of an observation, :func:`evidence`: ``E(s) = P(colour | s) P(doors | s)``.
 
-- colour: ``A_o[colour, s]`` (`PoseStateModel.likelihood_of_colour`, also for a colour never seen);
+- colour: ``A_o[colour, s]`` (`PoseStateModel.likelihood_of_colour`, also for a colour never seen); with an
+  assumed ``colour_noise`` ``eps``, ``(1 - eps) A_o[colour, s] + eps / C`` (``C`` colours known);
 - doors (with the door sense): ``prod_m P(doors[m] | s)`` over LEFT, RIGHT, UP, DOWN. At a visited state
   the door ``m`` is open with probability ``1 - B[s, s, m]`` (a move the model expects to leave it where it
   is, is a wall), read wrongly with probability ``door_noise``; at an unvisited state nothing is known of its
@@ -57,6 +58,8 @@ UNKNOWN_DOOR = 0.5
 def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, config: NavigationConfig) -> np.ndarray:
     """``E(s) = P(colour | s) P(doors | s)``; ``doors`` ``(4,)`` bools, or None without the door sense."""
     likelihood = model.likelihood_of_colour(colour).copy()
+    if config.colour_noise:
+        likelihood = (1.0 - config.colour_noise) * likelihood + config.colour_noise / max(2, model.num_colours)
     if doors is None:
         return likelihood
     states = np.flatnonzero(likelihood)  # the doors of the others do not matter: their evidence is 0
