@@ -6,8 +6,14 @@ the mean steps of those that do, and the mean rooms mapped twice and false edges
 agents; the CSCG baselines are scored by their own runner, without map errors). Writes
 ``docs/results/noise.md``, ``noise.json`` and ``noise.png``, and prints the table with the machine's load.
 
-    python benchmarks/noise.py [--agents ours,ours_paper] [--slips 0,0.05,0.1,0.2]
-                               [--colour-noises 0,0.05,0.1] [--seeds 10] [--jobs 2] [--replot]
+    python benchmarks/noise.py [--agents ours_robust,ours,ours_paper,cscg] [--slips 0,0.05,0.1,0.2]
+                               [--colour-noises 0,0.05,0.1] [--seeds 10] [--jobs 2] [--add] [--replot]
+
+``--add`` merges the new runs into the saved ``noise.json`` (a run of the same agent, world, noise and seed
+is replaced), so that agents can be measured on different grids of noise levels. The table's last section
+checks the acceptance level (slip 0.1, colour noise 0.05) of every agent against its own noiseless runs:
+share of runs that learned the structure, mean steps against the noiseless mean, share of final maps
+without a false edge, and the median CPU time per step.
 """
 
 from __future__ import annotations
@@ -28,7 +34,8 @@ from experiments.summary import PAPER_WORLDS
 def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int) -> dict:
     outcome = run(load_world(world_name), agent, seed=seed,
                   options=AgentOptions(slip=slip, colour_noise=colour_noise))
-    keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost")
+    keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost",
+            "median_step_ms")
     return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
             **{k: outcome.summary.get(k) for k in keep}}
 
@@ -75,7 +82,42 @@ def markdown(records: list[dict], load, seeds: int) -> str:
                 row.append(f"{100 * c['success_rate']:.0f}%{steps}{errors}")
             lines.append(f"| {slip:g}, {colour:g} | " + " | ".join(row) + " |")
         lines.append("")
+    lines += acceptance(records, worlds)
     return "\n".join(lines)
+
+
+ACCEPTANCE_LEVEL = (0.1, 0.05)
+"""Slip and colour noise of the issue's acceptance check."""
+
+
+def acceptance(records: list[dict], worlds: list[str]) -> list[str]:
+    """The acceptance section: per agent and world at :data:`ACCEPTANCE_LEVEL`, against its noiseless runs."""
+    table = cells(records)
+    lines = [f"## At slip {ACCEPTANCE_LEVEL[0]:g}, colour noise {ACCEPTANCE_LEVEL[1]:g}, against the same agent "
+             "without noise", "",
+             "Each cell: runs that learned the structure; mean steps / noiseless mean steps; final maps without a "
+             "false edge; median CPU ms per step.", "",
+             "| agent | " + " | ".join(worlds) + " |", "|---|" + "---|" * len(worlds)]
+    for agent in sorted({r["agent"] for r in records}):
+        row = []
+        for world in worlds:
+            noisy = table.get((agent, *ACCEPTANCE_LEVEL, world))
+            clean = table.get((agent, 0.0, 0.0, world))
+            mine = [r for r in records if (r["agent"], r["slip"], r["colour_noise"], r["world"])
+                    == (agent, *ACCEPTANCE_LEVEL, world)]
+            if noisy is None:
+                row.append("")
+                continue
+            ratio = ("" if noisy["mean_steps"] is None or clean is None or clean["mean_steps"] is None
+                     else f"{noisy['mean_steps'] / clean['mean_steps']:.2f}x")
+            scored = [r for r in mine if r["false_edges"] is not None]
+            clean_maps = f"{100 * np.mean([r['false_edges'] == 0 for r in scored]):.0f}%" if scored else "-"
+            ms = [r["median_step_ms"] for r in mine if r.get("median_step_ms") is not None]
+            cpu = f"{np.median(ms):.1f} ms" if ms else "-"
+            row.append(f"{100 * noisy['success_rate']:.0f}%; {ratio or '-'}; {clean_maps}; {cpu}")
+        lines.append(f"| {agent} | " + " | ".join(row) + " |")
+    lines.append("")
+    return lines
 
 
 def figure(records: list[dict], path: Path) -> None:
@@ -111,13 +153,14 @@ def _floats(text: str) -> list[float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--agents", default="ours,ours_paper")
+    parser.add_argument("--agents", default="ours_robust,ours,ours_paper,cscg")
     parser.add_argument("--worlds", default=",".join(PAPER_WORLDS))
     parser.add_argument("--slips", type=_floats, default=[0.0, 0.05, 0.1, 0.2])
     parser.add_argument("--colour-noises", type=_floats, default=[0.0, 0.05, 0.1])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "docs" / "results")
+    parser.add_argument("--add", action="store_true", help="merge the runs into OUT/noise.json")
     parser.add_argument("--replot", action="store_true", help="rewrite the table and figure from OUT/noise.json")
     args = parser.parse_args()
     if args.replot:
@@ -129,6 +172,13 @@ def main() -> None:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             records = list(pool.map(one, *zip(*jobs)))
         load, seeds = os.getloadavg(), args.seeds
+        if args.add and (args.out / "noise.json").exists():
+            key = lambda r: (r["agent"], r["world"], r["slip"], r["colour_noise"], r["seed"])  # noqa: E731
+            saved = json.loads((args.out / "noise.json").read_text())
+            new = {key(r) for r in records}
+            records = [r for r in saved["runs"] if key(r) not in new] + records
+            load = [max(a, b) for a, b in zip(load, saved["load_average"])]
+            seeds = max(seeds, saved["seeds"])
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "noise.json").write_text(json.dumps({"load_average": list(load), "seeds": seeds,
                                                          "runs": records}, indent=1) + "\n")

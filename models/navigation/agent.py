@@ -162,8 +162,7 @@ class NavigationAgent:
         self._record = PoseRecord()
         self._tracker: PoseTracker | None = None
         self._noise = NoiseBeliefs(slip=config.slip, colour_noise=config.colour_noise,
-                                   door_noise=config.door_noise, colour_prior=config.colour_prior,
-                                   max_slips=config.max_slips)
+                                   door_noise=config.door_noise, max_slips=config.max_slips)
         self.pose_belief: dict | None = None
         self.revisions = 0
         self.believed_states: list[int] = []

@@ -13,10 +13,8 @@ The generative model, step ``k`` of the window (``x_0`` the anchor):
   slipped into staying); after a move ``a`` that moved it, ``x_k = x_{k-1} + a`` with weight ``1 - slip``,
   or ``x_{k-1} + b`` with weight ``slip / n_open`` for every other door ``b`` seen open at ``x_{k-1}``
   (`envs.uncertainty`: a slip replaces the action by one drawn among STAY and the other open moves);
-- colour: each pose has colour counts (those of the record, plus the window's earlier sightings there
-  under this trajectory); the colour seen has the Dirichlet predictive probability
-  ``(n_o + alpha) / (N + alpha C)``, mixed with ``colour_noise``: ``(1 - eps) predictive + eps / C``
-  (``C`` colours known);
+- colour: each pose has a true colour, uniform over the ``C`` colours known; each sighting is that colour
+  with probability ``1 - colour_noise``, each other with ``colour_noise / (C - 1)``;
 - doors: each door (an edge between two adjacent poses, the same door seen from either side) is open with
   prior probability ``door_prior``; each reading of it is wrong with probability ``door_noise``; a move
   between two poses means the door between them is open.
@@ -109,7 +107,6 @@ class NoiseBeliefs:
         colour_noise: probability that the colour seen is another one.
         door_noise: probability that one door of the door sense is misread.
         door_prior: prior probability that a door never seen is open.
-        colour_prior: Dirichlet count of each colour at a pose (``alpha``).
         max_slips: the most slips a trajectory of the window may hold.
     """
 
@@ -117,7 +114,6 @@ class NoiseBeliefs:
     colour_noise: float
     door_noise: float
     door_prior: float = 0.5
-    colour_prior: float = 0.01
     max_slips: int = 2
 
 
@@ -153,6 +149,20 @@ def candidate_moves(step: WindowStep, previous_doors, slip: float) -> list[tuple
         n_open = len(others) + 1
         out += [(m, math.log(slip / n_open)) for m in others]
     return out
+
+
+def _colour_term(counts: dict, n_colours: int, noise: float) -> float:
+    """``log sum_z P(z) prod P(sighting | z)`` over the room's true colour ``z`` (uniform over ``n_colours``;
+    each sighting is ``z`` with probability ``1 - noise``, each other colour with ``noise / (n_colours - 1)``)."""
+    noise = min(max(noise, 1e-9), 1.0 - 1e-9)
+    log_right = math.log1p(-noise)
+    log_wrong = math.log(noise / max(1, n_colours - 1))
+    total = sum(counts.values())
+    terms = [n * log_right + (total - n) * log_wrong for n in counts.values() if n]
+    unseen = n_colours - len(terms)
+    if unseen > 0:
+        terms.append(math.log(unseen) + total * log_wrong)
+    return float(np.logaddexp.reduce(terms)) - math.log(n_colours)
 
 
 def _door_term(readings, is_traversed: bool, beliefs: NoiseBeliefs) -> float:
@@ -224,7 +234,10 @@ class PoseTracker:
         return weights / weights.sum()
 
     def pose_belief(self, k: int = -1) -> dict[Pose, float]:
-        """``P(x_k = pose)`` at window step ``k`` (default: the last), over the poses with mass."""
+        """``P(x_k = pose)`` at window step ``k`` (default: the last; with every step committed, the anchor),
+        over the poses with mass."""
+        if not self.steps:
+            return {self.anchor: 1.0}
         belief: dict[Pose, float] = defaultdict(float)
         for hypothesis, p in zip(self.hypotheses, self.probabilities()):
             belief[hypothesis.poses[k]] += float(p)
@@ -282,11 +295,12 @@ class PoseTracker:
         record, beliefs = self.record, self.beliefs
         h.colours = dict(h.colours)
         window_counts = dict(h.colours.get(pose, {}))
-        counts = record.colours.get(pose, {})
-        seen = sum(counts.values()) + sum(window_counts.values())
-        same = counts.get(step.colour, 0) + window_counts.get(step.colour, 0)
-        predictive = (same + beliefs.colour_prior) / (seen + beliefs.colour_prior * n_colours)
-        h.score += math.log((1.0 - beliefs.colour_noise) * predictive + beliefs.colour_noise / n_colours)
+        counts = dict(record.colours.get(pose, {}))
+        for colour, n in window_counts.items():
+            counts[colour] = counts.get(colour, 0) + n
+        before = _colour_term(counts, n_colours, beliefs.colour_noise)
+        counts[step.colour] = counts.get(step.colour, 0) + 1
+        h.score += _colour_term(counts, n_colours, beliefs.colour_noise) - before
         window_counts[step.colour] = window_counts.get(step.colour, 0) + 1
         h.colours[pose] = window_counts
         readings = {}

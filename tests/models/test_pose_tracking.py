@@ -1,0 +1,183 @@
+"""The pose tracker (`models.navigation.pose_tracking`) against brute-force enumeration, and the agent on it.
+
+The brute force enumerates every pose trajectory the generative model allows (the module docstring's
+pose model, written out here again), and for each one enumerates each unknown of the map: the true colour
+of every pose and whether every door is open, multiplying the probability of every sighting and every door
+reading. Nothing of the tracker's incremental scoring is used.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from envs import RoomsEnv, Uncertainty, World
+from models.navigation.agent import NavigationAgent
+from models.navigation.config import IMPROVED, ROBUST
+from models.navigation.model import MOVES, STAY, moved
+from models.navigation.pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, edge
+
+CORRIDOR = World(np.array([[0, 1, 0]]), name="corridor")
+"""Three rooms in a row, the two ends of one colour."""
+BELIEFS = NoiseBeliefs(slip=0.2, colour_noise=0.1, door_noise=0.1, max_slips=99)
+N_COLOURS = 2
+
+
+def corridor_steps(seed: int, n: int) -> tuple[tuple, list[WindowStep]]:
+    """``n`` steps of a random walk (open moves and STAY) in the noisy corridor: the start's door sense and
+    colour, and the steps."""
+    env = RoomsEnv(CORRIDOR, uncertainty=Uncertainty(slip=0.2, colour_noise=0.1, door_noise=0.1))
+    rng = np.random.default_rng(seed)
+    observation, _ = env.reset(seed=seed, options={"start": (0, 1)})
+    first = (observation["colour"], tuple(bool(d) for d in observation["doors"]))
+    steps = []
+    for _ in range(n):
+        options = [m for m in MOVES if observation["doors"][m]] + [STAY]
+        action = int(rng.choice(options))
+        observation, _, _, _, info = env.step(action)
+        steps.append(WindowStep(action, bool(info["moved"]), int(observation["colour"]),
+                                tuple(bool(d) for d in observation["doors"])))
+    return first, steps
+
+
+def brute_force(anchor, anchor_sight, steps) -> dict:
+    """``{trajectory: posterior probability}`` by enumeration (module docstring)."""
+    eps_c, eps_d, rho, slip = BELIEFS.colour_noise, BELIEFS.door_noise, BELIEFS.door_prior, BELIEFS.slip
+    trajectories = {(): 1.0}
+    for k, step in enumerate(steps):
+        doors = anchor_sight[1] if k == 0 else steps[k - 1].doors
+        grown = {}
+        for poses, p in trajectories.items():
+            here = poses[-1] if poses else anchor
+            if step.action == STAY or not step.moved:
+                grown[poses + (here,)] = p
+                continue
+            n_open = sum(doors)
+            for carried in MOVES:
+                if carried == step.action:
+                    weight = 1 - slip
+                elif doors[carried]:
+                    weight = slip / n_open
+                else:
+                    continue
+                grown[poses + (moved(here, carried),)] = p * weight
+        trajectories = grown
+    joint = {}
+    for poses, prior in trajectories.items():
+        sightings, readings, crossed = {}, {}, set()
+        everything = [(anchor, anchor_sight[0], anchor_sight[1])] + [(x, s.colour, s.doors) for x, s in zip(poses, steps)]
+        for x, colour, doors in everything:
+            sightings.setdefault(x, []).append(colour)
+            for m in MOVES:
+                readings.setdefault(edge(x, m), []).append(doors[m])
+        for a, b in zip((anchor,) + poses[:-1], poses):
+            if a != b:
+                crossed.add(tuple(sorted((a, b))))
+        likelihood = 1.0
+        for seen in sightings.values():
+            likelihood *= sum(np.prod([1 - eps_c if c == z else eps_c / (N_COLOURS - 1) for c in seen]) / N_COLOURS
+                              for z in range(N_COLOURS))
+        for key, read in readings.items():
+            total = 0.0
+            for is_open in (True, False):
+                if key in crossed and not is_open:
+                    continue
+                total += (rho if is_open else 1 - rho) * np.prod([1 - eps_d if r == is_open else eps_d for r in read])
+            likelihood *= total
+        for key in crossed - set(readings):
+            likelihood *= rho
+        joint[poses] = prior * likelihood
+    total = sum(joint.values())
+    return {poses: p / total for poses, p in joint.items()}
+
+
+def exact_tracker(anchor, anchor_sight) -> PoseTracker:
+    record = PoseRecord()
+    first = WindowStep(STAY, False, anchor_sight[0], anchor_sight[1])
+    record.add(anchor, first, None)
+    return PoseTracker(anchor, anchor_sight[1], BELIEFS, record, max_window=10**6,
+                       max_hypotheses=10**6, prune_ratio=0.0)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_tracker_posterior_equals_brute_force_on_a_noisy_corridor(seed):
+    anchor_sight, steps = corridor_steps(seed, 6)
+    tracker = exact_tracker((0, 0), anchor_sight)
+    committed = []
+    for k, step in enumerate(steps):
+        tracker.add(step, N_COLOURS)
+        committed += [pose for _, pose in tracker.commit()]
+        expected = brute_force((0, 0), anchor_sight, steps[:k + 1])
+        got = {tuple(committed) + h.poses: p for h, p in zip(tracker.hypotheses, tracker.probabilities())}
+        assert set(got) == {poses for poses, p in expected.items() if p > 0}
+        for poses, p in got.items():
+            assert p == pytest.approx(expected[poses], rel=1e-9, abs=1e-15)
+        # the pose belief at the last step is the marginal of the trajectory posterior
+        marginal = {}
+        for poses, p in expected.items():
+            marginal[poses[-1]] = marginal.get(poses[-1], 0.0) + p
+        belief = tracker.pose_belief()
+        assert set(belief) <= set(marginal)
+        for pose, p in marginal.items():
+            assert belief.get(pose, 0.0) == pytest.approx(p, rel=1e-9, abs=1e-15)
+
+
+def test_commit_keeps_the_steps_every_trajectory_agrees_on():
+    """A move from an end room can only go one way: committed at once; one from the middle cannot be."""
+    sight = (0, (False, True, False, False))  # the left end: only RIGHT is open
+    tracker = exact_tracker((0, 0), sight)
+    tracker.add(WindowStep(1, True, 1, (True, True, False, False)), N_COLOURS)
+    assert [pose for _, pose in tracker.commit()] == [(0, 1)]
+    tracker.add(WindowStep(1, True, 0, (True, False, False, False)), N_COLOURS)
+    assert tracker.commit() == []  # from the middle a slip could have gone LEFT
+    assert tracker.pose_belief()[(0, 2)] > 0.5
+    assert set(tracker.pose_belief()) == {(0, 2), (0, 0)}
+
+
+def noisy_run(config, seed: int, steps: int = 25):
+    env = RoomsEnv(CORRIDOR, uncertainty=Uncertainty(slip=0.2, colour_noise=0.1))
+    agent = NavigationAgent(config, seed=seed)
+    observation, info = env.reset(seed=seed, options={"start": (0, 1)})
+    out = []
+    for _ in range(steps):
+        action = agent.step({**observation, "moved": info["moved"]})
+        out.append((action, agent.pose, agent.status, agent.model.num_states))
+        observation, _, _, _, info = env.step(action)
+    return agent, out
+
+
+def test_seeded_noisy_runs_are_bit_identical():
+    first, second = noisy_run(ROBUST, 3), noisy_run(ROBUST, 3)
+    assert first[1] == second[1]
+    assert np.array_equal(first[0].model.transition_tensor(), second[0].model.transition_tensor())
+
+
+def test_noiseless_robust_agent_keeps_the_improved_agents_run():
+    """In a world without noise the tracked pose is the dead-reckoned one: the same actions and map."""
+    env_runs = []
+    for config in (IMPROVED, ROBUST):
+        env = RoomsEnv("grid_4x4")
+        agent = NavigationAgent(config, seed=5)
+        observation, info = env.reset(seed=5)
+        actions = []
+        for _ in range(30):
+            actions.append(agent.step({**observation, "moved": info["moved"]}))
+            observation, _, _, _, info = env.step(actions[-1])
+        env_runs.append((actions, agent.model.transition_tensor()))
+    assert env_runs[0][0] == env_runs[1][0]
+    assert np.array_equal(env_runs[0][1], env_runs[1][1])
+
+
+def test_a_slip_into_staying_teaches_no_wall():
+    """The move felt not to move (a slip): IMPROVED learns a wall at an open door, ROBUST does not."""
+    for config, wall_learnt in ((IMPROVED, True), (ROBUST, False)):
+        agent = NavigationAgent(config, seed=0)
+        doors = (True, True, False, False)
+        agent.step({"colour": 1, "doors": doors, "moved": False})
+        agent.replace_action(1)
+        agent.step({"colour": 1, "doors": doors, "moved": False})  # RIGHT, but still in the same room
+        state = agent.model.state_at((0, 0))
+        assert agent.pose == (0, 0)
+        assert (agent.model.transition_tensor()[state, state, 1] > 0.5) == wall_learnt
