@@ -13,7 +13,7 @@ agents; the CSCG baselines are scored by their own runner, without map errors). 
 is replaced), so that agents can be measured on different grids of noise levels. The table's last section
 checks the acceptance level (slip 0.1, colour noise 0.05) of every agent against its own noiseless runs:
 share of runs that learned the structure, mean steps against the noiseless mean, share of final maps
-without a false edge, and the median CPU time per step.
+without a false edge, and the median wall-clock time of one agent step (beside the machine's load).
 """
 
 from __future__ import annotations
@@ -34,10 +34,11 @@ from experiments.summary import PAPER_WORLDS
 def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int) -> dict:
     outcome = run(load_world(world_name), agent, seed=seed,
                   options=AgentOptions(slip=slip, colour_noise=colour_noise))
-    keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost",
-            "median_step_ms")
+    keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost")
+    seconds = [step["step_seconds"] for step in outcome.steps if "step_seconds" in step]
     return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
-            **{k: outcome.summary.get(k) for k in keep}}
+            **{k: outcome.summary.get(k) for k in keep},
+            "median_step_ms": float(np.median(seconds) * 1e3) if seconds else None}
 
 
 def cells(records: list[dict]) -> dict:
@@ -96,7 +97,7 @@ def acceptance(records: list[dict], worlds: list[str]) -> list[str]:
     lines = [f"## At slip {ACCEPTANCE_LEVEL[0]:g}, colour noise {ACCEPTANCE_LEVEL[1]:g}, against the same agent "
              "without noise", "",
              "Each cell: runs that learned the structure; mean steps / noiseless mean steps; final maps without a "
-             "false edge; median CPU ms per step.", "",
+             "false edge; median time of one agent step (wall clock, ms; our agents).", "",
              "| agent | " + " | ".join(worlds) + " |", "|---|" + "---|" * len(worlds)]
     for agent in sorted({r["agent"] for r in records}):
         row = []

@@ -252,6 +252,15 @@ class SparseConditionalFactor:
             raise ValueError(f"total must be finite and > 0, got {total}")
         self.counts[...] = total * self.probs
 
+    def scale_column(self, parents: Sequence[int], factor: float) -> None:
+        """Multiply one column's counts by ``factor`` in (0, 1]: its probabilities are kept, and the evidence
+        it holds weighs ``factor`` times as much against what is learnt next (forgetting)."""
+        if not (isinstance(factor, (int, float)) and 0 < factor <= 1):
+            raise ValueError(f"factor must be in (0, 1], got {factor!r}")
+        _, index, _ = self._check_indices(0, parents)
+        index = tuple(int(i[0]) for i in index)
+        self.counts[index] *= factor
+
     def column(self, *parents: int) -> tuple[np.ndarray, np.ndarray]:
         """``(child_states, probabilities)`` of the non-empty slots of one column."""
         _, index, _ = self._check_indices(0, parents)

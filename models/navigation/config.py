@@ -129,6 +129,11 @@ class NavigationConfig:
         colour_noise: the probability the agent assumes that the colour seen is another one; the colour
             evidence is ``(1 - this) A_o + this / C`` (0).
         max_slips: the most slips one trajectory of the window may hold (2).
+        door_forgetting: with the door sense, when a door is seen shut where ``B`` believes the move leaves
+            the room, or open where it believes a wall, that move's counts are multiplied by this before
+            the step's learning (a volatility on the Dirichlet counts, so that a door that closes or opens,
+            `envs.uncertainty` ``changes``, is unlearnt); a door seen open again is imagined again. 1: never
+            (the authors', ``IMPROVED``); ``ROBUST``: 0.1.
 
     Planning:
 
@@ -191,6 +196,7 @@ class NavigationConfig:
     slip: float = 0.0
     colour_noise: float = 0.0
     max_slips: int = 2
+    door_forgetting: float = 1.0
 
     planner: str = "policies"
     lookahead: int = 6
@@ -243,6 +249,8 @@ class NavigationConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1:
                 raise ValueError(f"{name} must be a probability in [0, 1), got {value!r}")
+        if not 0 < self.door_forgetting <= 1:
+            raise ValueError(f"door_forgetting must be in (0, 1], got {self.door_forgetting!r}")
         if isinstance(self.max_slips, bool) or not isinstance(self.max_slips, int) or self.max_slips < 0:
             raise ValueError(f"max_slips must be an int >= 0, got {self.max_slips!r}")
         if self.pose_tracking and not (self.kidnap_detection and self.certain_pose):
@@ -272,9 +280,10 @@ IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, a
                             mmp_shared_window=True, goal_preference=4.0)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
-ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05)
+ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05, door_forgetting=0.1)
 """``IMPROVED`` with the pose a hidden variable (``pose_tracking``), assuming moves slip with probability 0.1
-and colours are misread with probability 0.05: the agent for worlds with uncertainty (`benchmarks/noise.py`
+and colours are misread with probability 0.05, and forgetting a door the door sense contradicts
+(``door_forgetting``): the agent for worlds with uncertainty (`benchmarks/noise.py`
 measures it beside ``IMPROVED`` and ``PAPER``, in noiseless worlds too)."""
 
 EXPLORER = replace(IMPROVED, use_param_info_gain=True)

@@ -369,6 +369,8 @@ class PoseStateModel:
             ``belief`` padded to the new number of states.
         """
         state = int(np.argmax(belief))
+        if open_moves is not None and self.config.door_forgetting < 1 and self.visited[state]:
+            self._forget_contradicted(state, pose, open_moves)
         for move in MOVES:
             if open_moves is not None and not open_moves[move]:
                 self.learn_walls(belief, [move])
@@ -397,6 +399,25 @@ class PoseStateModel:
                     self.B.learn_entries(known, [state, move], 1.0, lr=self.config.lr_imagined)
                     self._imagined.array[state, move] = True
         return belief
+
+    def _forget_contradicted(self, state: int, pose: Pose, open_moves) -> None:
+        """``door_forgetting``: each move of ``state`` whose door sense contradicts what ``B`` expects (a door
+        seen shut where the move is believed to leave the room, or open where it is believed a wall) has its
+        column's counts multiplied by ``door_forgetting``; a door seen open again is imagined again toward
+        the state at its pose. A move of which nothing was learnt (its column holds only the prior's
+        self-loop) contradicts nothing."""
+        blocked = self.blocked_probabilities(np.array([state]))[0]
+        for move in MOVES:
+            if bool(open_moves[move]) == (blocked[move] < 0.5):
+                continue
+            learnt = self.B.counts[state, move] - np.where(self.B.rows[state, move] == state,
+                                                           self.config.transition_prior, 0.0)
+            if not (learnt > 1e-12).any():
+                continue
+            self.B.scale_column([state, move], self.config.door_forgetting)
+            target = self.state_at(moved(pose, move)) if open_moves[move] else None
+            if target is not None:
+                self.B.learn_entries(target, [state, move], 1.0, lr=self.config.lr_imagined)
 
     @property
     def initial_states(self) -> int:

@@ -180,3 +180,17 @@ def test_adding_a_factor_over_another_graphs_variable_is_refused():
     stranger = other.add_variable("t", 2)
     with pytest.raises(ValueError, match="not a variable of this graph"):
         mine.add(SparseConditionalFactor(stranger, [stranger], name="B"))
+
+
+def test_scale_column_keeps_probabilities_and_weakens_the_evidence():
+    child, parent = Variable("s", 3, 0), Variable("a", 2, 1)
+    factor = SparseConditionalFactor(child, [parent])
+    factor.learn_entries([0, 1], [[1, 1]], [9.0, 1.0])
+    probs = factor.column(1)[1].copy()
+    factor.scale_column([1], 0.1)
+    assert np.allclose(factor.column(1)[1], probs)
+    factor.learn_entries(2, [1], 1.0)  # one count now weighs as much as the whole scaled column
+    rows, p = factor.column(1)
+    assert dict(zip(rows.tolist(), p.tolist()))[2] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="factor"):
+        factor.scale_column([1], 0.0)

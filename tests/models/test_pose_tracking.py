@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from envs import RoomsEnv, Uncertainty, World
+from experiments.agents import load_world, run
+from experiments.summary import PAPER_WORLDS
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import IMPROVED, ROBUST
 from models.navigation.model import MOVES, STAY, moved
@@ -154,20 +156,18 @@ def test_seeded_noisy_runs_are_bit_identical():
     assert np.array_equal(first[0].model.transition_tensor(), second[0].model.transition_tensor())
 
 
-def test_noiseless_robust_agent_keeps_the_improved_agents_run():
-    """In a world without noise the tracked pose is the dead-reckoned one: the same actions and map."""
-    env_runs = []
-    for config in (IMPROVED, ROBUST):
-        env = RoomsEnv("grid_4x4")
-        agent = NavigationAgent(config, seed=5)
-        observation, info = env.reset(seed=5)
-        actions = []
-        for _ in range(30):
-            actions.append(agent.step({**observation, "moved": info["moved"]}))
-            observation, _, _, _, info = env.step(actions[-1])
-        env_runs.append((actions, agent.model.transition_tensor()))
-    assert env_runs[0][0] == env_runs[1][0]
-    assert np.array_equal(env_runs[0][1], env_runs[1][1])
+@pytest.mark.parametrize("world", PAPER_WORLDS)
+def test_noiseless_robust_agent_keeps_the_improved_agents_run(world):
+    """In a world without noise the tracked pose is the dead-reckoned one and no door contradicts the map:
+    ROBUST takes IMPROVED's actions and learns its map, step for step, until the structure is learned."""
+    runs = []
+    for agent in ("ours", "ours_robust"):
+        outcome = run(load_world(world), agent, seed=2)
+        runs.append(([step["action"] for step in outcome.steps], outcome.summary["steps_structure"],
+                     outcome.agent.model.transition_tensor()))
+    assert runs[0][1] is not None
+    assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][2], runs[1][2])
 
 
 def test_a_slip_into_staying_teaches_no_wall():
@@ -181,3 +181,38 @@ def test_a_slip_into_staying_teaches_no_wall():
         state = agent.model.state_at((0, 0))
         assert agent.pose == (0, 0)
         assert (agent.model.transition_tensor()[state, state, 1] > 0.5) == wall_learnt
+
+
+def walk(agent, script):
+    """Feed ``agent`` the corridor's observations along ``script``: ``[(action taken before, room col, doors)]``."""
+    for action, col, doors in script:
+        if action is not None:
+            agent.replace_action(action)
+        agent.step({"colour": int(CORRIDOR.colours[0, col]), "doors": doors, "moved": action not in (None, STAY)})
+
+
+def test_a_door_that_closes_is_forgotten_at_once_with_door_forgetting():
+    """Walk the corridor back and forth, then the door between the middle and the right room is shut: with
+    ``door_forgetting`` (ROBUST) the first sight of it shut makes the move a wall (>= 0.6, the scoring's
+    threshold); without (IMPROVED) the walks' counts keep the edge."""
+    left, middle, right = (False, True, False, False), (True, True, False, False), (True, False, False, False)
+    back_and_forth = [(None, 0, left)] + [(1, 1, middle), (1, 2, right), (0, 1, middle), (0, 0, left)] * 3
+    for config, forgotten in ((IMPROVED, False), (ROBUST, True)):
+        agent = NavigationAgent(config, seed=0)
+        walk(agent, back_and_forth + [(1, 1, (True, False, False, False))])  # the door to the right is shut
+        state = agent.model.state_at((0, 1))
+        assert agent.pose == (0, 1)
+        assert (agent.model.transition_tensor()[state, state, 1] >= 0.6) == forgotten
+
+
+def test_a_door_that_opens_is_imagined_again_with_door_forgetting():
+    """The reverse: a wall seen for a while, then the door open: ROBUST expects the move to lead through
+    (IMPROVED's wall counts still outweigh the imagined room)."""
+    left, middle_shut = (False, True, False, False), (True, False, False, False)
+    script = [(None, 0, left), (1, 1, middle_shut), (0, 0, left), (1, 1, middle_shut), (0, 0, left),
+              (1, 1, (True, True, False, False))]
+    for config, through in ((IMPROVED, False), (ROBUST, True)):
+        agent = NavigationAgent(config, seed=0)
+        walk(agent, script)
+        B, model = agent.model.transition_tensor(), agent.model
+        assert (B[model.state_at((0, 2)), model.state_at((0, 1)), 1] >= 0.6) == through
