@@ -9,7 +9,7 @@ agents; the CSCG baselines are scored by their own runner, without map errors). 
     python benchmarks/noise.py [--agents ours_robust,ours,ours_paper,cscg] [--slips 0,0.05,0.1,0.2]
                                [--colour-noises 0,0.05,0.1] [--seeds 10] [--jobs 2] [--add] [--replot]
 
-``--add`` merges the new runs into the saved ``noise.json`` (a run of the same agent, world, noise and seed
+An agent named ``"ours_robust (mmp)"`` is that agent with MMP inference. ``--add`` merges the new runs into the saved ``noise.json`` (a run of the same agent, world, noise and seed
 is replaced), so that agents can be measured on different grids of noise levels. The table's last section
 checks the acceptance level (slip 0.1, colour noise 0.05) of every agent against its own noiseless runs:
 share of runs that learned the structure, mean steps against the noiseless mean, share of final maps
@@ -32,8 +32,11 @@ from experiments.summary import PAPER_WORLDS
 
 
 def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int) -> dict:
-    outcome = run(load_world(world_name), agent, seed=seed,
-                  options=AgentOptions(slip=slip, colour_noise=colour_noise))
+    """One seeded run; ``agent`` is an agent name, or ``"name (mmp)"`` for one of ours with MMP."""
+    name, _, mode = agent.partition(" (")
+    inference = {"": "fixed-point", "mmp)": "mmp"}[mode]
+    outcome = run(load_world(world_name), name, seed=seed,
+                  options=AgentOptions(inference=inference, slip=slip, colour_noise=colour_noise))
     keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost")
     seconds = [step["step_seconds"] for step in outcome.steps if "step_seconds" in step]
     return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
@@ -69,7 +72,7 @@ def markdown(records: list[dict], load, seeds: int) -> str:
              "Each cell: share of runs that learned the structure, mean steps of those (in brackets), and the mean "
              "rooms mapped twice / false edges of the final maps.", ""]
     for agent in agents:
-        lines += [f"## {agent}: {AGENTS[agent]}", "", "| slip, colour noise | " + " | ".join(worlds) + " |",
+        lines += [f"## {agent}: {AGENTS[agent.partition(' (')[0]]}", "", "| slip, colour noise | " + " | ".join(worlds) + " |",
                   "|---|" + "---|" * len(worlds)]
         for slip, colour in levels:
             row = []
@@ -154,7 +157,8 @@ def _floats(text: str) -> list[float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--agents", default="ours_robust,ours,ours_paper,cscg")
+    parser.add_argument("--agents", default="ours_robust,ours,ours_paper,cscg",
+                        help="agent names; 'NAME (mmp)' runs one of ours with MMP")
     parser.add_argument("--worlds", default=",".join(PAPER_WORLDS))
     parser.add_argument("--slips", type=_floats, default=[0.0, 0.05, 0.1, 0.2])
     parser.add_argument("--colour-noises", type=_floats, default=[0.0, 0.05, 0.1])

@@ -37,8 +37,8 @@ class MiniGridRooms(RoomLevelEnv):
         world: a `World` or a built-in world name; or instead ``layout``: layout text.
         room_size: floor tiles per room side (odd, >= 3).
         agent_view_size: MiniGrid's view (odd); at least ``room_size + 2`` so that the side walls are in view.
-        door_sense, kidnap, max_steps, uncertainty: see `envs.room_level` and `envs.uncertainty`; ``changes``
-            is not supported here yet (the MiniGrid walls are built once), use `RoomsEnv` for it.
+        door_sense, kidnap, max_steps, uncertainty: see `envs.room_level` and `envs.uncertainty`; with
+            ``changes`` the door tiles of the MiniGrid world are rebuilt at the scheduled steps.
         render_mode: None or ``"rgb_array"`` (`render` then returns the picture of the whole world).
         tile_size: pixels per tile in renders.
 
@@ -63,9 +63,6 @@ class MiniGridRooms(RoomLevelEnv):
         uncertainty: Uncertainty | None = None,
     ) -> None:
         world = resolve_world(world, layout)
-        if uncertainty is not None and uncertainty.changes:
-            raise ValueError("MiniGridRooms does not support uncertainty.changes yet (its walls are built once); "
-                             "use RoomsEnv")
         super().__init__(world, door_sense=door_sense, kidnap=kidnap, max_steps=max_steps, uncertainty=uncertainty)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -99,6 +96,13 @@ class MiniGridRooms(RoomLevelEnv):
         seed = int(self.np_random.integers(_SEED_BOUND))
         observation, _ = self.minigrid.reset(seed=seed, options={"start": cell})
         self._image = observation["image"]
+
+    def _set_world(self, world: World) -> None:
+        super()._set_world(world)
+        if hasattr(self, "minigrid"):
+            self.minigrid.set_world(world)
+            if self._image is not None:
+                self._image = self.minigrid.gen_obs()["image"]
 
     def _carry_to(self, cell: Cell) -> None:
         self.minigrid.place_in_room(cell)

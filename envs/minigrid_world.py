@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from minigrid.core.constants import OBJECT_TO_IDX, TILE_PIXELS
 from minigrid.core.grid import Grid
 from minigrid.core.mission import MissionSpace
@@ -126,6 +128,21 @@ class RoomWorldMiniGrid(MiniGridEnv):
             return None
         cell = (y // self.pitch, x // self.pitch)
         return cell if self.world.is_room(cell) else None
+
+    def set_world(self, world: World) -> None:
+        """Take ``world``'s doors (same rooms and colours, other walls: `envs.uncertainty` ``changes``): the
+        tile between two adjacent rooms becomes an open door where ``world`` joins them, else a wall."""
+        if world.shape != self.world.shape or not np.array_equal(world.colours, self.world.colours):
+            raise ValueError("set_world changes only the doors: the rooms and their colours must stay")
+        self.world = world
+        if self.grid is None:
+            return
+        for cell in world.rooms:
+            centre_x, centre_y = self.room_centre(cell)
+            for other in (c for c in ((cell[0], cell[1] + 1), (cell[0] + 1, cell[1])) if world.is_room(c)):
+                other_x, other_y = self.room_centre(other)
+                tile = Door(DOOR_COLOUR, is_open=True) if other in world.neighbours(cell) else Wall()
+                self.grid.set((centre_x + other_x) // 2, (centre_y + other_y) // 2, tile)
 
     def place_in_room(self, cell: Cell) -> None:
         """Move the agent to the centre of room ``cell``, keeping its direction."""

@@ -270,13 +270,13 @@ class NavigationAgent:
                 window[k].snapshot = self._snapshot()
             if broken:  # an earlier step of the window stopped tracking: the rest by dead reckoning
                 self._dead_reckoned_step(window[k].step)
-                continue
-            previous_pose = tracker.anchor if k == 0 else best[k - 1]
-            self._learn_at(window[k].step, previous_pose, best[k])
-            window[k].pose = best[k]
-            if k < len(window) - 1:
+            else:
+                previous_pose = tracker.anchor if k == 0 else best[k - 1]
+                self._learn_at(window[k].step, previous_pose, best[k])
+                window[k].pose = best[k]
+                broken = self.status != TRACKING
+            if k < len(window) - 1:  # the last step's state is recorded when it is acted on
                 self.believed_states[window[k].index] = int(np.argmax(self.belief))
-            broken = self.status != TRACKING
         if broken:
             self._restart_window(step)
             return

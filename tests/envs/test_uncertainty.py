@@ -119,10 +119,26 @@ def test_a_probability_outside_zero_one_is_refused(name, value):
         Uncertainty(**{name: value})
 
 
-def test_minigrid_rooms_refuses_changes_but_takes_the_noise():
-    with pytest.raises(ValueError, match="RoomsEnv"):
-        MiniGridRooms(WORLD, uncertainty=Uncertainty(changes=[{"step": 1, "close": ((0, 0), (0, 1))}]))
+def test_minigrid_rooms_takes_the_noise():
     env = MiniGridRooms(WORLD, uncertainty=Uncertainty(slip=0.5))
     env.reset(seed=0, options={"start": (1, 1)})
     slipped = [env.step(UP)[4]["slipped"] for _ in range(40)]
     assert any(slipped) and not all(slipped)
+
+
+def test_minigrid_doors_close_and_open_on_schedule_as_in_rooms_env():
+    """The same schedule and actions give the same observations in the MiniGrid world (its door tiles
+    rebuilt) as in RoomsEnv, and a reset restores the first world."""
+    wall = ((1, 1), (1, 2))
+    changes = [{"step": 2, "close": wall}, {"step": 4, "open": wall}]
+    actions = [STAY, RIGHT, LEFT, RIGHT, LEFT, RIGHT, LEFT]
+    expected, _ = roll(Uncertainty(changes=changes), start=(1, 1), actions=actions)
+    env = MiniGridRooms(WORLD, uncertainty=Uncertainty(changes=changes))
+    for _ in range(2):  # twice: the reset must bring the door back
+        observation, info = env.reset(seed=0, options={"start": (1, 1)})
+        steps = [(observation, info)]
+        for action in actions:
+            observation, _, _, _, info = env.step(action)
+            steps.append((observation, info))
+        assert same(expected, steps)
+    assert steps[3][1]["pose"] == (1, 2) and not steps[3][1]["moved"]

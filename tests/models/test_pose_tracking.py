@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from envs import RoomsEnv, Uncertainty, World
-from experiments.agents import load_world, run
+from experiments.agents import AgentOptions, load_world, run
 from experiments.summary import PAPER_WORLDS
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import IMPROVED, ROBUST
@@ -216,3 +216,13 @@ def test_a_door_that_opens_is_imagined_again_with_door_forgetting():
         walk(agent, script)
         B, model = agent.model.transition_tensor(), agent.model
         assert (B[model.state_at((0, 2)), model.state_at((0, 1)), 1] >= 0.6) == through
+
+
+def test_revised_states_stay_states_of_the_model():
+    """Every step's believed state, revised or not, is a state of the final model (a revision that stops
+    tracking mid-window once left states of the rolled-back model in the record)."""
+    for world, seed in (("grid_4x4", 0), ("grid_4x4_alias", 3)):
+        outcome = run(load_world(world), "ours_robust", seed=seed, options=AgentOptions(slip=0.2, colour_noise=0.05))
+        agent = outcome.agent
+        assert len(agent.believed_states) == outcome.summary["steps_run"] + 1
+        assert max(agent.believed_states) < agent.model.num_states
