@@ -22,13 +22,16 @@ import argparse
 import itertools
 import json
 import os
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from experiments.agents import AGENTS, AgentOptions, load_world, run
+from experiments.agents import AGENTS, OURS_CONFIGS, AgentOptions, load_world, make_env, run, start_room, step_limit
+from experiments.episode import run_episode
 from experiments.summary import PAPER_WORLDS
+from models.navigation.agent import NavigationAgent
 
 
 def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int) -> dict:
@@ -42,6 +45,41 @@ def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int
     return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
             **{k: outcome.summary.get(k) for k in keep},
             "median_step_ms": float(np.median(seconds) * 1e3) if seconds else None}
+
+
+class _Timed:
+    """An agent whose every ``step`` is timed in CPU seconds of this process."""
+
+    def __init__(self, agent):
+        self.agent, self.cpu = agent, []
+
+    def step(self, observation):
+        began = time.process_time()
+        action = self.agent.step(observation)
+        self.cpu.append(time.process_time() - began)
+        return action
+
+    def __getattr__(self, name):
+        return getattr(self.agent, name)
+
+
+CPU_CHECK = (("ours_robust", "grid_4x4", 0.1, 0.05), ("ours", "grid_4x4", 0.0, 0.0))
+"""The CPU check: the robust agent at the acceptance level, and (the same-run baseline) ``IMPROVED`` without
+noise, on grid_4x4."""
+
+
+def step_cpu(seeds: int) -> dict:
+    """Median CPU ms of one agent step (scoring excluded) over ``seeds`` runs of each of :data:`CPU_CHECK`."""
+    out = {}
+    for agent, world_name, slip, colour_noise in CPU_CHECK:
+        world, cpu = load_world(world_name), []
+        for seed in range(seeds):
+            timed = _Timed(NavigationAgent(OURS_CONFIGS[agent], seed=seed))
+            run_episode(make_env(world, AgentOptions(slip=slip, colour_noise=colour_noise)), timed,
+                        max_steps=step_limit(world), seed=seed, start=start_room(world, seed))
+            cpu += timed.cpu
+        out[f"{agent} on {world_name}, slip {slip:g}, colour noise {colour_noise:g}"] = float(np.median(cpu) * 1e3)
+    return out
 
 
 def cells(records: list[dict]) -> dict:
@@ -61,7 +99,7 @@ def cells(records: list[dict]) -> dict:
     return out
 
 
-def markdown(records: list[dict], load, seeds: int) -> str:
+def markdown(records: list[dict], load, seeds: int, cpu: dict | None = None) -> str:
     table = cells(records)
     agents = sorted({r["agent"] for r in records})
     worlds = [w for w in PAPER_WORLDS if any(r["world"] == w for r in records)]
@@ -87,6 +125,12 @@ def markdown(records: list[dict], load, seeds: int) -> str:
             lines.append(f"| {slip:g}, {colour:g} | " + " | ".join(row) + " |")
         lines.append("")
     lines += acceptance(records, worlds)
+    if cpu:
+        (robust, robust_ms), (baseline, baseline_ms) = cpu.items()
+        lines += ["## CPU per agent step", "",
+                  f"Median CPU time of one agent step (`time.process_time`, scoring excluded), in this run: "
+                  f"{robust}: {robust_ms:.1f} ms; the baseline {baseline}: {baseline_ms:.1f} ms "
+                  f"(ratio {robust_ms / baseline_ms:.2f}).", ""]
     return "\n".join(lines)
 
 
@@ -170,12 +214,13 @@ def main() -> None:
     args = parser.parse_args()
     if args.replot:
         saved = json.loads((args.out / "noise.json").read_text())
-        records, load, seeds = saved["runs"], saved["load_average"], saved["seeds"]
+        records, load, seeds, cpu = saved["runs"], saved["load_average"], saved["seeds"], saved.get("cpu")
     else:
         jobs = list(itertools.product(args.agents.split(","), args.worlds.split(","), args.slips,
                                       args.colour_noises, range(args.seeds)))
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             records = list(pool.map(one, *zip(*jobs)))
+        cpu = step_cpu(args.seeds)
         load, seeds = os.getloadavg(), args.seeds
         if args.add and (args.out / "noise.json").exists():
             key = lambda r: (r["agent"], r["world"], r["slip"], r["colour_noise"], r["seed"])  # noqa: E731
@@ -185,9 +230,9 @@ def main() -> None:
             load = [max(a, b) for a, b in zip(load, saved["load_average"])]
             seeds = max(seeds, saved["seeds"])
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "noise.json").write_text(json.dumps({"load_average": list(load), "seeds": seeds,
+        (args.out / "noise.json").write_text(json.dumps({"load_average": list(load), "seeds": seeds, "cpu": cpu,
                                                          "runs": records}, indent=1) + "\n")
-    text = markdown(records, load, seeds)
+    text = markdown(records, load, seeds, cpu)
     (args.out / "noise.md").write_text(text)
     figure(records, args.out / "noise.png")
     print(text)

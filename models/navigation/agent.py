@@ -305,11 +305,15 @@ class NavigationAgent:
         self._localise(self._padded(self.belief), step.colour, doors, step.action, did_move)
 
     def _learn_at(self, step: WindowStep, previous_pose: Pose, pose: Pose) -> None:
-        """One step at a given pose: :meth:`_localise` with the action carried out from ``previous_pose``."""
+        """One step at a given pose: :meth:`_localise` with the action carried out from ``previous_pose``.
+        A move felt not to move is a slip with the door sense (it said the door was open: nothing is learnt
+        of the move), and a wall bumped into without it."""
         carried = effective_action(previous_pose, pose)
+        if carried == STAY and step.action != STAY and not step.moved and step.doors is None:
+            carried = step.action
         self.pose = pose
         doors = None if step.doors is None else np.array(step.doors)
-        self._localise(self._padded(self.belief), step.colour, doors, carried, carried != STAY)
+        self._localise(self._padded(self.belief), step.colour, doors, carried, previous_pose != pose)
 
     def _snapshot(self) -> dict:
         """What a step changes: the model, the belief and pose, the status and the MMP window."""

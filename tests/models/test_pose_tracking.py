@@ -226,3 +226,13 @@ def test_revised_states_stay_states_of_the_model():
         agent = outcome.agent
         assert len(agent.believed_states) == outcome.summary["steps_run"] + 1
         assert max(agent.believed_states) < agent.model.num_states
+
+
+def test_without_the_door_sense_a_bump_still_teaches_the_wall():
+    from dataclasses import replace
+    agent = NavigationAgent(replace(ROBUST, door_sense=False), seed=0)
+    agent.step({"colour": 1, "moved": False})
+    agent.replace_action(1)
+    agent.step({"colour": 1, "moved": False})
+    state = agent.model.state_at((0, 0))
+    assert agent.model.transition_tensor()[state, state, 1] > 0.5
