@@ -8,7 +8,8 @@ expected transition counts, Viterbi; dense or block-sparse steps; transitions in
 
 from . import chain
 
-from .bp import ExactConfig, LoopyBPConfig
+from .bp import LoopyBPConfig, TreeConfig
+from .exact import ExactConfig
 from .factor import AxisFills, ConditionalFactor, Factor, normalise_columns
 from .graph import FactorGraph
 from .inference import METHODS
@@ -38,6 +39,7 @@ __all__ = [
     "SUM",
     "Semiring",
     "SparseConditionalFactor",
+    "TreeConfig",
     "Variable",
     "as_semiring",
     "contract",

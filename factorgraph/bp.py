@@ -1,4 +1,7 @@
-"""Belief propagation: exact on forests (two passes), loopy with a schedule and damping.
+"""Belief propagation: exact on forests (two passes, ``"tree"``), loopy with a schedule and damping.
+
+On a forest the two passes are the batched fast path to the exact answer (one contraction per
+shape group and depth level); :mod:`factorgraph.exact` gives the same answer on any graph.
 
 Both run the same two message updates (:mod:`factorgraph.messages`) in the order a schedule gives
 (:mod:`factorgraph.schedule`), from uniform factor-to-variable messages. Damping mixes each new
@@ -27,8 +30,8 @@ from .semiring import SUM, Semiring, as_semiring
 
 
 @dataclass(frozen=True)
-class ExactConfig:
-    """Options of exact belief propagation (``infer("exact")``, alias ``"tree"``).
+class TreeConfig:
+    """Options of two-pass belief propagation on a forest (``infer("tree")``).
 
     Attributes:
         semiring: ``"sum"`` (marginals, log Z) or ``"max"`` (max-marginals, MAP).
@@ -94,11 +97,11 @@ def _sweep(problem: Problem, steps: tuple[BPStep, ...], semiring: Semiring, damp
     return change
 
 
-def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
+def run_tree(problem: Problem, config: TreeConfig) -> InferenceResult:
     """Exact belief propagation on a forest; ValueError if the graph has a cycle."""
     state = _Messages(problem)
     _sweep(problem, tree_sweep(problem.layout), config.semiring, 0.0, state)
-    return _read_out(problem, "exact", config.semiring, state, converged=True, iterations=1, max_change=0.0)
+    return _read_out(problem, "tree", config.semiring, state, converged=True, iterations=1, max_change=0.0)
 
 
 def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:

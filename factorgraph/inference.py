@@ -6,7 +6,8 @@ dataclass (which validates them) and runs it on the frozen graph.
 ==============================  ==========================  =======================================
 method                          options                     algorithm
 ==============================  ==========================  =======================================
-``"exact"``, ``"tree"``         :class:`ExactConfig`        two-pass belief propagation on a forest
+``"exact"``                     :class:`ExactConfig`        junction tree on a min-fill order, any graph
+``"tree"``                      :class:`TreeConfig`         two-pass belief propagation on a forest
 ``"bp"``, ``"loopy"``           :class:`LoopyBPConfig`      loopy belief propagation
 ``"meanfield"``                 :class:`MeanFieldConfig`    mean-field coordinate ascent
 ==============================  ==========================  =======================================
@@ -16,24 +17,31 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from .bp import ExactConfig, LoopyBPConfig, run_exact, run_loopy
+from .bp import LoopyBPConfig, TreeConfig, run_loopy, run_tree
+from .exact import ExactConfig, run_exact
 from .layout import Problem
 from .meanfield import MeanFieldConfig, run_meanfield
 from .result import InferenceResult
 
 _CONFIGS = {
     "exact": ExactConfig,
-    "tree": ExactConfig,
+    "tree": TreeConfig,
     "bp": LoopyBPConfig,
     "loopy": LoopyBPConfig,
     "meanfield": MeanFieldConfig,
 }
-_RUNNERS = {ExactConfig: run_exact, LoopyBPConfig: run_loopy, MeanFieldConfig: run_meanfield}
+_RUNNERS = {
+    ExactConfig: run_exact,
+    TreeConfig: run_tree,
+    LoopyBPConfig: run_loopy,
+    MeanFieldConfig: run_meanfield,
+}
+_Config = ExactConfig | TreeConfig | LoopyBPConfig | MeanFieldConfig
 
 METHODS = tuple(_CONFIGS)
 
 
-def make_config(method: str, options: dict) -> ExactConfig | LoopyBPConfig | MeanFieldConfig:
+def make_config(method: str, options: dict) -> _Config:
     """The validated options of ``method``; ValueError for an unknown method, TypeError for an unknown option."""
     if method not in _CONFIGS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -45,6 +53,6 @@ def make_config(method: str, options: dict) -> ExactConfig | LoopyBPConfig | Mea
     return config_type(**options)
 
 
-def run(problem: Problem, config: ExactConfig | LoopyBPConfig | MeanFieldConfig) -> InferenceResult:
+def run(problem: Problem, config: _Config) -> InferenceResult:
     """Run the algorithm ``config`` belongs to on ``problem``."""
     return _RUNNERS[type(config)](problem, config)

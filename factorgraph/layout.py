@@ -13,6 +13,11 @@ Two kinds of flat vector, float64, linear space:
 - **belief vectors** (beliefs, evidence), length ``num_belief_entries``: entry ``var_offset[v] + s``
   is state ``s`` of variable ``v``.
 
+A factor that holds one variable on several axes (``f(x, x, y)``) is compiled as its **diagonal**
+over its distinct variables, in order of first appearance (``g(x, y) = f(x, x, y)``): the joint can
+only visit entries where the repeated axes agree, so every algorithm treats such a factor exactly,
+as a factor over fewer variables. Shapes, groups and edges below are those of the compiled factors.
+
 A layout describes structure, plus a view of each factor's table (the storage the factor owns);
 the batches are copied from those views at every inference (:meth:`FlatLayout.load_tables`), so
 learning or any other in-place change of a table between two calls is always seen. A growth
@@ -186,13 +191,30 @@ class FlatLayout:
         return np.arange(self.num_variables, dtype=np.int64)
 
 
+_LETTERS = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+
+
+def diagonal(variables: Sequence[Variable], array: np.ndarray) -> tuple[tuple[Variable, ...], np.ndarray]:
+    """The distinct ``variables`` (order of first appearance) and ``array``'s diagonal over them.
+
+    ``array`` has one axis per entry of ``variables``; the diagonal is a writable view of it (``array``
+    itself when no variable repeats)."""
+    distinct = tuple(dict.fromkeys(variables))
+    if len(distinct) == len(variables):
+        return distinct, array
+    letter = {v: _LETTERS[i] for i, v in enumerate(distinct)}
+    subscripts = "".join(letter[v] for v in variables) + "->" + "".join(letter[v] for v in distinct)
+    return distinct, np.einsum(subscripts, array)
+
+
 def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> FlatLayout:
     """Compile ``variables`` (by ``index``) and ``factors`` (graph order) into a :class:`FlatLayout`."""
     num_states = np.array([v.num_states for v in variables], dtype=np.int64)
     var_offset = np.concatenate([[0], np.cumsum(num_states)]).astype(np.int64)
+    scopes = [diagonal(factor.variables, factor.table) for factor in factors]
     by_shape: dict[tuple[int, ...], list[int]] = {}
-    for f, factor in enumerate(factors):
-        by_shape.setdefault(factor.shape, []).append(f)
+    for f, (_, table) in enumerate(scopes):
+        by_shape.setdefault(table.shape, []).append(f)
 
     groups = []
     edge_variable, edge_factor, edge_group, edge_axis, edge_slot = [], [], [], [], []
@@ -202,7 +224,7 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
     for g, (shape, members) in enumerate(by_shape.items()):
         members = np.array(members, dtype=np.int64)
         size, arity = members.size, len(shape)
-        group_variables = np.array([[v.index for v in factors[f].variables] for f in members], dtype=np.int64)
+        group_variables = np.array([[v.index for v in scopes[f][0]] for f in members], dtype=np.int64)
         group_variables = group_variables.reshape(size, arity)
         factor_group[members] = g
         factor_slot[members] = np.arange(size)
@@ -243,7 +265,7 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
         var_edges=var_edges,
         factor_group=factor_group,
         factor_slot=factor_slot,
-        table_views=tuple([factors[f].table for f in group.factors] for group in groups),
+        table_views=tuple([scopes[f][1] for f in group.factors] for group in groups),
     )
 
 

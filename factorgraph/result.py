@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from .factor import Factor
-from .layout import Problem
+from .layout import Problem, diagonal
 from .semiring import Semiring
 from .variable import Variable
 
@@ -22,7 +22,7 @@ class InferenceResult:
     """Beliefs and diagnostics of one run of an inference algorithm.
 
     Attributes:
-        method: ``"exact"``, ``"bp"`` or ``"meanfield"``.
+        method: ``"exact"``, ``"tree"``, ``"bp"`` or ``"meanfield"``.
         semiring: sum-product (marginals) or max-product (max-marginals, MAP).
         problem: the graph as it was frozen for this run.
         beliefs: flat belief vector (layout module), each variable's belief normalised to sum 1.
@@ -65,11 +65,20 @@ class InferenceResult:
         return self.beliefs[offsets[v] : offsets[v + 1]].copy()
 
     def factor_marginal(self, factor: Factor | str) -> np.ndarray:
-        """The belief over ``factor``'s variables, shape of its table, normalised over all its entries."""
+        """The belief over ``factor``'s variables, shape of its table, normalised over all its entries.
+
+        For a factor holding a variable on several axes the belief lies on the diagonal (zero wherever
+        the repeated axes disagree); see :mod:`factorgraph.layout`."""
         self._require_possible()
         f = self._factor_index(factor)
         layout = self.problem.layout
-        return self.factor_beliefs[layout.factor_group[f]][layout.factor_slot[f]].copy()
+        belief = self.factor_beliefs[layout.factor_group[f]][layout.factor_slot[f]]
+        handle = self.problem.factors[f]
+        if belief.ndim == len(handle.variables):
+            return belief.copy()
+        full = np.zeros(tuple(layout.num_states[v.index] for v in handle.variables))
+        diagonal(handle.variables, full)[1][...] = belief
+        return full
 
     def map_state(self) -> dict[str, int]:
         """The MAP assignment ``{variable name: state}`` (needs ``semiring="max"``); see :mod:`factorgraph.decode`."""

@@ -96,10 +96,7 @@ def tree_sweep(layout: FlatLayout) -> tuple[BPStep, ...]:
 
 
 def forest(layout: FlatLayout) -> Forest | None:
-    """The rooted forest of the graph, or None if the graph has a cycle.
-
-    A factor with the same variable on two axes counts as a cycle.
-    """
+    """The rooted forest of the graph, or None if the graph has a cycle."""
     return _cached(layout, "forest", _find_forest)
 
 

@@ -98,3 +98,51 @@ def ising_grid(rows: int, cols: int, seed: int, coupling_scale: float = 0.5) -> 
                 coupling = coupling_scale * rng.normal()
                 graph.add_factor((node, nodes[neighbour]), np.exp(coupling * np.outer(SPINS, SPINS)))
     return graph
+
+
+@st.composite
+def loopy_graphs(draw, max_variables: int = 6, max_factors: int = 6):
+    """A random graph of 2 to ``max_variables`` variables (1-3 states), always with a cycle.
+
+    A ring of pairwise factors ``(x0, x1), (x1, x2), ..., (x_{n-1}, x0)`` (two factors over
+    ``(x0, x1)`` when ``n = 2``) closes the cycle; then up to ``max_factors`` more factors with 1-3
+    axes over random variables (now and then one variable on two axes). Tables have zeros (zero_fraction 0, 0.3 or 0.6); some variables get a clamp or soft evidence; then up
+    to three growths of random variables by 1-2 states, each with a "zero", "uniform" or random
+    positive fill, so inference runs on grown tables.
+    """
+    n = draw(st.integers(2, max_variables))
+    seed = draw(st.integers(0, 2**32 - 1))
+    zero_fraction = draw(st.sampled_from([0.0, 0.3, 0.6]))
+    rng = np.random.default_rng(seed)
+    graph = FactorGraph()
+    variables = [graph.add_variable(f"x{i}", int(rng.integers(1, 4))) for i in range(n)]
+    for i in range(n):
+        scope = (variables[i], variables[(i + 1) % n])
+        graph.add_factor(scope, random_table(rng, tuple(v.num_states for v in scope), zero_fraction))
+    for _ in range(int(rng.integers(0, max_factors + 1))):
+        arity = int(rng.integers(1, 4))
+        scope = [variables[i] for i in rng.choice(n, size=min(arity, n), replace=False)]
+        if rng.random() < 0.1:
+            scope.append(scope[0])
+        graph.add_factor(scope, random_table(rng, tuple(v.num_states for v in scope), zero_fraction))
+    for v in variables:
+        kind = rng.random()
+        if kind < 0.15:
+            graph.observe(v, int(rng.integers(v.num_states)))
+        elif kind < 0.3:
+            graph.observe(v, 0.1 + rng.random(v.num_states) * 3.0)
+    for _ in range(int(rng.integers(0, 4))):
+        v = variables[rng.integers(n)]
+        k = int(rng.integers(1, 3))
+        fill = ["zero", "uniform", "random"][rng.integers(3)]
+        if fill == "random":
+            fill = {f.name: _random_slab(rng, f, v, k) for f in graph.factors_of(v) if len(f.axes_of(v)) == 1}
+        graph.grow(v, k, fill=fill)
+    return graph
+
+
+def _random_slab(rng: np.random.Generator, factor, variable, k: int) -> np.ndarray:
+    """Uniform(0, 1] values for the slab ``factor`` gains when ``variable`` grows by ``k``."""
+    shape = list(factor.shape)
+    shape[factor.axes_of(variable)[0]] = k
+    return 1.0 - rng.random(tuple(shape))

@@ -45,11 +45,13 @@ def test_a_chain_is_a_forest_rooted_at_its_first_variable():
     np.testing.assert_array_equal(tree.parent_axis, [0, 0])
 
 
-def test_a_factor_with_a_repeated_variable_counts_as_a_cycle():
+def test_a_factor_with_a_repeated_variable_is_compiled_as_its_diagonal_so_it_closes_no_cycle():
     graph = FactorGraph()
     x = graph.add_variable("x", 2)
-    graph.add_factor((x, x), np.ones((2, 2)))
-    assert forest(graph.compile()) is None
+    graph.add_factor((x, x), np.array([[1.0, 2.0], [3.0, 4.0]]))
+    layout = graph.compile()
+    assert forest(layout) is not None
+    np.testing.assert_array_equal(layout.load_tables()[0], [[1.0, 4.0]])
 
 
 def test_the_tree_passes_compute_each_message_exactly_once():

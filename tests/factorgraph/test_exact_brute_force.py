@@ -1,0 +1,129 @@
+"""Exact inference (``infer("exact")``, the junction tree) against brute-force enumeration of the joint.
+
+Random graphs with cycles, zeros, evidence, ternary factors, a variable twice in a factor and
+repeated growth (:func:`reference_graphs.loopy_graphs`). Tolerance 1e-9: the clique tree and the
+enumeration do the same arithmetic in a different order, so they agree to a few ulps times the
+graph size; a wrong message or order would be off by amounts of the order of the probabilities.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from reference_graphs import joint, marginal, loopy_graphs
+
+from factorgraph import FactorGraph
+
+TOLERANCE = 1e-9
+SETTINGS = settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SETTINGS
+@given(graph=loopy_graphs())
+def test_marginals_equal_enumeration(graph):
+    p = joint(graph)
+    assume(p.sum() > 0)
+    result = graph.infer("exact")
+    for v in graph.variables:
+        np.testing.assert_allclose(result.marginal(v), marginal(p, (v.index,)), atol=TOLERANCE, rtol=0)
+
+
+@SETTINGS
+@given(graph=loopy_graphs())
+def test_factor_marginals_equal_enumeration(graph):
+    p = joint(graph)
+    assume(p.sum() > 0)
+    result = graph.infer("exact")
+    for factor in graph.factors:
+        expected = _factor_marginal(p, factor)
+        np.testing.assert_allclose(result.factor_marginal(factor), expected, atol=TOLERANCE, rtol=0)
+
+
+@SETTINGS
+@given(graph=loopy_graphs())
+def test_log_z_equals_log_of_enumerated_partition_function(graph):
+    p = joint(graph)
+    result = graph.infer("exact")
+    assert result.possible == (p.sum() > 0)
+    if result.possible:
+        assert result.log_z == pytest.approx(np.log(p.sum()), abs=TOLERANCE)
+    else:
+        assert result.log_z == -np.inf
+
+
+@SETTINGS
+@given(graph=loopy_graphs())
+def test_map_state_attains_the_enumerated_maximum(graph):
+    """Values, not states, are compared: with zeros and clamps, several assignments can tie."""
+    p = joint(graph)
+    result = graph.infer("exact", semiring="max")
+    assert result.possible == (p.max() > 0)
+    if not result.possible:
+        return
+    state = result.map_state()
+    value = p[tuple(state[v.name] for v in graph.variables)]
+    assert np.log(value) == pytest.approx(np.log(p.max()), abs=TOLERANCE)
+    assert result.log_z == pytest.approx(np.log(p.max()), abs=TOLERANCE)
+
+
+@SETTINGS
+@given(graph=loopy_graphs())
+def test_max_marginals_equal_enumerated_max_marginals(graph):
+    p = joint(graph)
+    assume(p.max() > 0)
+    result = graph.infer("exact", semiring="max")
+    for v in graph.variables:
+        others = tuple(i for i in range(p.ndim) if i != v.index)
+        expected = p.max(axis=others) if others else p
+        np.testing.assert_allclose(result.marginal(v), expected / expected.sum(), atol=TOLERANCE, rtol=0)
+
+
+def test_a_variable_twice_in_a_factor_acts_through_the_diagonal():
+    """Hand-worked: f(a, a) = [[0.2, 9], [9, 0.8]] only ever sees its diagonal, so P(a) = [0.2, 0.8]
+    (loopy BP on the raw table gave [0.239, 0.761] before factors were compiled to their diagonal)."""
+    graph = FactorGraph()
+    a = graph.add_variable("a", 2)
+    graph.add_factor((a, a), np.array([[0.2, 9.0], [9.0, 0.8]]), name="f")
+    for method in ("exact", "tree", "bp", "meanfield"):
+        result = graph.infer(method)
+        np.testing.assert_allclose(result.marginal(a), [0.2, 0.8], atol=1e-12, err_msg=method)
+        np.testing.assert_allclose(result.factor_marginal("f"), [[0.2, 0.0], [0.0, 0.8]], atol=1e-12)
+
+
+def test_extreme_finite_tables_give_exact_marginals_and_log_z():
+    """Tables near the ends of the float range: 1e308 and 1e-310 (subnormal). Scaling every table and
+    message by its largest entry keeps the products finite; the answers are worked by hand in logs."""
+    graph = FactorGraph()
+    x, y = graph.add_variable("x", 2), graph.add_variable("y", 2)
+    graph.add_factor((x,), np.array([1e308, 1e308]))
+    graph.add_factor((x, y), np.array([[1e308, 1e308], [1e308, 1.5e308]]))
+    graph.add_factor((y,), np.array([1e-310, 1e-310]))
+    result = graph.infer("exact")
+    np.testing.assert_allclose(result.marginal(x), [2 / 4.5, 2.5 / 4.5], rtol=1e-12)
+    expected = np.log(1e308) * 2 + np.log(4.5) + np.log(1e-310)
+    assert result.log_z == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_clique_table_too_large_is_refused_with_its_size_and_variables():
+    graph = FactorGraph()
+    nodes = [graph.add_variable(f"v{i}", 10) for i in range(4)]
+    for i in range(4):
+        for j in range(i + 1, 4):
+            graph.add_factor((nodes[i], nodes[j]), np.ones((10, 10)))
+    with pytest.raises(ValueError, match=r"clique table of 1e\+04 entries .* over 4 variables \(v0, v1, v2, v3\)"):
+        graph.infer("exact", max_clique_entries=9_999)
+    assert graph.infer("exact", max_clique_entries=10_000).log_z == pytest.approx(4 * np.log(10.0))
+
+
+def _factor_marginal(p: np.ndarray, factor) -> np.ndarray:
+    """The enumerated belief over ``factor``'s axes (a repeated variable's belief on its diagonal)."""
+    distinct = list(dict.fromkeys(v.index for v in factor.variables))
+    reduced = marginal(p, tuple(distinct))
+    full = np.zeros(factor.shape)
+    index = np.indices(full.shape)
+    on_diagonal = np.ones(full.shape, dtype=bool)
+    for axis, v in enumerate(factor.variables):
+        first = [u.index for u in factor.variables].index(v.index)
+        on_diagonal &= index[axis] == index[first]
+    picks = tuple(index[[u.index for u in factor.variables].index(v)] for v in distinct)
+    full[on_diagonal] = reduced[picks][on_diagonal]
+    return full
