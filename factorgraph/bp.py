@@ -9,13 +9,23 @@ normalised message with the previous one in linear space, ``m <- (1 - damping) m
 which keeps every fixed point. After the last sweep the beliefs are read out:
 
 - sum-product: marginals, factor beliefs, and ``log_z = -F_Bethe`` (exact on a forest);
-- max-product: max-marginals, factor max-beliefs, the MAP assignment (:mod:`factorgraph.decode`)
-  and ``log_z`` = the log of the unnormalised joint at that assignment.
+- max-product: max-marginals, factor max-beliefs, the MAP assignment and ``log_z`` = the log of
+  the unnormalised joint at that assignment.
+
+Decoding the MAP under max-product: on a forest, backtracking (:mod:`factorgraph.decode`). On a
+graph with cycles, each variable's first state of largest max-marginal, when no max-marginal ties
+and that assignment has positive probability; otherwise **sequential decoding**: variable by
+variable, in index order, clamp it to its best state (next best when the clamp leaves some variable
+no possible state) and re-run max-product from the current messages, so later choices see earlier
+ones. A zero message is a proof (BP's zeros are sound: a state it rules out has probability zero in
+every assignment), so once every variable is clamped with no belief all zero the assignment has
+positive probability. When no state of some variable survives, decoding has failed: the result's
+``log_z`` is the (``-inf``) value of the best-effort assignment and ``map_state`` refuses it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -107,14 +117,76 @@ def run_tree(problem: Problem, config: TreeConfig) -> InferenceResult:
 def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
     """Loopy belief propagation; stops after ``max_iters`` sweeps or when converged."""
     state = _Messages(problem)
+    change, iterations = _converge(problem, config, state)
+    return _read_out(
+        problem,
+        "bp",
+        config.semiring,
+        state,
+        converged=change <= config.tol,
+        iterations=iterations,
+        max_change=change,
+        decode=lambda: _decode_sequentially(problem, config, state),
+    )
+
+
+def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages) -> tuple[float, int]:
+    """Sweep ``state`` in place until converged or ``max_iters`` sweeps; return the last change and the sweeps."""
     steps = bp_sweep(problem.layout, config.schedule)
     change, iterations = np.inf, 0
     while iterations < config.max_iters and change > config.tol:
         change = _sweep(problem, steps, config.semiring, config.damping, state)
         iterations += 1
-    return _read_out(
-        problem, "bp", config.semiring, state, converged=change <= config.tol, iterations=iterations, max_change=change
-    )
+    return change, iterations
+
+
+def _all_possible(layout, beliefs: np.ndarray) -> bool:
+    return bool(np.all(np.add.reduceat(beliefs, layout.var_offset[:-1]) > 0))
+
+
+def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messages) -> np.ndarray:
+    """The MAP assignment on a graph with cycles (module docstring), shape ``(V,)``."""
+    layout = problem.layout
+    first = argmax_each(layout, state.beliefs)
+    if not _has_ties(layout, state.beliefs) and np.isfinite(log_joint(problem, first)):
+        return first
+    evidence = problem.evidence.copy()
+    current = _copy(state)
+    assignment = first.copy()
+    for v in range(layout.num_variables):
+        low, high = layout.var_offset[v], layout.var_offset[v + 1]
+        belief = current.beliefs[low:high].copy()
+        for s in np.argsort(-belief, kind="stable"):
+            if not belief[s] > 0:
+                return assignment
+            clamped = evidence.copy()
+            clamped[low:high] = 0.0
+            clamped[low + s] = evidence[low + s]
+            trial = _copy(current)
+            _converge(replace(problem, evidence=clamped), config, trial)
+            variable_to_factor(
+                layout, trial.to_variable, clamped, layout.all_variables, trial.to_factor, trial.beliefs
+            )
+            if _all_possible(layout, trial.beliefs):
+                evidence, current, assignment[v] = clamped, trial, s
+                break
+        else:
+            return assignment
+    return assignment
+
+
+def _has_ties(layout, beliefs: np.ndarray, relative: float = 1e-9) -> bool:
+    """Whether some variable has two states within ``relative`` of its largest belief."""
+    best = np.maximum.reduceat(beliefs, layout.var_offset[:-1])
+    near = beliefs >= np.repeat(best, layout.num_states) * (1.0 - relative)
+    return bool(np.any(np.add.reduceat(near.astype(np.int64), layout.var_offset[:-1]) > 1))
+
+
+def _copy(state: _Messages) -> _Messages:
+    fresh = object.__new__(_Messages)
+    for name in ("to_variable", "to_factor", "fresh", "beliefs"):
+        setattr(fresh, name, getattr(state, name).copy())
+    return fresh
 
 
 def _read_out(
@@ -125,6 +197,7 @@ def _read_out(
     converged: bool,
     iterations: int,
     max_change: float,
+    decode=None,
 ) -> InferenceResult:
     """Beliefs from the final factor-to-variable messages, then log Z (and the MAP under max)."""
     layout = problem.layout
@@ -153,9 +226,11 @@ def _read_out(
         energy = bethe_free_energy(problem, state.beliefs, factor_beliefs) if possible else np.inf
         return InferenceResult(log_z=-energy, free_energy=energy, bethe_free_energy=energy, **common)
     tree = forest(layout)
-    if tree is None:
-        assignment = argmax_each(layout, state.beliefs)
-    else:
+    if tree is not None:
         assignment = backtrack(problem, tree, state.to_factor, state.beliefs)
+    elif possible:
+        assignment = decode()
+    else:
+        assignment = argmax_each(layout, state.beliefs)
     log_z = log_joint(problem, assignment) if possible else -np.inf
     return InferenceResult(log_z=log_z, assignment=assignment, **common)

@@ -14,7 +14,8 @@ A sweep updates the variables one colour class at a time (:mod:`factorgraph.sche
 coordinate ascent: the free energy never increases. ``q`` starts at the normalised evidence
 (uniform where nothing is observed). The result's ``free_energy`` is the variational free energy
 and ``log_z = -free_energy``, a lower bound on ``ln Z`` (with strictly positive tables; with zeros
-the floor makes it a finite surrogate).
+the floor makes it a finite surrogate). ``possible`` comes from zero propagation
+(:mod:`factorgraph.support`), as in belief propagation.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from .messages import factor_to_variable
 from .result import InferenceResult
 from .schedule import meanfield_sweep
 from .semiring import SUM
+from .support import support_is_possible
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,7 @@ def run_meanfield(problem: Problem, config: MeanFieldConfig) -> InferenceResult:
         iterations=iterations,
         max_change=float(change),
         free_energy=energy,
+        possible=support_is_possible(problem),
     )
 
 

@@ -29,8 +29,10 @@ class InferenceResult:
         factor_beliefs: per shape group ``(B, *shape)``, each factor's belief normalised over its table.
         log_z: natural log of the partition function, evidence included: the Bethe estimate
             ``-bethe_free_energy`` for sum-product belief propagation (exact on trees), the lower
-            bound ``-free_energy`` for mean field, and for max-product the log of the unnormalised
-            joint at :meth:`map_state` (the log max on a forest). ``-inf`` when no state is possible.
+            bound ``-free_energy`` for mean field, the exact ``ln Z`` for ``"exact"``, and for
+            max-product the log of the unnormalised joint at the assignment (the log max for
+            ``"exact"`` and on a forest). ``-inf`` when no state is possible, or when loopy
+            max-product decoded only an assignment of probability zero.
         converged: whether the last sweep changed no message (or ``q``) by more than ``tol``.
         iterations: sweeps run (1 for exact belief propagation, whose two passes are final).
         max_change: largest absolute change of a normalised message (or ``q``) in the last sweep.
@@ -38,9 +40,13 @@ class InferenceResult:
             variational for mean field); None under max-product.
         bethe_free_energy: the Bethe free energy of the beliefs, for sum-product belief propagation;
             None otherwise.
-        assignment: ``(V,)`` the MAP state of each variable under max-product, else None.
-        possible: False when the evidence and tables leave some variable no possible state; then
-            ``log_z = -inf`` and no belief is defined.
+        assignment: ``(V,)`` the MAP state of each variable under max-product (``-1`` for
+            ``"exact"`` when ``Z = 0``), else None.
+        possible: False when the method proves that no assignment has positive probability
+            (``Z = 0``); then no belief is defined. The same meaning in every method: ``"exact"`` and
+            ``"tree"`` decide it exactly; loopy ``"bp"`` and ``"meanfield"`` by zero propagation
+            (:mod:`factorgraph.support`), which is sound but can miss an impossibility on a graph
+            with cycles.
     """
 
     method: str
@@ -81,10 +87,18 @@ class InferenceResult:
         return full
 
     def map_state(self) -> dict[str, int]:
-        """The MAP assignment ``{variable name: state}`` (needs ``semiring="max"``); see :mod:`factorgraph.decode`."""
+        """The MAP assignment ``{variable name: state}`` (needs ``semiring="max"``); see :mod:`factorgraph.bp`.
+
+        Never an assignment of probability zero: ValueError when decoding found none of positive
+        probability (loopy max-product can fail where ``infer("exact", semiring="max")`` cannot)."""
         if self.assignment is None:
             raise ValueError(f"map_state needs semiring='max'; this result is from semiring={self.semiring.name!r}")
         self._require_possible()
+        if self.log_z == -np.inf:
+            raise ValueError(
+                f"{self.method} max-product decoded no assignment of positive probability "
+                "(sequential decoding failed); use method='exact'"
+            )
         return {v.name: int(s) for v, s in zip(self.problem.variables, self.assignment)}
 
     @cached_property

@@ -1,0 +1,38 @@
+"""Zero propagation: a proof, when there is one, that no assignment has positive probability.
+
+Belief propagation over the **support** of the model (each table and evidence vector replaced by
+its indicator ``> 0``) marks a state impossible only when every configuration with it meets a zero:
+its zeros are sound. Started from uniform messages, the set of zero message entries only grows, so
+after at most ``num_entries`` sweeps it stops changing (arc consistency). If some variable is then
+left no state, the joint is zero everywhere (``Z = 0``). The converse does not hold on graphs with
+cycles: zero propagation can miss an impossibility that only exact inference finds.
+
+Loopy belief propagation gets the same proof from its own messages; mean field, which floors zero
+tables, uses :func:`support_is_possible` so that ``possible`` means the same in every method.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .layout import Problem
+from .messages import factor_to_variable, variable_to_factor
+from .semiring import MAX
+
+
+def support_is_possible(problem: Problem) -> bool:
+    """False when zero propagation leaves some variable of ``problem`` no possible state."""
+    layout = problem.layout
+    tables = tuple((table > 0).astype(np.float64) for table in problem.tables)
+    evidence = (problem.evidence > 0).astype(np.float64)
+    to_variable = layout.uniform_messages()
+    to_factor = np.empty(layout.num_entries)
+    fresh = np.empty(layout.num_entries)
+    beliefs = np.empty(layout.num_belief_entries)
+    for _ in range(layout.num_entries + 1):
+        variable_to_factor(layout, to_variable, evidence, layout.all_variables, to_factor, beliefs)
+        factor_to_variable(layout, tables, to_factor, layout.all_edges, MAX, fresh)
+        if np.array_equal(fresh > 0, to_variable > 0):
+            break
+        to_variable[...] = fresh
+    return bool(np.all(np.maximum.reduceat(beliefs, layout.var_offset[:-1]) > 0))
