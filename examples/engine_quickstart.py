@@ -1,7 +1,7 @@
 """The engine in one page: a two-step hidden-state model, four inference methods, then growth.
 
 Hidden room s0 -> s1 (3 rooms), each seen as a colour o0, o1 (2 colours); pymdp's axis order
-(A[obs, state], B[next, prev]). Exact BP, loopy BP and mean field give the posterior over rooms,
+(A[obs, state], B[next, prev]). Exact inference, loopy BP and mean field give the posterior over rooms,
 max-product the most likely room sequence; then the room variable s1 gains a state and we rerun.
 Run: python examples/engine_quickstart.py
 """
@@ -31,7 +31,7 @@ exact = graph.infer("exact")
 loopy = graph.infer("bp", schedule="parallel", damping=0.0)
 meanfield = graph.infer("meanfield")
 print(f"{'method':<12}{'q(s0)':<24}{'q(s1)':<24}log Z")
-for name, result in (("exact BP", exact), ("loopy BP", loopy), ("mean field", meanfield)):
+for name, result in (("exact", exact), ("loopy BP", loopy), ("mean field", meanfield)):
     print(f"{name:<12}{result.marginal(s0)!s:<24}{result.marginal(s1)!s:<24}{result.log_z:.4f}")
 print(f"mean field is a bound: -F = {-meanfield.free_energy:.4f} <= log Z = {exact.log_z:.4f}")
 print(f"loopy BP on this tree: converged={loopy.converged} after {loopy.iterations} sweeps")

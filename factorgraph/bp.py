@@ -17,7 +17,7 @@ graph with cycles, each variable's first state of largest max-marginal, when no 
 and that assignment has positive probability; otherwise **sequential decoding**: variable by
 variable, in index order, clamp it to its best state (next best when the clamp leaves some variable
 no possible state) and re-run max-product from the current messages, so later choices see earlier
-ones. A zero message is a proof (BP's zeros are sound: a state it rules out has probability zero in
+ones, until the max-marginals no longer tie and their argmax has positive probability. A zero message is a proof (BP's zeros are sound: a state it rules out has probability zero in
 every assignment), so once every variable is clamped with no belief all zero the assignment has
 positive probability. When no state of some variable survives, decoding has failed: the result's
 ``log_z`` is the (``-inf``) value of the best-effort assignment and ``map_state`` refuses it.
@@ -147,12 +147,12 @@ def _all_possible(layout, beliefs: np.ndarray) -> bool:
 def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messages) -> np.ndarray:
     """The MAP assignment on a graph with cycles (module docstring), shape ``(V,)``."""
     layout = problem.layout
-    first = argmax_each(layout, state.beliefs)
-    if not _has_ties(layout, state.beliefs) and np.isfinite(log_joint(problem, first)):
+    first = _untied_argmax(problem, state.beliefs)
+    if first is not None:
         return first
     evidence = problem.evidence.copy()
     current = _copy(state)
-    assignment = first.copy()
+    assignment = argmax_each(layout, state.beliefs)
     for v in range(layout.num_variables):
         low, high = layout.var_offset[v], layout.var_offset[v + 1]
         belief = current.beliefs[low:high].copy()
@@ -172,6 +172,17 @@ def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messag
                 break
         else:
             return assignment
+        done = _untied_argmax(replace(problem, evidence=evidence), current.beliefs)
+        if done is not None:
+            return done
+    return assignment
+
+
+def _untied_argmax(problem: Problem, beliefs: np.ndarray) -> np.ndarray | None:
+    """Each variable's best state, if no max-marginal ties and that assignment has positive probability."""
+    assignment = argmax_each(problem.layout, beliefs)
+    if _has_ties(problem.layout, beliefs) or not np.isfinite(log_joint(problem, assignment)):
+        return None
     return assignment
 
 
