@@ -109,24 +109,25 @@ def _sweep(problem: Problem, steps: tuple[BPStep, ...], semiring: Semiring, damp
 
 def run_tree(problem: Problem, config: TreeConfig) -> InferenceResult:
     """Exact belief propagation on a forest; ValueError if the graph has a cycle."""
-    state = _Messages(problem)
-    _sweep(problem, tree_sweep(problem.layout), config.semiring, 0.0, state)
-    return _read_out(problem, "tree", config.semiring, state, converged=True, iterations=1, max_change=0.0)
+    state, work = _Messages(problem), problem.scaled()
+    _sweep(work, tree_sweep(problem.layout), config.semiring, 0.0, state)
+    return _read_out(problem, work, "tree", config.semiring, state, converged=True, iterations=1, max_change=0.0)
 
 
 def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
     """Loopy belief propagation; stops after ``max_iters`` sweeps or when converged."""
-    state = _Messages(problem)
-    change, iterations = _converge(problem, config, state)
+    state, work = _Messages(problem), problem.scaled()
+    change, iterations = _converge(work, config, state)
     return _read_out(
         problem,
+        work,
         "bp",
         config.semiring,
         state,
         converged=change <= config.tol,
         iterations=iterations,
         max_change=change,
-        decode=lambda: _decode_sequentially(problem, config, state),
+        decode=lambda: _decode_sequentially(work, config, state),
     )
 
 
@@ -202,6 +203,7 @@ def _copy(state: _Messages) -> _Messages:
 
 def _read_out(
     problem: Problem,
+    work: Problem,
     method: str,
     semiring: Semiring,
     state: _Messages,
@@ -210,13 +212,14 @@ def _read_out(
     max_change: float,
     decode=None,
 ) -> InferenceResult:
-    """Beliefs from the final factor-to-variable messages, then log Z (and the MAP under max)."""
+    """Beliefs from the final factor-to-variable messages, then log Z (and the MAP under max).
+
+    ``work`` is ``problem.scaled()``, which the messages were computed on; ``log_z`` comes from
+    ``problem``'s own tables."""
     layout = problem.layout
-    variable_to_factor(
-        layout, state.to_variable, problem.evidence, layout.all_variables, state.to_factor, state.beliefs
-    )
+    variable_to_factor(layout, state.to_variable, work.evidence, layout.all_variables, state.to_factor, state.beliefs)
     factor_beliefs = []
-    for group, table in zip(layout.groups, problem.tables):
+    for group, table in zip(layout.groups, work.tables):
         messages = [group.block(state.to_factor, axis) for axis in range(group.arity)]
         belief = contract(table, messages, tuple(range(group.arity)), semiring)
         factor_beliefs.append(normalise_messages(belief.reshape(group.size, -1)).reshape(belief.shape))
@@ -238,7 +241,7 @@ def _read_out(
         return InferenceResult(log_z=-energy, free_energy=energy, bethe_free_energy=energy, **common)
     tree = forest(layout)
     if tree is not None:
-        assignment = backtrack(problem, tree, state.to_factor, state.beliefs)
+        assignment = backtrack(work, tree, state.to_factor, state.beliefs)
     elif possible:
         assignment = decode()
     else:

@@ -6,9 +6,10 @@ variable with :meth:`~FactorGraph.grow`; run inference with :meth:`~FactorGraph.
 
 The graph is compiled into a :class:`~factorgraph.layout.FlatLayout` on first inference; the layout
 is cached and rebuilt after the structure changes (a variable or factor added, a variable grown).
-Tables are read at every ``infer``, so learning (``ConditionalFactor.learn``) between two calls is
-always seen; grow a variable through :meth:`FactorGraph.grow`, never through ``Factor.grow``. The
-flat evidence vector is cached until the evidence or the structure changes.
+Tables are read (and checked: finite, non-negative) at every ``infer``, so learning
+(``ConditionalFactor.learn``) or any edit between two calls is always seen; grow a variable
+through :meth:`FactorGraph.grow`, never through ``Factor.grow``. The flat evidence vector is
+cached until the evidence or the structure changes.
 
 Wherever a variable or factor is expected, its handle or its name is accepted.
 """
@@ -216,14 +217,29 @@ class FactorGraph:
         layout = self.compile()
         if self._flat_evidence is None:
             self._flat_evidence = flat_evidence(layout, self._evidence)
+        tables = layout.load_tables()
+        self._check_tables(layout, tables)
         problem = Problem(
             layout=layout,
-            tables=layout.load_tables(),
+            tables=tables,
             evidence=self._flat_evidence,
             variables=tuple(self._variables),
             factors=tuple(self._factors),
         )
         return run(problem, config)
+
+    def _check_tables(self, layout: FlatLayout, tables: tuple[np.ndarray, ...]) -> None:
+        """ValueError naming the first factor whose table (edited in place) holds NaN, inf or a negative."""
+        for group, batch in zip(layout.groups, tables):
+            finite = np.isfinite(batch).reshape(group.size, -1).all(axis=1)
+            positive = (batch >= 0).reshape(group.size, -1).all(axis=1)
+            if finite.all() and positive.all():
+                continue
+            slot = int(np.argmin(finite & positive))
+            found = "NaN or infinite" if not finite[slot] else "negative"
+            name = self._factors[group.factors[slot]].name
+            raise ValueError(f"table of {name} holds {found} entries (changed in place?); "
+                             "tables must be finite and non-negative")
 
     def _resolve(self, variable, argument: str) -> Variable:
         if isinstance(variable, Variable):

@@ -29,7 +29,7 @@ the layout.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -287,3 +287,21 @@ class Problem:
     evidence: np.ndarray
     variables: tuple[Variable, ...]
     factors: tuple[Factor, ...]
+
+    def scaled(self) -> Problem:
+        """This problem with each factor table and evidence vector divided by its largest entry
+        (all-zero ones kept).
+
+        Normalised messages and beliefs are the same for the scaled problem, and every sum of products
+        of its entries is at most a count of entries, so no finite table overflows one. ``log Z`` is
+        not scale-free: compute it from the original."""
+        tables = tuple(table / _largest(table.reshape(table.shape[0], -1), table.ndim) for table in self.tables)
+        top = np.maximum.reduceat(self.evidence, self.layout.var_offset[:-1])
+        top = np.where(top > 0, top, 1.0)
+        return replace(self, tables=tables, evidence=self.evidence / np.repeat(top, self.layout.num_states))
+
+
+def _largest(rows: np.ndarray, ndim: int) -> np.ndarray:
+    """Each row's largest entry (1 for an all-zero row), shaped to broadcast over a ``ndim`` batch."""
+    top = rows.max(axis=1, initial=0.0)
+    return np.where(top > 0, top, 1.0).reshape((-1,) + (1,) * (ndim - 1))

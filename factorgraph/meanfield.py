@@ -65,8 +65,8 @@ def run_meanfield(problem: Problem, config: MeanFieldConfig) -> InferenceResult:
     log_tables = tuple(np.log(np.maximum(table, config.log_floor)) for table in problem.tables)
     with np.errstate(divide="ignore"):
         log_evidence = np.log(problem.evidence)
-    totals = np.add.reduceat(problem.evidence, layout.var_offset[:-1])
-    q = problem.evidence / np.repeat(totals, layout.num_states)
+    start = problem.scaled().evidence
+    q = start / np.repeat(np.add.reduceat(start, layout.var_offset[:-1]), layout.num_states)
     q_on_edges = np.empty(layout.num_entries)
     expected_log = np.zeros(layout.num_entries)
     steps = meanfield_sweep(layout)

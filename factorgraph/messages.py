@@ -11,7 +11,8 @@ sum 1 over its variable's states (an all-zero message, which says "impossible", 
   the evidence, and the belief ``b_i = e_i prod_b m_{b->i}`` normalised. The product of "all
   messages but one" is taken with prefix and suffix products, never by dividing the full product
   by a message, so zero messages are exact and no NaN can appear. Running products are rescaled by
-  a scalar when they get small; a scalar cancels when the message is normalised.
+  a scalar when they get small; a scalar cancels when the message is normalised. Normalising
+  divides by the total (never multiplies by its reciprocal, which overflows for a subnormal total).
 
 Besides :func:`~factorgraph.kernel.contract`, the per-sweep work (the variable-side products, the
 normalisation, the damped update :func:`accept_messages`) runs as compiled loops (numba, cached on
@@ -141,9 +142,9 @@ def _variable_to_factor(
         total = 0.0
         for s in range(d):
             total += prefix[s]
-        scale = 1.0 / total if total > 0.0 else 0.0
+        divisor = total if total > 0.0 else np.inf
         for s in range(d):
-            beliefs[low + s] = prefix[s] * scale
+            beliefs[low + s] = prefix[s] / divisor
         for p in range(var_edge_ptr[v + 1] - 1, var_edge_ptr[v] - 1, -1):
             o = edge_offset[var_edges[p]]
             total = 0.0
@@ -154,9 +155,8 @@ def _variable_to_factor(
                 suffix[s] *= incoming[o + s]
                 largest = max(largest, suffix[s])
             if total > 0.0:
-                scale = 1.0 / total
                 for s in range(d):
-                    out[o + s] *= scale
+                    out[o + s] /= total
             if 0.0 < largest < RESCALE_BELOW:
                 for s in range(d):
                     suffix[s] /= largest
@@ -170,9 +170,9 @@ def _normalised_rows(messages):
         total = 0.0
         for s in range(d):
             total += messages[r, s]
-        scale = 1.0 / total if total > 0.0 else 0.0
+        divisor = total if total > 0.0 else np.inf
         for s in range(d):
-            out[r, s] = messages[r, s] * scale
+            out[r, s] = messages[r, s] / divisor
     return out
 
 

@@ -80,8 +80,15 @@ CASES = [
     ("map state under sum", lambda g: g.infer("exact").map_state(), ValueError, "map_state needs semiring='max'"),
     ("marginal of unknown variable", lambda g: g.infer("bp").marginal("w"), ValueError, "no variable named 'w'"),
     ("unknown factor marginal", lambda g: g.infer("bp").factor_marginal("g"), ValueError, "no factor named 'g'"),
+    ("table edited to NaN", lambda g: edited(g, np.nan).infer("bp"), ValueError, "table of f(x,y) holds NaN"),
+    ("table edited negative", lambda g: edited(g, -1.0).infer("exact"), ValueError, "f(x,y) holds negative entries"),
     ("impossible evidence", lambda g: impossible(g).infer("exact").marginal("x"), ValueError, "probability zero"),
 ]
+
+
+def edited(graph: FactorGraph, value: float) -> FactorGraph:
+    graph.factor("f(x,y)").table[1, 0] = value
+    return graph
 
 
 def impossible(graph: FactorGraph) -> FactorGraph:

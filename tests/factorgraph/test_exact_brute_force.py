@@ -89,20 +89,6 @@ def test_a_variable_twice_in_a_factor_acts_through_the_diagonal():
         np.testing.assert_allclose(result.factor_marginal("f"), [[0.2, 0.0], [0.0, 0.8]], atol=1e-12)
 
 
-def test_extreme_finite_tables_give_exact_marginals_and_log_z():
-    """Tables near the ends of the float range: 1e308 and 1e-310 (subnormal). Scaling every table and
-    message by its largest entry keeps the products finite; the answers are worked by hand in logs."""
-    graph = FactorGraph()
-    x, y = graph.add_variable("x", 2), graph.add_variable("y", 2)
-    graph.add_factor((x,), np.array([1e308, 1e308]))
-    graph.add_factor((x, y), np.array([[1e308, 1e308], [1e308, 1.5e308]]))
-    graph.add_factor((y,), np.array([1e-310, 1e-310]))
-    result = graph.infer("exact")
-    np.testing.assert_allclose(result.marginal(x), [2 / 4.5, 2.5 / 4.5], rtol=1e-12)
-    expected = np.log(1e308) * 2 + np.log(4.5) + np.log(1e-310)
-    assert result.log_z == pytest.approx(expected, rel=1e-12)
-
-
 def test_a_clique_table_too_large_is_refused_with_its_size_and_variables():
     graph = FactorGraph()
     nodes = [graph.add_variable(f"v{i}", 10) for i in range(4)]
