@@ -4,9 +4,10 @@ Nothing here knows about navigation, POMDPs or clone-structured graphs.
 
 Time series use the chain kernel, :mod:`factorgraph.chain` (forward, backward, smooth, pairwise marginals,
 expected transition counts, Viterbi; dense or block-sparse steps; transitions indexed by an action per step).
+Model files (UAI, libDAI ``.fg``) are read and written by :mod:`factorgraph.io`.
 """
 
-from . import chain
+from . import chain, io
 
 from .bp import LoopyBPConfig, TreeConfig
 from .exact import ExactConfig
@@ -32,6 +33,7 @@ __all__ = [
     "FlatLayout",
     "GrowableArray",
     "InferenceResult",
+    "io",
     "LoopyBPConfig",
     "MAX",
     "METHODS",

@@ -69,6 +69,28 @@ def _check_table(table, variables: Sequence[Variable], name: str) -> np.ndarray:
     return table
 
 
+def checked_batch(tables, count: int, shape: tuple[int, ...]) -> np.ndarray:
+    """``tables`` as a float64 ``(count, *shape)`` batch (a single ``shape`` table is repeated), checked
+    in one pass like :func:`_check_table`; a view, so the caller copies each table it keeps."""
+    if not isinstance(tables, (np.ndarray, list, tuple)):
+        raise TypeError(f"tables must be a numpy array, got {type(tables).__name__}")
+    tables = np.asarray(tables)
+    if not (np.issubdtype(tables.dtype, np.floating) or np.issubdtype(tables.dtype, np.integer)):
+        raise TypeError(f"tables must hold real numbers, got dtype {tables.dtype}")
+    tables = tables.astype(np.float64, copy=False)
+    if tables.shape == shape:
+        tables = np.broadcast_to(tables, (count, *shape))
+    if tables.shape != (count, *shape):
+        raise ValueError(f"tables has shape {tables.shape}, expected {(count, *shape)} or {shape}")
+    if np.isnan(tables).any():
+        raise ValueError("tables contains NaN")
+    if not np.isfinite(tables).all():
+        raise ValueError("tables contains infinite entries")
+    if (tables < 0).any():
+        raise ValueError("tables contains negative entries (tables are non-negative, linear space)")
+    return tables
+
+
 def normalise_columns(values: np.ndarray) -> np.ndarray:
     """Normalise over axis 0; a column summing to zero stays zero (a parent state given no mass yet)."""
     total = values.sum(axis=0, keepdims=True)
@@ -88,6 +110,15 @@ class Factor:
         self.variables = tuple(variables)
         self.name = name
         self._table = GrowableArray(_check_table(table, self.variables, f"table of {name}"))
+
+    @classmethod
+    def from_checked(cls, variables: Sequence[Variable], table: np.ndarray, name: str) -> Factor:
+        """A factor over a table already checked (:func:`checked_batch`); the table is copied."""
+        factor = object.__new__(cls)
+        factor.variables = tuple(variables)
+        factor.name = name
+        factor._table = GrowableArray(table)
+        return factor
 
     @property
     def table(self) -> np.ndarray:

@@ -1,7 +1,7 @@
 """A discrete factor graph that can grow, with one entry point to every inference algorithm.
 
-Build it with :meth:`FactorGraph.add_variable`, :meth:`~FactorGraph.add_factor` and
-:meth:`~FactorGraph.add_conditional`; add evidence with :meth:`~FactorGraph.observe`; grow a
+Build it with :meth:`FactorGraph.add_variable`, :meth:`~FactorGraph.add_factor` (or
+:meth:`~FactorGraph.add_factors`, many of one shape at once) and :meth:`~FactorGraph.add_conditional`; add evidence with :meth:`~FactorGraph.observe`; grow a
 variable with :meth:`~FactorGraph.grow`; run inference with :meth:`~FactorGraph.infer`.
 
 The graph is compiled into a :class:`~factorgraph.layout.FlatLayout` on first inference; the layout
@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .evidence import as_evidence, flat_evidence
-from .factor import FILLS, AxisFills, ConditionalFactor, Factor
+from .factor import FILLS, AxisFills, ConditionalFactor, Factor, checked_batch as _checked_batch
 from .inference import make_config, run
 from .layout import FlatLayout, Problem, compile_layout
 from .result import InferenceResult
@@ -80,6 +80,47 @@ class FactorGraph:
         handles = tuple(self._resolve(v, "variables") for v in variables)
         name = self._factor_name(name, "f(" + ",".join(v.name for v in handles) + ")")
         return self._register(Factor(handles, table, name))
+
+    def add_factors(self, variables, tables, names: Sequence[str] | None = None) -> list[Factor]:
+        """Add ``B`` factors of one shape at once: the batch construction path, tables checked in one pass.
+
+        Args:
+            variables: ``(B, k)`` integer variable indices, or ``B`` sequences of ``k`` Variables or
+                names; factor ``b`` is over ``variables[b]``, and every factor has the same shape.
+            tables: ``(B, d_0, ..., d_{k-1})``, one table per factor, or ``(d_0, ..., d_{k-1})``, a table
+                each factor gets its own copy of; non-negative, finite, linear space.
+            names: ``B`` new names; by default each takes the :meth:`add_factor` default name.
+
+        Returns the factors, in order: the same graph as ``B`` calls of :meth:`add_factor`. Nothing is
+        added when an input is bad.
+        """
+        scopes = self._scopes(variables)
+        if not scopes:
+            return []
+        shape = tuple(v.num_states for v in scopes[0])
+        if len({len(scope) for scope in scopes}) > 1:
+            raise ValueError("variables: add_factors takes factors of one shape; the scopes differ in length")
+        states = np.array([[v.num_states for v in scope] for scope in scopes], dtype=np.int64)
+        wrong = np.nonzero(np.any(states != np.array(shape), axis=1))[0]
+        if wrong.size:
+            found = tuple(int(d) for d in states[wrong[0]])
+            raise ValueError(f"variables: factor {int(wrong[0])} has shape {found}, factor 0 has {shape}; "
+                             "add_factors takes factors of one shape")
+        stacked = _checked_batch(tables, len(scopes), shape)
+        if names is not None:
+            names = list(names)
+            if len(names) != len(scopes):
+                raise ValueError(f"names: {len(names)} names for {len(scopes)} factors")
+            if len(set(names)) != len(names):
+                raise ValueError("names: two factors of the batch share a name")
+            for name in names:
+                self._factor_name(name, name)
+        factors = []
+        for b, scope in enumerate(scopes):
+            default = "f(" + ",".join([v.name for v in scope]) + ")"
+            name = self._factor_name(None if names is None else names[b], default)
+            factors.append(self._register(Factor.from_checked(scope, stacked[b], name)))
+        return factors
 
     def add_conditional(
         self,
@@ -240,6 +281,24 @@ class FactorGraph:
             name = self._factors[group.factors[slot]].name
             raise ValueError(f"table of {name} holds {found} entries (changed in place?); "
                              "tables must be finite and non-negative")
+
+    def _scopes(self, variables) -> list[tuple[Variable, ...]]:
+        """The handles of each factor's variables: from a ``(B, k)`` index array, or from sequences."""
+        if isinstance(variables, np.ndarray) and np.issubdtype(variables.dtype, np.integer):
+            if variables.ndim != 2 or variables.shape[1] == 0:
+                raise ValueError(f"variables: an index array must have shape (B, k) with k >= 1, got {variables.shape}")
+            if variables.size and (variables.min() < 0 or variables.max() >= len(self._variables)):
+                raise ValueError(f"variables: indices must be in [0, {len(self._variables)})")
+            known = self._variables
+            return [tuple(known[i] for i in row) for row in variables.tolist()]
+        if isinstance(variables, (str, np.ndarray)) or not isinstance(variables, Sequence):
+            raise TypeError(f"variables must be a (B, k) integer array or a sequence of scopes, got {variables!r}")
+        scopes = []
+        for scope in variables:
+            if isinstance(scope, (Variable, str)) or not isinstance(scope, Sequence) or not scope:
+                raise TypeError(f"variables: each scope must be a non-empty sequence of Variables or names, got {scope!r}")
+            scopes.append(tuple(self._resolve(v, "variables") for v in scope))
+        return scopes
 
     def _resolve(self, variable, argument: str) -> Variable:
         if isinstance(variable, Variable):
