@@ -155,10 +155,9 @@ def _downward(tree: CliqueTree, psi: list[np.ndarray], upward: list[np.ndarray],
         p = tree.parent[i]
         if p >= 0:
             separator, parent = tree.cliques[i][1:], tree.cliques[p]
-            others = tuple(j for j, u in enumerate(parent) if u not in set(separator.tolist()))
-            kept = reduce(beliefs[p], axis=others)
-            kept_scope = np.array([u for u in parent if u in set(separator.tolist())], dtype=np.int64)
-            down = _aligned(kept, kept_scope, separator)
+            shared = np.isin(parent, separator)
+            kept = reduce(beliefs[p], axis=tuple(np.nonzero(~shared)[0]))
+            down = _aligned(kept, parent[shared], separator)
             own = upward[i]
             down = np.divide(down, own, out=np.zeros(own.shape), where=own > 0)
             belief = belief * down.reshape((1, *down.shape))
