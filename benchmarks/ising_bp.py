@@ -5,12 +5,15 @@ Both run 50 parallel sweeps with damping 0.5 from uniform messages on the same s
 and exp(h_i s_i) with s = -1, +1). The fields enter the engine as soft evidence, the baseline as
 node potentials, so both compute exactly the same messages. Counted: the factor-to-variable
 messages, two per pairwise factor per sweep (9800 per sweep). Both must end with the same beliefs.
+The machine's load average (before and after) and the peak RSS are recorded with the figures.
 
 Run: ``/work/venv/bin/python benchmarks/ising_bp.py`` (writes ``benchmarks/results/ising_bp.json``).
 """
 
 from __future__ import annotations
 
+import os
+import resource
 import time
 from dataclasses import asdict, dataclass
 
@@ -96,6 +99,7 @@ def best_and_median(function, repeats: int) -> tuple[float, float, object]:
 
 
 def main(settings: Settings = Settings()) -> dict:
+    load_before = os.getloadavg()
     edges, couplings, fields = ising_model(settings)
     options = dict(semiring="sum", schedule="parallel", damping=settings.damping, max_iters=settings.sweeps, tol=0.0)
     messages_counted = 2 * len(edges) * settings.sweeps
@@ -144,6 +148,10 @@ def main(settings: Settings = Settings()) -> dict:
         "speedup_over_baseline_median": baseline_median / engine_median,
         "max_belief_difference": difference,
         "target_messages_per_second": 20e6,
+        "load_average_before": load_before,
+        "load_average_after": os.getloadavg(),
+        "cpu_count": os.cpu_count(),
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "note": "engine_infer is graph.infer on a compiled graph: copying the tables into the batches, the "
         "sweeps, and the read-out (beliefs, factor beliefs, Bethe free energy). compile (the flat layout, cached "
         "until the structure changes) is timed separately; compile_plus_infer is a fresh graph's first infer, "
