@@ -60,6 +60,14 @@ def test_uai_tables_are_in_c_order_and_fg_tables_in_fortran_order(tmp_path):
     np.testing.assert_array_equal(io.read_fg(tmp_path / "m.fg").factors[0].table, expected)
 
 
+def test_a_bayes_network_file_reads_as_its_factors_with_the_child_last(tmp_path):
+    """P(x0) = [0.3, 0.7], P(x1 | x0) with rows x0: Z = 1 and P(x1 = 1) = 0.3 * 0.1 + 0.7 * 0.8 = 0.59."""
+    (tmp_path / "bn.uai").write_text("BAYES\n2\n2 2\n2\n1 0\n2 0 1\n\n2\n0.3 0.7\n\n4\n0.9 0.1\n0.2 0.8\n")
+    result = io.read_uai(tmp_path / "bn.uai").infer("exact")
+    assert result.log_z == pytest.approx(0.0, abs=1e-15)
+    np.testing.assert_allclose(result.marginal("x1"), [0.41, 0.59], rtol=1e-14)
+
+
 def test_fg_labels_survive_a_round_trip_and_unsorted_labels_keep_the_file_axis_order(tmp_path):
     """libDAI's documentation example: labels 4 8 7, cardinalities 3 2 2, index 4 (x4=1, x8=1, x7=0) = 8.4."""
     (tmp_path / "doc.fg").write_text("1\n\n3\n4 8 7\n3 2 2\n2\n4 8.4\n11 2.6\n")
