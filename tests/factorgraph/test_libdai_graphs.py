@@ -81,9 +81,10 @@ def test_exact_map_attains_the_maximum(name):
 
 @pytest.mark.parametrize("name", GRAPHS)
 def test_loopy_max_product_never_returns_an_assignment_of_probability_zero(name):
+    """Also when max-product has not converged (serial max-product on alarm.fg oscillates): 30 sweeps."""
     graph = io.read_fg(DATA / name)
     for schedule in ("parallel", "serial"):
-        result = graph.infer("bp", semiring="max", schedule=schedule, max_iters=100)
+        result = graph.infer("bp", semiring="max", schedule=schedule, max_iters=30)
         assert np.isfinite(result.log_z), schedule
         assert result.map_state()
 

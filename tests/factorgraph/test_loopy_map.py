@@ -62,7 +62,7 @@ def test_loopy_max_product_never_returns_an_assignment_of_probability_zero(graph
     assert p[tuple(state[v.name] for v in graph.variables)] > 0
 
 
-@SETTINGS
+@settings(SETTINGS, max_examples=200)
 @given(graph=loopy_graphs())
 def test_every_method_reports_impossible_only_when_the_joint_is_zero(graph):
     """``possible=False`` is a proof in every method; exact inference also finds every impossibility."""
