@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from .factor import Factor
-from .layout import Problem
+from .layout import Problem, diagonal
 from .semiring import Semiring
 from .variable import Variable
 
@@ -22,15 +22,17 @@ class InferenceResult:
     """Beliefs and diagnostics of one run of an inference algorithm.
 
     Attributes:
-        method: ``"exact"``, ``"bp"`` or ``"meanfield"``.
+        method: ``"exact"``, ``"tree"``, ``"bp"`` or ``"meanfield"``.
         semiring: sum-product (marginals) or max-product (max-marginals, MAP).
         problem: the graph as it was frozen for this run.
         beliefs: flat belief vector (layout module), each variable's belief normalised to sum 1.
         factor_beliefs: per shape group ``(B, *shape)``, each factor's belief normalised over its table.
         log_z: natural log of the partition function, evidence included: the Bethe estimate
             ``-bethe_free_energy`` for sum-product belief propagation (exact on trees), the lower
-            bound ``-free_energy`` for mean field, and for max-product the log of the unnormalised
-            joint at :meth:`map_state` (the log max on a forest). ``-inf`` when no state is possible.
+            bound ``-free_energy`` for mean field, the exact ``ln Z`` for ``"exact"``, and for
+            max-product the log of the unnormalised joint at the assignment (the log max for
+            ``"exact"`` and on a forest). ``-inf`` when no state is possible, or when loopy
+            max-product decoded only an assignment of probability zero.
         converged: whether the last sweep changed no message (or ``q``) by more than ``tol``.
         iterations: sweeps run (1 for exact belief propagation, whose two passes are final).
         max_change: largest absolute change of a normalised message (or ``q``) in the last sweep.
@@ -38,9 +40,13 @@ class InferenceResult:
             variational for mean field); None under max-product.
         bethe_free_energy: the Bethe free energy of the beliefs, for sum-product belief propagation;
             None otherwise.
-        assignment: ``(V,)`` the MAP state of each variable under max-product, else None.
-        possible: False when the evidence and tables leave some variable no possible state; then
-            ``log_z = -inf`` and no belief is defined.
+        assignment: ``(V,)`` the MAP state of each variable under max-product (``-1`` for
+            ``"exact"`` when ``Z = 0``), else None.
+        possible: False when the method proves that no assignment has positive probability
+            (``Z = 0``); then no belief is defined. The same meaning in every method: ``"exact"`` and
+            ``"tree"`` decide it exactly; loopy ``"bp"`` and ``"meanfield"`` by zero propagation
+            (:mod:`factorgraph.support`), which is sound but can miss an impossibility on a graph
+            with cycles.
     """
 
     method: str
@@ -65,17 +71,34 @@ class InferenceResult:
         return self.beliefs[offsets[v] : offsets[v + 1]].copy()
 
     def factor_marginal(self, factor: Factor | str) -> np.ndarray:
-        """The belief over ``factor``'s variables, shape of its table, normalised over all its entries."""
+        """The belief over ``factor``'s variables, shape of its table, normalised over all its entries.
+
+        For a factor holding a variable on several axes the belief lies on the diagonal (zero wherever
+        the repeated axes disagree); see :mod:`factorgraph.layout`."""
         self._require_possible()
         f = self._factor_index(factor)
         layout = self.problem.layout
-        return self.factor_beliefs[layout.factor_group[f]][layout.factor_slot[f]].copy()
+        belief = self.factor_beliefs[layout.factor_group[f]][layout.factor_slot[f]]
+        handle = self.problem.factors[f]
+        if belief.ndim == len(handle.variables):
+            return belief.copy()
+        full = np.zeros(tuple(layout.num_states[v.index] for v in handle.variables))
+        diagonal(handle.variables, full)[1][...] = belief
+        return full
 
     def map_state(self) -> dict[str, int]:
-        """The MAP assignment ``{variable name: state}`` (needs ``semiring="max"``); see :mod:`factorgraph.decode`."""
+        """The MAP assignment ``{variable name: state}`` (needs ``semiring="max"``); see :mod:`factorgraph.bp`.
+
+        Never an assignment of probability zero: ValueError when decoding found none of positive
+        probability (loopy max-product can fail where ``infer("exact", semiring="max")`` cannot)."""
         if self.assignment is None:
             raise ValueError(f"map_state needs semiring='max'; this result is from semiring={self.semiring.name!r}")
         self._require_possible()
+        if self.log_z == -np.inf:
+            raise ValueError(
+                f"{self.method} max-product decoded no assignment of positive probability "
+                "(sequential decoding failed); use method='exact'"
+            )
         return {v.name: int(s) for v, s in zip(self.problem.variables, self.assignment)}
 
     @cached_property

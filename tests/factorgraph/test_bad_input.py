@@ -74,12 +74,21 @@ CASES = [
     ("unknown option", lambda g: g.infer("exact", damping=0.5), TypeError, "unknown ['damping']"),
     ("semiring for mean field", lambda g: g.infer("meanfield", semiring="max"), TypeError, "unknown ['semiring']"),
     ("log floor of zero", lambda g: g.infer("meanfield", log_floor=0.0), ValueError, "log_floor must be"),
-    ("exact on a cycle", lambda g: cycle_graph(g).infer("exact"), ValueError, "has a cycle"),
+    ("tree on a cycle", lambda g: cycle_graph(g).infer("tree"), ValueError, "has a cycle"),
+    ("clique too large", lambda g: g.infer("exact", max_clique_entries=4), ValueError, "clique table of 6 entries"),
+    ("zero clique entries", lambda g: g.infer("exact", max_clique_entries=0), ValueError, "max_clique_entries must"),
     ("map state under sum", lambda g: g.infer("exact").map_state(), ValueError, "map_state needs semiring='max'"),
     ("marginal of unknown variable", lambda g: g.infer("bp").marginal("w"), ValueError, "no variable named 'w'"),
     ("unknown factor marginal", lambda g: g.infer("bp").factor_marginal("g"), ValueError, "no factor named 'g'"),
+    ("table edited to NaN", lambda g: edited(g, np.nan).infer("bp"), ValueError, "table of f(x,y) holds NaN"),
+    ("table edited negative", lambda g: edited(g, -1.0).infer("exact"), ValueError, "f(x,y) holds negative entries"),
     ("impossible evidence", lambda g: impossible(g).infer("exact").marginal("x"), ValueError, "probability zero"),
 ]
+
+
+def edited(graph: FactorGraph, value: float) -> FactorGraph:
+    graph.factor("f(x,y)").table[1, 0] = value
+    return graph
 
 
 def impossible(graph: FactorGraph) -> FactorGraph:
