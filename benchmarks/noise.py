@@ -13,7 +13,8 @@ An agent named ``"ours_robust (mmp)"`` is that agent with MMP inference. ``--add
 is replaced), so that agents can be measured on different grids of noise levels. The table's last section
 checks the acceptance level (slip 0.1, colour noise 0.05) of every agent against its own noiseless runs:
 share of runs that learned the structure, mean steps against the noiseless mean, share of final maps
-without a false edge, and the median wall-clock time of one agent step (beside the machine's load).
+without a false edge; then the median CPU time of one agent step of the robust agent at that level on
+grid_4x4, beside ``IMPROVED`` without noise in the same run.
 """
 
 from __future__ import annotations
@@ -41,10 +42,8 @@ def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int
     outcome = run(load_world(world_name), name, seed=seed,
                   options=AgentOptions(inference=inference, slip=slip, colour_noise=colour_noise))
     keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost")
-    seconds = [step["step_seconds"] for step in outcome.steps if "step_seconds" in step]
     return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
-            **{k: outcome.summary.get(k) for k in keep},
-            "median_step_ms": float(np.median(seconds) * 1e3) if seconds else None}
+            **{k: outcome.summary.get(k) for k in keep}}
 
 
 class _Timed:
@@ -122,7 +121,8 @@ def markdown(records: list[dict], load, seeds: int, cpu: dict | None = None) -> 
                 steps = f" ({c['mean_steps']:.1f})" if c["mean_steps"] is not None else ""
                 errors = "" if c["twice"] is None else f"; {c['twice']:.1f} / {c['false_edges']:.1f}"
                 row.append(f"{100 * c['success_rate']:.0f}%{steps}{errors}")
-            lines.append(f"| {slip:g}, {colour:g} | " + " | ".join(row) + " |")
+            if any(row):
+                lines.append(f"| {slip:g}, {colour:g} | " + " | ".join(row) + " |")
         lines.append("")
     lines += acceptance(records, worlds)
     if cpu:
@@ -144,7 +144,7 @@ def acceptance(records: list[dict], worlds: list[str]) -> list[str]:
     lines = [f"## At slip {ACCEPTANCE_LEVEL[0]:g}, colour noise {ACCEPTANCE_LEVEL[1]:g}, against the same agent "
              "without noise", "",
              "Each cell: runs that learned the structure; mean steps / noiseless mean steps; final maps without a "
-             "false edge; median time of one agent step (wall clock, ms; our agents).", "",
+             "false edge (our agents; the CSCG's map is not scored for errors).", "",
              "| agent | " + " | ".join(worlds) + " |", "|---|" + "---|" * len(worlds)]
     for agent in sorted({r["agent"] for r in records}):
         row = []
@@ -160,9 +160,7 @@ def acceptance(records: list[dict], worlds: list[str]) -> list[str]:
                      else f"{noisy['mean_steps'] / clean['mean_steps']:.2f}x")
             scored = [r for r in mine if r["false_edges"] is not None]
             clean_maps = f"{100 * np.mean([r['false_edges'] == 0 for r in scored]):.0f}%" if scored else "-"
-            ms = [r["median_step_ms"] for r in mine if r.get("median_step_ms") is not None]
-            cpu = f"{np.median(ms):.1f} ms" if ms else "-"
-            row.append(f"{100 * noisy['success_rate']:.0f}%; {ratio or '-'}; {clean_maps}; {cpu}")
+            row.append(f"{100 * noisy['success_rate']:.0f}%; {ratio or '-'}; {clean_maps}")
         lines.append(f"| {agent} | " + " | ".join(row) + " |")
     lines.append("")
     return lines
