@@ -4,11 +4,20 @@ A chain of ``T`` steps over ``N`` hidden states, with one of ``A`` actions taken
 
 Conventions (every function here):
 
-- Linear space (probabilities, not logs), float64.
-- ``transitions[a, prev, next] = p(z_{t+1} = next | z_t = prev, a_t = a)``, shape ``(A, N, N)``.
-  Every row ``transitions[a, prev, :]`` sums to 1 over ``next``, or is all zero (a state the action
-  cannot leave). This is the HMM / CSCG convention; pymdp's ``B[next, prev, action]`` is
-  ``transitions = B.transpose(2, 1, 0)``.
+- Linear space (probabilities, not logs), in float64, or in float32 when the transitions are float32
+  (the caller chooses the precision by the type of ``transitions``; the log normalisers are float64
+  either way).
+- ``transitions[a, prev, next] = p(z_{t+1} = next | z_t = prev, a_t = a)``, given either
+
+  - dense, shape ``(A, N, N)``: every row ``transitions[a, prev, :]`` sums to 1 over ``next``, or is
+    all zero (a state the action cannot leave). This is the HMM / CSCG convention; pymdp's
+    ``B[next, prev, action]`` is ``transitions = B.transpose(2, 1, 0)``; or
+  - as :class:`~factorgraph.transition_blocks.TransitionBlocks`: only the blocks between groups of
+    states that are stored (rows sum to at most 1 over the stored blocks: the rest of their mass goes
+    to groups the sequence does not visit). Then ``groups`` (``(T,)`` ints) names the group of states
+    allowed at each step, and nothing of size ``N x N`` is ever built: memory is ``O(T * M + stored
+    blocks)`` with ``M`` the largest group.
+
 - ``actions``: integers, length ``T`` (it fixes the number of steps). ``actions[t]`` is the action
   taken at step ``t``, moving ``z_t`` to ``z_{t+1}``; the last one is not used, so a recorded sequence
   of (observation, action) pairs is passed as it is, but it must still be a valid action.
@@ -17,11 +26,12 @@ Conventions (every function here):
 
   - ``likelihoods``: ``(T, N)``, non-negative, ``likelihoods[t, z] = p(x_t | z_t = z)`` (not
     normalised over anything).
-  - ``blocks``: integers ``(T, 2)``: at step ``t`` only the states ``blocks[t, 0] <= z < blocks[t, 1]``
-    are allowed, with likelihood 1 (or ``likelihoods[t, z]`` when both are given; entries outside
-    the block are then ignored). This is the clone-structured cognitive graph (CSCG), whose clones
-    of each observation are contiguous: a step reads only the block of the transitions between the
-    allowed states of consecutive steps.
+  - ``blocks`` (dense transitions) or ``groups`` (block transitions): integers ``(T, 2)``, at step
+    ``t`` only the states ``blocks[t, 0] <= z < blocks[t, 1]`` are allowed, with likelihood 1 (or
+    ``likelihoods[t, z]`` when both are given; entries outside the block are then ignored); ``groups``
+    means the blocks ``group_offsets[groups[t]]`` to ``group_offsets[groups[t] + 1]``. This is the
+    clone-structured cognitive graph (CSCG), whose clones of each observation are contiguous: a step
+    reads only the block of the transitions between the allowed states of consecutive steps.
 
 - Per-step results are :class:`BlockVectors`, a vector over the block of each step. Without
   ``blocks`` every block is ``[0, N)`` and :meth:`BlockVectors.dense` is a ``(T, N)`` view.
@@ -34,12 +44,11 @@ sum 1 under ``SUM``, to a maximum of 1 under ``MAX``), so long chains do not und
 likelihoods are so small that the normaliser underflows to 0 is reported as impossible (rescale each
 row of ``likelihoods``: marginals do not change, the log-likelihood shifts by the log of the scale).
 
-All the loops are compiled (:mod:`factorgraph.chain_kernels`). The forward pass, the backward pass
-and the max-product (Viterbi) pass share one step routine,
-:func:`factorgraph.chain_kernels.contract_step`, which branches on ``semiring.code``: it is the chain
-specialisation of :func:`factorgraph.kernel.contract` (a pairwise table, a message on one axis, the
-other axis kept). Pairwise marginals and expected counts are the "keep both axes" case
-(:func:`factorgraph.chain_kernels.pairwise_pass`).
+All the loops are compiled (:mod:`factorgraph.chain_kernels`) and read the table of each step in place
+(an offset and a row stride into the flat transitions, dense or blocks alike). The forward pass, the
+backward pass and the max-product (Viterbi) pass share one step routine,
+:func:`factorgraph.chain_kernels.contract_step`. Expected transition counts and pairwise marginals are
+accumulated during a backward pass that keeps only two messages, from a forward result.
 """
 
 from __future__ import annotations
@@ -51,9 +60,11 @@ import numpy as np
 
 from . import chain_kernels
 from .semiring import MAX, SUM, Semiring, as_semiring
+from .transition_blocks import TransitionBlocks
 
-PROBABILITY_SUM_TOLERANCE = 1e-8
-"""How far from 1 the sum of ``initial`` or of a transition row may be (as for conditional factors)."""
+PROBABILITY_SUM_TOLERANCE = {np.dtype(np.float64): 1e-8, np.dtype(np.float32): 1e-5}
+"""How far from 1 the sum of ``initial`` or of a transition row may be (as for conditional factors), by
+element type: float32 rounding of a normalised row of a few hundred entries is ~1e-7 per entry."""
 
 
 @dataclass(frozen=True)
@@ -92,33 +103,20 @@ class BlockVectors:
 
 
 @dataclass(frozen=True)
-class ForwardResult:
-    """The forward pass.
+class _Chain:
+    """Validated inputs, in the layout the compiled kernels take (see :mod:`factorgraph.chain_kernels`).
 
-    Attributes:
-        messages: under ``SUM`` the filtered beliefs ``p(z_t | x_{0:t})`` (each sums to 1 over its
-            block); under ``MAX`` ``max_{z_{0:t-1}} p(z_{0:t}, x_{0:t})`` scaled to a maximum of 1.
-        log_normalisers: ``(T,)``, the log of the sum (or max) of each step's message before it was
-            normalised.
-        semiring: the semiring of the pass.
+    ``values`` is the flat transitions (a dense ``(A, N, N)`` array raveled, or the blocks' values);
+    the table of step ``t`` to ``t + 1`` starts at ``bases[t]`` with row stride ``strides[t]``.
+    ``layout`` is the :class:`TransitionBlocks` given, or None for dense transitions.
     """
 
-    messages: BlockVectors
-    log_normalisers: np.ndarray
-    semiring: Semiring
-
-    @property
-    def log_likelihood(self) -> float:
-        """Sum of the log normalisers: ``log p(x | a)`` under ``SUM``, the log of the best path's
-        ``p(z, x | a)`` under ``MAX``."""
-        return float(self.log_normalisers.sum())
-
-
-@dataclass(frozen=True)
-class _Chain:
-    """Validated inputs, in the layout the compiled kernels take (see :mod:`factorgraph.chain_kernels`)."""
-
-    transitions: np.ndarray
+    values: np.ndarray
+    bases: np.ndarray
+    strides: np.ndarray
+    layout: TransitionBlocks | None
+    num_actions: int
+    num_states: int
     actions: np.ndarray
     initial: np.ndarray | None
     likelihoods: np.ndarray
@@ -130,12 +128,43 @@ class _Chain:
         return self.actions.shape[0]
 
     @property
-    def num_states(self) -> int:
-        return self.transitions.shape[1]
+    def dtype(self) -> np.dtype:
+        return self.values.dtype
 
     def vectors(self, values: np.ndarray) -> BlockVectors:
         """Per-step vectors of this chain's blocks held in ``values`` (flat, ``offsets[-1]``)."""
         return BlockVectors(values, self.blocks, self.offsets, self.num_states)
+
+    def empty(self) -> np.ndarray:
+        """An uninitialised flat per-step array of the chain's type."""
+        return np.empty(self.offsets[-1], dtype=self.dtype)
+
+
+@dataclass(frozen=True)
+class ForwardResult:
+    """The forward pass.
+
+    Attributes:
+        messages: under ``SUM`` the filtered beliefs ``p(z_t | x_{0:t})`` (each sums to 1 over its
+            block); under ``MAX`` ``max_{z_{0:t-1}} p(z_{0:t}, x_{0:t})`` scaled to a maximum of 1.
+        log_normalisers: ``(T,)`` float64, the log of the sum (or max) of each step's message before
+            it was normalised.
+        semiring: the semiring of the pass.
+
+    It also keeps the (validated) inputs, without copying them, for :func:`pairwise_marginals` and
+    :func:`expected_transition_counts`: do not modify them in place before calling those.
+    """
+
+    messages: BlockVectors
+    log_normalisers: np.ndarray
+    semiring: Semiring
+    _chain: _Chain = field(repr=False)
+
+    @property
+    def log_likelihood(self) -> float:
+        """Sum of the log normalisers: ``log p(x | a)`` under ``SUM``, the log of the best path's
+        ``p(z, x | a)`` under ``MAX``."""
+        return float(self.log_normalisers.sum())
 
 
 @dataclass(frozen=True)
@@ -149,15 +178,11 @@ class Smoothed:
         forward: the forward pass.
         backward: backward messages scaled by the forward normalisers, so that
             ``marginals = forward.messages * backward`` elementwise.
-
-    It also keeps the (validated) inputs, without copying them, for :func:`pairwise_marginals` and
-    :func:`expected_transition_counts`: do not modify them in place before calling those.
     """
 
     marginals: BlockVectors
     forward: ForwardResult
     backward: BlockVectors
-    _chain: _Chain = field(repr=False)
 
     @property
     def log_likelihood(self) -> float:
@@ -176,18 +201,19 @@ class ViterbiPath(NamedTuple):
     log_max: float
 
 
-def forward(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM) -> ForwardResult:
+def forward(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM, groups=None) -> ForwardResult:
     """Forward pass (filtering under ``SUM``, max-product under ``MAX``); see the module conventions.
 
     Raises:
         ValueError: on invalid input, or naming the first step ``t`` that the evidence makes
             impossible (normaliser 0).
     """
-    chain = _prepare(transitions, actions, initial, likelihoods, blocks)
-    return _forward(chain, as_semiring(semiring), np.empty(chain.offsets[-1]))
+    chain = _prepare(transitions, actions, initial, likelihoods, blocks, groups)
+    return _forward(chain, as_semiring(semiring), chain.empty())
 
 
-def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=None, semiring=SUM) -> BlockVectors:
+def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=None, semiring=SUM,
+             groups=None) -> BlockVectors:
     """Backward messages, scaled by the forward pass's normalisers.
 
     ``beta_{T-1} = 1`` and ``beta_t[prev] = (+)_next transitions[a_t, prev, next]
@@ -198,59 +224,72 @@ def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=Non
         log_normalisers: ``(T,)``, :attr:`ForwardResult.log_normalisers` of the forward pass with the
             same inputs and semiring.
     """
-    chain = _prepare(transitions, actions, None, likelihoods, blocks)
+    chain = _prepare(transitions, actions, None, likelihoods, blocks, groups)
     log_normalisers = _check_log_normalisers(log_normalisers, chain.num_steps)
-    return _backward(chain, log_normalisers, as_semiring(semiring), np.empty(chain.offsets[-1]))
+    values = chain.empty()
+    _backward(chain, log_normalisers, as_semiring(semiring), values, np.empty(0, dtype=chain.dtype), None)
+    return chain.vectors(values)
 
 
-def smooth(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM) -> Smoothed:
+def smooth(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM, groups=None) -> Smoothed:
     """Forward pass, backward pass and unary marginals (max-marginals under ``MAX``).
 
     Raises:
         ValueError: as :func:`forward`.
     """
-    chain = _prepare(transitions, actions, initial, likelihoods, blocks)
+    chain = _prepare(transitions, actions, initial, likelihoods, blocks, groups)
     semiring = as_semiring(semiring)
     # One allocation for the three per-step arrays: large arrays allocated and freed one by one are
     # handed back to the system each time, and faulting their pages in again costs milliseconds.
-    storage = np.empty((3, chain.offsets[-1]))
+    storage = np.empty((3, chain.offsets[-1]), dtype=chain.dtype)
     fw = _forward(chain, semiring, storage[0])
-    bw = _backward(chain, fw.log_normalisers, semiring, storage[1])
-    np.multiply(fw.messages.values, bw.values, out=storage[2])
-    return Smoothed(chain.vectors(storage[2]), fw, bw, chain)
+    _backward(chain, fw.log_normalisers, semiring, storage[1], np.empty(0, dtype=chain.dtype), None)
+    np.multiply(fw.messages.values, storage[1], out=storage[2])
+    return Smoothed(chain.vectors(storage[2]), fw, chain.vectors(storage[1]))
 
 
-def pairwise_marginals(smoothed: Smoothed) -> np.ndarray:
+def pairwise_marginals(result: ForwardResult | Smoothed) -> np.ndarray:
     """``xi[t, i, j] = q(z_t = i, z_{t+1} = j)``, shape ``(T - 1, N, N)``, zero outside the blocks.
 
-    Each ``xi[t]`` sums to 1 under ``SUM``; under ``MAX`` it is the pairwise max-marginal divided by
-    the best path's value. Dense in ``N``: for short sequences and checks; learning wants
-    :func:`expected_transition_counts`.
+    ``result`` is a forward pass (or a smoothing, whose forward pass is used). Each ``xi[t]`` sums to
+    1 under ``SUM``; under ``MAX`` it is the pairwise max-marginal divided by the best path's value.
+    Dense in ``N``: for short sequences and checks; learning wants :func:`expected_transition_counts`.
     """
-    chain = _smoothed_chain(smoothed)
+    fw = _forward_of(result)
+    chain = fw._chain
     steps = chain.num_steps - 1
-    out = np.zeros((steps, chain.num_states, chain.num_states))
-    _pairwise(smoothed, np.arange(steps, dtype=np.int64), chain.actions[:steps], out)
+    n = chain.num_states
+    out = np.zeros((steps, n, n), dtype=chain.dtype)
+    out_bases = (np.arange(steps, dtype=np.int64) * n + chain.blocks[:steps, 0]) * n + chain.blocks[1:, 0]
+    out_strides = np.full(steps, n, dtype=np.int64)
+    flat = out.reshape(-1)
+    _backward(chain, fw.log_normalisers, fw.semiring, np.empty(0, dtype=chain.dtype), flat, fw,
+              out_bases, out_strides)
+    chain_kernels.multiply_tables(flat, out_bases, out_strides, chain.values, chain.bases, chain.strides, chain.blocks)
     return out
 
 
-def expected_transition_counts(smoothed: Smoothed) -> np.ndarray:
-    """``counts[a, i, j] = sum_{t: a_t = a} q(z_t = i, z_{t+1} = j)``, shape ``(A, N, N)``.
+def expected_transition_counts(result: ForwardResult | Smoothed):
+    """``counts[a, i, j] = sum_{t: a_t = a} q(z_t = i, z_{t+1} = j)``, the E-step statistics.
 
-    The E-step statistics of the transitions (Baum-Welch, CSCG learning), without a per-step array:
-    each step adds into the block of its two steps' allowed states only. Sums to ``T - 1``. Needs a
-    ``SUM`` smoothing.
+    ``result`` is a sum-product forward pass (or a smoothing, whose forward pass is used); the
+    backward pass runs here, holding two messages at a time, and each step adds into the block of
+    its two steps' allowed states only. The counts sum to ``T - 1`` and come in the layout of the
+    transitions: dense ``(A, N, N)``, or :class:`TransitionBlocks` over the same pairs.
     """
-    chain = _smoothed_chain(smoothed)
-    if smoothed.forward.semiring != SUM:
-        raise ValueError("expected transition counts need a sum-product smoothing, "
-                         f"got {smoothed.forward.semiring.name!r}")
-    out = np.zeros(chain.transitions.shape)
-    _pairwise(smoothed, chain.actions[:chain.num_steps - 1], np.arange(out.shape[0], dtype=np.int64), out)
-    return out
+    fw = _forward_of(result)
+    chain = fw._chain
+    if fw.semiring != SUM:
+        raise ValueError(f"expected transition counts need a sum-product forward pass, got {fw.semiring.name!r}")
+    out = np.zeros(chain.values.size, dtype=chain.dtype)
+    _backward(chain, fw.log_normalisers, SUM, np.empty(0, dtype=chain.dtype), out, fw, chain.bases, chain.strides)
+    chain_kernels.multiply(out, chain.values)
+    if chain.layout is None:
+        return out.reshape(chain.num_actions, chain.num_states, chain.num_states)
+    return chain.layout.with_values(out)
 
 
-def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=None) -> ViterbiPath:
+def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=None, groups=None) -> ViterbiPath:
     """The most probable path: max-product forward pass and backtrace.
 
     Ties: at the last step and at every step of the backtrace, the states whose scores are exactly
@@ -263,54 +302,43 @@ def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=No
         ValueError: as :func:`forward`.
         TypeError: ``rng`` is not a Generator, an int or None.
     """
-    chain = _prepare(transitions, actions, initial, likelihoods, blocks)
+    chain = _prepare(transitions, actions, initial, likelihoods, blocks, groups)
     uniforms = _tie_breaking_uniforms(rng, chain.num_steps)
-    fw = _forward(chain, MAX, np.empty(chain.offsets[-1]))
+    fw = _forward(chain, MAX, chain.empty())
     path = np.empty(chain.num_steps, dtype=np.int64)
-    chain_kernels.viterbi_backtrace(chain.transitions, chain.actions, chain.blocks, chain.offsets,
+    chain_kernels.viterbi_backtrace(chain.values, chain.bases, chain.strides, chain.blocks, chain.offsets,
                                     fw.messages.values, uniforms, path)
     return ViterbiPath(path, fw.log_likelihood)
 
 
 def _forward(chain: _Chain, semiring: Semiring, values: np.ndarray) -> ForwardResult:
     """The forward pass into ``values`` (flat, ``offsets[-1]``)."""
-    messages = chain.vectors(values)
     normalisers = np.empty(chain.num_steps)
-    failed = chain_kernels.forward_pass(chain.transitions, chain.actions, chain.initial, chain.likelihoods,
-                                        chain.blocks, chain.offsets, semiring.code, messages.values, normalisers)
+    failed = chain_kernels.forward_pass(chain.values, chain.bases, chain.strides, chain.initial, chain.likelihoods,
+                                        chain.blocks, chain.offsets, semiring.code, values, normalisers)
     if failed >= 0:
         raise ValueError(_impossible_step_message(chain, failed))
-    return ForwardResult(messages, np.log(normalisers), semiring)
+    return ForwardResult(chain.vectors(values), np.log(normalisers), semiring, chain)
 
 
-def _backward(chain: _Chain, log_normalisers: np.ndarray, semiring: Semiring, values: np.ndarray) -> BlockVectors:
-    """The backward pass into ``values`` (flat, ``offsets[-1]``)."""
-    messages = chain.vectors(values)
-    chain_kernels.backward_pass(_transposed(chain.transitions), chain.actions, chain.likelihoods, chain.blocks,
-                                chain.offsets, np.exp(-log_normalisers), semiring.code, messages.values)
-    return messages
+def _backward(chain: _Chain, log_normalisers: np.ndarray, semiring: Semiring, messages: np.ndarray,
+              pair_out: np.ndarray, fw: ForwardResult | None, pair_bases=None, pair_strides=None) -> None:
+    """The backward pass: into ``messages`` (flat, or empty to keep none), adding the pairwise terms of
+    ``fw``'s messages into ``pair_out`` at ``pair_bases`` / ``pair_strides`` when it is not empty."""
+    empty_index = np.empty(0, dtype=np.int64)
+    chain_kernels.backward_pass(chain.values, chain.bases, chain.strides, chain.likelihoods, chain.blocks,
+                                chain.offsets, np.exp(-log_normalisers), semiring.code, messages,
+                                chain.empty()[:0] if fw is None else fw.messages.values, pair_out,
+                                empty_index if pair_bases is None else pair_bases,
+                                empty_index if pair_strides is None else pair_strides)
 
 
-def _pairwise(smoothed: Smoothed, targets: np.ndarray, target_actions: np.ndarray, out: np.ndarray) -> None:
-    """Sum the pairwise marginals of step ``t`` into ``out[targets[t]]`` (see ``chain_kernels.pairwise_pass``)."""
-    chain = smoothed._chain
-    steps = chain.num_steps - 1
-    slab_and_blocks = (targets * chain.num_states + chain.blocks[:steps, 0]) * chain.num_states + chain.blocks[1:, 0]
-    order = np.argsort(slab_and_blocks, kind="stable")
-    chain_kernels.pairwise_pass(chain.transitions, chain.likelihoods, chain.blocks, chain.offsets,
-                                np.exp(-smoothed.forward.log_normalisers), smoothed.forward.messages.values,
-                                smoothed.backward.values, order, targets, target_actions, out)
-
-
-def _smoothed_chain(smoothed) -> _Chain:
-    if not isinstance(smoothed, Smoothed):
-        raise TypeError(f"smoothed must be the result of smooth(), got {type(smoothed).__name__}")
-    return smoothed._chain
-
-
-def _transposed(transitions: np.ndarray) -> np.ndarray:
-    """``(A, next, prev)`` C-contiguous copy, so the backward pass also sweeps contiguous rows."""
-    return np.ascontiguousarray(transitions.transpose(0, 2, 1))
+def _forward_of(result) -> ForwardResult:
+    if isinstance(result, Smoothed):
+        return result.forward
+    if not isinstance(result, ForwardResult):
+        raise TypeError(f"expected the result of forward() or smooth(), got {type(result).__name__}")
+    return result
 
 
 def _impossible_step_message(chain: _Chain, t: int) -> str:
@@ -333,10 +361,20 @@ def _tie_breaking_uniforms(rng, num_steps: int) -> np.ndarray:
     return rng.random(num_steps)
 
 
-def _prepare(transitions, actions, initial, likelihoods, blocks) -> _Chain:
+def _prepare(transitions, actions, initial, likelihoods, blocks, groups) -> _Chain:
     """Validate the inputs where they enter; ``initial=None`` is for the backward pass, which has none."""
-    transitions = _check_transitions(transitions)
-    num_actions, num_states = transitions.shape[0], transitions.shape[1]
+    if isinstance(transitions, TransitionBlocks):
+        if blocks is not None:
+            raise ValueError("with TransitionBlocks the allowed states of each step are given by groups, not blocks")
+        if groups is None:
+            raise ValueError("TransitionBlocks need groups: the group of states allowed at each step, (T,) ints")
+        _check_transition_blocks(transitions)
+        num_actions, num_states, dtype = transitions.num_actions, transitions.num_states, transitions.dtype
+    else:
+        if groups is not None:
+            raise ValueError("groups go with TransitionBlocks; with dense transitions give blocks")
+        transitions = _check_transitions(transitions)
+        (num_actions, num_states), dtype = transitions.shape[:2], transitions.dtype
     actions = _integer_array(actions, "actions")
     if actions.ndim != 1 or actions.shape[0] == 0:
         raise ValueError(f"actions must be a non-empty 1-D array (one action per step), got shape {actions.shape}")
@@ -345,25 +383,55 @@ def _prepare(transitions, actions, initial, likelihoods, blocks) -> _Chain:
         raise ValueError(f"actions[{bad}] = {actions[bad]} is out of range: transitions has {num_actions} actions")
     num_steps = actions.shape[0]
     if initial is not None:
-        initial = _check_distribution(initial, num_states, "initial")
+        initial = _check_distribution(initial, num_states, "initial", dtype)
     if likelihoods is None:
-        likelihoods = np.empty((0, num_states))
+        likelihoods = np.empty((0, num_states), dtype=dtype)
     else:
-        likelihoods = _check_likelihoods(likelihoods, num_steps, num_states)
-    if blocks is None:
-        blocks = np.tile(np.array([0, num_states], dtype=np.int64), (num_steps, 1))
+        likelihoods = _check_likelihoods(likelihoods, num_steps, num_states, dtype)
+    if isinstance(transitions, TransitionBlocks):
+        groups = _check_groups(groups, num_steps, transitions.num_groups)
+        blocks = np.stack((transitions.group_offsets[groups], transitions.group_offsets[groups + 1]), axis=1)
+        bases, strides = _block_tables(transitions, groups, actions)
+        values, layout = transitions.values, transitions
     else:
-        blocks = _check_blocks(blocks, num_steps, num_states)
+        if blocks is None:
+            blocks = np.tile(np.array([0, num_states], dtype=np.int64), (num_steps, 1))
+        else:
+            blocks = _check_blocks(blocks, num_steps, num_states)
+        moves = actions[:-1]
+        bases = (moves * num_states + blocks[:-1, 0]) * num_states + blocks[1:, 0]
+        strides = np.full(num_steps - 1, num_states, dtype=np.int64)
+        values, layout = transitions.reshape(-1), None
     offsets = np.zeros(num_steps + 1, dtype=np.int64)
     np.cumsum(blocks[:, 1] - blocks[:, 0], out=offsets[1:])
-    return _Chain(transitions, actions, initial, likelihoods, blocks, offsets)
+    return _Chain(values, bases, strides, layout, num_actions, num_states, actions, initial, likelihoods, blocks,
+                  offsets)
 
 
-def _real_array(value, name: str) -> np.ndarray:
+def _block_tables(transitions: TransitionBlocks, groups: np.ndarray, actions: np.ndarray):
+    """``(bases, strides)`` of each step's table inside ``transitions.values``.
+
+    Raises:
+        ValueError: a step goes between two groups whose block is not stored (zero transitions).
+    """
+    keys = groups[:-1] * transitions.num_groups + groups[1:]
+    where = np.minimum(np.searchsorted(transitions.keys, keys), max(transitions.num_pairs - 1, 0))
+    missing = transitions.keys[where] != keys if transitions.num_pairs else np.ones(keys.size, dtype=bool)
+    if missing.any():
+        t = int(np.flatnonzero(missing)[0])
+        raise ValueError(f"step t={t + 1} is impossible: the transitions hold no block from group {groups[t]} "
+                         f"(step {t}) to group {groups[t + 1]}, so every transition between them is zero")
+    sizes = np.diff(transitions.group_offsets)
+    strides = sizes[groups[1:]]
+    bases = transitions.starts[where] + actions[:-1] * sizes[groups[:-1]] * strides
+    return bases, strides
+
+
+def _real_array(value, name: str, dtype=np.float64) -> np.ndarray:
     array = np.asarray(value)
     if array.dtype == bool or not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
-    return np.ascontiguousarray(array, dtype=np.float64)
+    return np.ascontiguousarray(array, dtype=dtype)
 
 
 def _integer_array(value, name: str) -> np.ndarray:
@@ -391,14 +459,16 @@ def _check_non_negative(array: np.ndarray, name: str) -> None:
 
 
 def _check_transitions(transitions) -> np.ndarray:
-    transitions = _real_array(transitions, "transitions")
+    """Dense transitions: float32 stays float32 (the float32 path), anything else becomes float64."""
+    given = np.asarray(transitions)
+    transitions = _real_array(given, "transitions", np.float32 if given.dtype == np.float32 else np.float64)
     if transitions.ndim != 3 or transitions.shape[1] != transitions.shape[2] or transitions.shape[1] == 0 \
             or transitions.shape[0] == 0:
         raise ValueError(f"transitions must have shape (n_actions, N, N) with n_actions, N >= 1 "
                          f"(transitions[a, prev, next]), got {transitions.shape}")
     _check_non_negative(transitions, "transitions")
-    sums = transitions.sum(axis=2)
-    bad = ~((np.abs(sums - 1.0) <= PROBABILITY_SUM_TOLERANCE) | (sums == 0.0))
+    sums = transitions.sum(axis=2, dtype=np.float64)
+    bad = ~((np.abs(sums - 1.0) <= PROBABILITY_SUM_TOLERANCE[transitions.dtype]) | (sums == 0.0))
     if bad.any():
         a, prev = (int(i) for i in np.argwhere(bad)[0])
         raise ValueError(f"transitions[{a}, {prev}, :] sums to {sums[a, prev]:.6g}: each row must sum to 1 "
@@ -406,19 +476,44 @@ def _check_transitions(transitions) -> np.ndarray:
     return transitions
 
 
-def _check_distribution(values, num_states: int, name: str) -> np.ndarray:
-    values = _real_array(values, name)
+def _check_transition_blocks(transitions: TransitionBlocks) -> None:
+    """Non-negative finite blocks whose rows sum to at most 1 over all the stored blocks of their group."""
+    _check_non_negative(transitions.values, "transitions.values")
+    sizes = np.diff(transitions.group_offsets)
+    totals = np.zeros((transitions.num_actions, transitions.num_states))
+    chain_kernels.block_row_sums(transitions.values, transitions.starts, transitions.group_offsets[transitions.pairs[:, 0]],
+                                 sizes[transitions.pairs[:, 0]], sizes[transitions.pairs[:, 1]], totals)
+    bad = totals > 1.0 + PROBABILITY_SUM_TOLERANCE[transitions.dtype]
+    if bad.any():
+        a, prev = (int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"the stored blocks of row (action {a}, state {prev}) sum to {totals[a, prev]:.6g}: "
+                         "a row of the transitions sums to at most 1 over the stored blocks")
+
+
+def _check_groups(groups, num_steps: int, num_groups: int) -> np.ndarray:
+    groups = _integer_array(groups, "groups")
+    if groups.shape != (num_steps,):
+        raise ValueError(f"groups must have shape (T,) = ({num_steps},) (T from actions), got {groups.shape}")
+    bad = (groups < 0) | (groups >= num_groups)
+    if bad.any():
+        t = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"groups[{t}] = {groups[t]} is not a group of the transitions (expected 0..{num_groups - 1})")
+    return groups
+
+
+def _check_distribution(values, num_states: int, name: str, dtype) -> np.ndarray:
+    values = _real_array(values, name, dtype)
     if values.shape != (num_states,):
         raise ValueError(f"{name} must have shape ({num_states},) to match transitions, got {values.shape}")
     _check_non_negative(values, name)
-    total = values.sum()
-    if abs(total - 1.0) > PROBABILITY_SUM_TOLERANCE:
+    total = values.sum(dtype=np.float64)
+    if abs(total - 1.0) > PROBABILITY_SUM_TOLERANCE[np.dtype(dtype)]:
         raise ValueError(f"{name} must sum to 1, got {total:.6g}")
     return values
 
 
-def _check_likelihoods(likelihoods, num_steps: int, num_states: int) -> np.ndarray:
-    likelihoods = _real_array(likelihoods, "likelihoods")
+def _check_likelihoods(likelihoods, num_steps: int, num_states: int, dtype) -> np.ndarray:
+    likelihoods = _real_array(likelihoods, "likelihoods", dtype)
     if likelihoods.shape != (num_steps, num_states):
         raise ValueError(f"likelihoods must have shape (T, N) = ({num_steps}, {num_states}) "
                          f"(T from actions, N from transitions), got {likelihoods.shape}")

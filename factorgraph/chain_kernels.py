@@ -3,17 +3,30 @@
 These functions trust their inputs: :mod:`factorgraph.chain` validates everything before calling
 them. Conventions (shared with :mod:`factorgraph.chain`):
 
-- Linear space, float64 throughout, every array C-contiguous.
+- Linear space. Tables, messages and counts share one floating type, float64 or float32 (numba
+  compiles each function once per type); normalisers are float64.
 - A sequence of ``T`` steps; at step ``t`` only the states ``blocks[t, 0] <= z < blocks[t, 1]`` are
   allowed. Per-step vectors live in one flat array, the vector of step ``t`` in
   ``values[offsets[t]:offsets[t + 1]]`` (``offsets[t + 1] - offsets[t]`` is the size of block ``t``).
-  The dense case is the case where every block is ``[0, N)``.
+- The transitions of step ``t`` to ``t + 1`` restricted to those blocks are a row-major table in the
+  flat array ``values``: entry ``(r, k)`` (row ``r`` of block ``t``, column ``k`` of block ``t + 1``)
+  is ``values[bases[t] + r * strides[t] + k]``. A dense ``(A, N, N)`` array and the block storage of
+  :class:`factorgraph.transition_blocks.TransitionBlocks` are both this layout, with different
+  ``bases`` and ``strides``: one code path for both.
 - ``likelihoods`` is ``(T, N)``, or ``(0, N)`` meaning "1 on every allowed state".
 - ``semiring_code`` is :attr:`factorgraph.semiring.Semiring.code`: 0 sums, 1 maximises.
 
-:func:`contract_step` is the one contraction of the chain: the forward recursion, the backward
-recursion and the max-product (Viterbi) pass all go through it. :func:`pairwise_pass` is the case
-that keeps both axes (pairwise marginals, expected transition counts).
+:func:`contract_step` is the one contraction of the chain: the forward recursion (message on the rows,
+columns kept), the backward recursion (message on the columns, rows kept) and the max-product (Viterbi)
+pass all go through it; :func:`backward_pass` also adds the outer products of the two messages of each
+step (the case that keeps both axes: pairwise marginals, expected transition counts).
+
+Why not :func:`factorgraph.kernel.contract`'s loop: that routine takes a batch of separate ``(B, d0,
+d1)`` tables and allocates its result, and has no notion of a table inside a flat array at an offset
+with a row stride, nor of an output accumulated in place. Sharing its inner loop would mean changing its
+signature (``kernel.py`` belongs to the loopy-BP engine, being changed under another issue); the chain's
+step is therefore the same contraction (same conventions, checked against ``kernel.contract`` in
+``tests/factorgraph/test_chain.py``) specialised to this layout.
 """
 
 from __future__ import annotations
@@ -31,59 +44,97 @@ reciprocal multiplication. Not ``nnan``/``ninf``/``afn``: the tests for a zero n
 and maximisation (Viterbi) is exact whatever the order."""
 
 ROW_UNROLL = 4
-"""Rows of the transition block combined per sweep over the output in :func:`contract_step` (its loop
-body is written out for four): each sweep reads and writes ``out`` once for four rows, so the loop is
-bound by the reads of the transitions (measured: 4 beats 1, 2 and 8 rows)."""
-
-STEP_UNROLL = 4
-"""Steps added per sweep over a block of counts in :func:`pairwise_pass` (written out for four): the
-same idea over time, halving the time of the expected counts on the CSCG benchmark."""
+"""Rows of a table combined per sweep in :func:`contract_step` (its loop bodies are written out for
+four), under both semirings: each sweep reads and writes the output once for four rows, so the loop is
+bound by the reads of the table."""
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def contract_step(table, rows_start, rows_stop, cols_start, cols_stop, vector, semiring_code, out):
-    """Contract ``vector`` with the first axis of ``table[rows_start:rows_stop, cols_start:cols_stop]``.
+def _max(a, b):
+    """``max(a, b)`` as a compare and select (vectorises)."""
+    return a if a > b else b
 
-    The chain specialisation of :func:`factorgraph.kernel.contract` for one pairwise table with a
-    message on its first axis and the second axis kept:
-    ``out[k] (+)= (+)_r vector[r - rows_start] * table[r, cols_start + k]``, where ``(+)`` is ``+``
-    (``semiring_code`` 0) or ``max`` (1). ``out`` (length ``cols_stop - cols_start``) is accumulated
-    into, so the caller sets it to 0 (the identity of both semirings on non-negative numbers) first.
 
-    The forward step uses ``table = transitions[a]`` (prev, next); the backward step uses the
-    transposed ``(next, prev)`` copy, so that both sweep contiguous rows of the table.
+@njit(cache=True, fastmath=FASTMATH)
+def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep, out):
+    """Contract the table ``values[base + r * stride + k]`` (``r < rows``, ``k < cols``) with ``vector``.
+
+    The chain specialisation of :func:`factorgraph.kernel.contract` for one pairwise table and one
+    message, ``(+)`` being ``+`` (``semiring_code`` 0) or ``max`` (1):
+
+    - ``keep == 1`` (forward): ``out[k] (+)= (+)_r vector[r] * table[r, k]``, ``out`` of length ``cols``;
+    - ``keep == 0`` (backward): ``out[r] (+)= (+)_k table[r, k] * vector[k]``, ``out`` of length ``rows``.
+
+    ``out`` is accumulated into, so the caller sets it to 0 (the identity of both semirings on
+    non-negative numbers) first. Both orders sweep contiguous rows of the table, four at a time.
     """
     # The table is read through flat unsigned indices: numba tests every signed index for
     # wrap-around (negative indices), which keeps the inner loops from being vectorised.
-    flat = table.ravel()
-    width = uint64(table.shape[1])
-    first = uint64(cols_start)
-    n = uint64(cols_stop - cols_start)
-    if semiring_code == SUM_CODE:
-        r = rows_start
-        while r + ROW_UNROLL <= rows_stop:
-            v0 = vector[r - rows_start]
-            v1 = vector[r + 1 - rows_start]
-            v2 = vector[r + 2 - rows_start]
-            v3 = vector[r + 3 - rows_start]
-            row0 = uint64(r) * width + first
-            row1 = row0 + width
-            row2 = row1 + width
-            row3 = row2 + width
-            for k in range(n):
-                out[k] += v0 * flat[row0 + k] + v1 * flat[row1 + k] + v2 * flat[row2 + k] + v3 * flat[row3 + k]
-            r += ROW_UNROLL
-        for rest in range(r, rows_stop):
-            v = vector[rest - rows_start]
-            row = uint64(rest) * width + first
-            for k in range(n):
-                out[k] += v * flat[row + k]
-    else:
-        for r in range(rows_start, rows_stop):
-            v = vector[r - rows_start]
-            row = uint64(r) * width + first
-            for k in range(n):
-                out[k] = max(out[k], v * flat[row + k])
+    width = uint64(stride)
+    n = uint64(cols)
+    r = 0
+    while r + ROW_UNROLL <= rows:
+        row0 = uint64(base) + uint64(r) * width
+        row1 = row0 + width
+        row2 = row1 + width
+        row3 = row2 + width
+        if keep == 1:
+            v0 = vector[r]
+            v1 = vector[r + 1]
+            v2 = vector[r + 2]
+            v3 = vector[r + 3]
+            if semiring_code == SUM_CODE:
+                for k in range(n):
+                    out[k] += v0 * values[row0 + k] + v1 * values[row1 + k] + v2 * values[row2 + k] \
+                        + v3 * values[row3 + k]
+            else:
+                for k in range(n):
+                    best = _max(_max(v0 * values[row0 + k], v1 * values[row1 + k]),
+                                _max(v2 * values[row2 + k], v3 * values[row3 + k]))
+                    out[k] = _max(out[k], best)
+        else:
+            s0 = out[r]
+            s1 = out[r + 1]
+            s2 = out[r + 2]
+            s3 = out[r + 3]
+            if semiring_code == SUM_CODE:
+                for k in range(n):
+                    w = vector[k]
+                    s0 += values[row0 + k] * w
+                    s1 += values[row1 + k] * w
+                    s2 += values[row2 + k] * w
+                    s3 += values[row3 + k] * w
+            else:
+                for k in range(n):
+                    w = vector[k]
+                    s0 = _max(s0, values[row0 + k] * w)
+                    s1 = _max(s1, values[row1 + k] * w)
+                    s2 = _max(s2, values[row2 + k] * w)
+                    s3 = _max(s3, values[row3 + k] * w)
+            out[r] = s0
+            out[r + 1] = s1
+            out[r + 2] = s2
+            out[r + 3] = s3
+        r += ROW_UNROLL
+    for rest in range(r, rows):
+        row = uint64(base) + uint64(rest) * width
+        if keep == 1:
+            v = vector[rest]
+            if semiring_code == SUM_CODE:
+                for k in range(n):
+                    out[k] += v * values[row + k]
+            else:
+                for k in range(n):
+                    out[k] = _max(out[k], v * values[row + k])
+        else:
+            s = out[rest]
+            if semiring_code == SUM_CODE:
+                for k in range(n):
+                    s += values[row + k] * vector[k]
+            else:
+                for k in range(n):
+                    s = _max(s, values[row + k] * vector[k])
+            out[rest] = s
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -94,34 +145,27 @@ def _fill(values, value):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _multiply(values, factors):
-    """``values *= factors`` elementwise, in place."""
+def multiply(values, factors):
+    """``values *= factors`` elementwise, in place (same length)."""
     for k in range(values.size):
         values[k] *= factors[k]
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _scale(values, factor):
-    """``values *= factor``, in place."""
-    for k in range(values.size):
-        values[k] *= factor
-
-
-@njit(cache=True, fastmath=FASTMATH)
 def _eliminate(values, semiring_code):
-    """Sum (code 0) or maximum (code 1) of ``values``; 0 for an empty vector."""
+    """Sum (code 0) or maximum (code 1) of ``values``, in float64; 0 for an empty vector."""
     total = 0.0
     if semiring_code == SUM_CODE:
         for k in range(values.size):
             total += values[k]
     else:
         for k in range(values.size):
-            total = max(total, values[k])
+            total = _max(total, values[k])
     return total
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def forward_pass(transitions, actions, initial, likelihoods, blocks, offsets, semiring_code,
+def forward_pass(values, bases, strides, initial, likelihoods, blocks, offsets, semiring_code,
                  messages, normalisers):
     """Normalised forward messages; returns -1, or the first step whose normaliser is 0.
 
@@ -139,14 +183,16 @@ def forward_pass(transitions, actions, initial, likelihoods, blocks, offsets, se
                 out[k] = initial[start + k]
         else:
             _fill(out, 0.0)
-            contract_step(transitions[actions[t - 1]], blocks[t - 1, 0], blocks[t - 1, 1], start, stop,
-                          messages[offsets[t - 1]:offsets[t]], semiring_code, out)
+            contract_step(values, bases[t - 1], strides[t - 1], blocks[t - 1, 1] - blocks[t - 1, 0], stop - start,
+                          messages[offsets[t - 1]:offsets[t]], semiring_code, 1, out)
         if has_likelihoods:
-            _multiply(out, likelihoods[t, start:stop])
+            multiply(out, likelihoods[t, start:stop])
         normaliser = _eliminate(out, semiring_code)
         if not normaliser > 0.0:
             return t
-        _scale(out, 1.0 / normaliser)
+        scale = 1.0 / normaliser
+        for k in range(out.size):
+            out[k] *= scale
         normalisers[t] = normaliser
     return -1
 
@@ -170,92 +216,66 @@ def _weighted_next(likelihoods, blocks, t, inverse_normalisers, next_messages, w
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def backward_pass(transposed, actions, likelihoods, blocks, offsets, inverse_normalisers, semiring_code,
-                  messages):
-    """Backward messages scaled by the forward normalisers (``beta_{T-1} = 1``).
+def _add_outer(out, base, stride, left, right):
+    """``out[base + r * stride + k] += left[r] * right[k]``."""
+    width = uint64(stride)
+    n = uint64(right.size)
+    for r in range(left.size):
+        row = uint64(base) + uint64(r) * width
+        v = left[r]
+        for k in range(n):
+            out[row + k] += v * right[k]
 
-    ``transposed[a, next, prev] = transitions[a, prev, next]``, C-contiguous;
-    ``inverse_normalisers[t] = 1 / c_t``, from the forward pass. ``messages[t]`` gets
-    ``(+)_next transitions[a_t, prev, next] * likelihoods[t + 1, next] * beta_{t+1}[next] / c_{t+1}``.
+
+@njit(cache=True, fastmath=FASTMATH)
+def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_normalisers, semiring_code,
+                  messages, forward, pair_out, pair_bases, pair_strides):
+    """Backward messages scaled by the forward normalisers (``beta_{T-1} = 1``), and optionally the
+    unnormalised pairwise terms.
+
+    ``inverse_normalisers[t] = 1 / c_t``, from the forward pass. With ``w_{t+1} = likelihoods[t + 1]
+    * beta_{t+1} / c_{t+1}``, ``beta_t[r] = (+)_k table_t[r, k] * w_{t+1}[k]``.
+
+    ``messages`` is either flat (``offsets[-1]``, every ``beta_t`` is kept) or empty, in which case
+    only two vectors are held (``O(max block)`` memory: the pass that only wants counts).
+    When ``pair_out`` is not empty, ``alpha_t[r] * w_{t+1}[k]`` (``alpha`` the flat ``forward``
+    messages) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``; the caller
+    multiplies by the transitions afterwards (the transition factor is common to every step that
+    adds into the same place, so it is applied once). Nothing is eliminated when both axes are kept,
+    so this is the same under either semiring.
     """
     num_steps = blocks.shape[0]
-    _fill(messages[offsets[num_steps - 1]:offsets[num_steps]], 1.0)
-    weighted = np.empty(transposed.shape[1])
+    keep_all = messages.size > 0
+    width = 0
+    for t in range(num_steps):
+        width = max(width, blocks[t, 1] - blocks[t, 0])
+    current = np.empty(width, dtype=forward.dtype)
+    weighted = np.empty(width, dtype=forward.dtype)
+    beta = current[:blocks[num_steps - 1, 1] - blocks[num_steps - 1, 0]]
+    if keep_all:
+        beta = messages[offsets[num_steps - 1]:offsets[num_steps]]
+    _fill(beta, 1.0)
     for t in range(num_steps - 2, -1, -1):
-        w = _weighted_next(likelihoods, blocks, t + 1, inverse_normalisers,
-                           messages[offsets[t + 1]:offsets[t + 2]], weighted)
-        out = messages[offsets[t]:offsets[t + 1]]
-        _fill(out, 0.0)
-        contract_step(transposed[actions[t]], blocks[t + 1, 0], blocks[t + 1, 1], blocks[t, 0], blocks[t, 1],
-                      w, semiring_code, out)
+        w = _weighted_next(likelihoods, blocks, t + 1, inverse_normalisers, beta, weighted)
+        rows = blocks[t, 1] - blocks[t, 0]
+        if pair_out.size > 0:
+            _add_outer(pair_out, pair_bases[t], pair_strides[t], forward[offsets[t]:offsets[t + 1]], w)
+        beta = messages[offsets[t]:offsets[t + 1]] if keep_all else current[:rows]
+        _fill(beta, 0.0)
+        contract_step(values, bases[t], strides[t], rows, w.size, w, semiring_code, 0, beta)
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _same_slab(targets, blocks, t, u):
-    """Whether steps ``t`` and ``u`` add into the same block of the same slab."""
-    return (targets[u] == targets[t] and blocks[u, 0] == blocks[t, 0] and blocks[u, 1] == blocks[t, 1]
-            and blocks[u + 1, 0] == blocks[t + 1, 0] and blocks[u + 1, 1] == blocks[t + 1, 1])
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def pairwise_pass(transitions, likelihoods, blocks, offsets, inverse_normalisers, forward, backward, order, targets,
-                  target_actions, out):
-    """Add each pairwise marginal ``q(z_t, z_{t+1})`` into the ``(N, N)`` slab ``out[targets[t]]``.
-
-    ``q(z_t = i, z_{t+1} = j) = alpha_t[i] * transitions[a_t, i, j] * w_{t+1}[j]`` with
-    ``w_{t+1} = likelihoods[t + 1] * beta_{t+1} / c_{t+1}``, over the block of step ``t`` times the
-    block of step ``t + 1``: :func:`factorgraph.kernel.contract` with both axes kept (nothing is
-    eliminated, so it is the same under either semiring).
-
-    The transition factor is common to all the steps that share a slab, so the outer products
-    ``alpha_t w_{t+1}`` are summed first and each slab ``k`` is multiplied by
-    ``transitions[target_actions[k]]`` once at the end. Steps are taken in ``order``, which groups
-    the steps of one slab and block pair so that the block being summed stays in cache; up to
-    ``STEP_UNROLL`` consecutive steps of a group are added in one sweep over the block (a shorter
-    run is padded with zero weights).
-
-    ``targets = arange(T - 1)`` (with ``target_actions = actions[:T - 1]``) gives the per-step
-    marginals; ``targets = actions[:T - 1]`` (with ``target_actions = arange(A)``) the expected
-    transition counts per action. Only the blocks of consecutive steps receive anything; the final
-    multiplication sweeps each slab once.
-    """
-    weighted = np.zeros((STEP_UNROLL, transitions.shape[2]))
-    alpha_at = np.empty(STEP_UNROLL, dtype=np.int64)
-    i = 0
-    while i < order.size:
-        t = order[i]
-        run = 1
-        while run < STEP_UNROLL and i + run < order.size and _same_slab(targets, blocks, t, order[i + run]):
-            run += 1
-        rows_start = blocks[t, 0]
-        cols_start = blocks[t + 1, 0]
-        cols_stop = blocks[t + 1, 1]
-        for m in range(STEP_UNROLL):
-            if m < run:
-                u = order[i + m]
-                _weighted_next(likelihoods, blocks, u + 1, inverse_normalisers,
-                               backward[offsets[u + 1]:offsets[u + 2]], weighted[m])
-                alpha_at[m] = offsets[u]
-            else:
-                _fill(weighted[m], 0.0)
-                alpha_at[m] = offsets[t]
-        w0 = weighted[0, :cols_stop - cols_start]
-        w1 = weighted[1, :cols_stop - cols_start]
-        w2 = weighted[2, :cols_stop - cols_start]
-        w3 = weighted[3, :cols_stop - cols_start]
-        slab = out[targets[t]]
-        for r in range(rows_start, blocks[t, 1]):
-            a0 = forward[alpha_at[0] + r - rows_start]
-            a1 = forward[alpha_at[1] + r - rows_start]
-            a2 = forward[alpha_at[2] + r - rows_start]
-            a3 = forward[alpha_at[3] + r - rows_start]
-            target = slab[r, cols_start:cols_stop]
-            for k in range(cols_stop - cols_start):
-                target[k] += a0 * w0[k] + a1 * w1[k] + a2 * w2[k] + a3 * w3[k]
-        i += run
-    for k in range(out.shape[0]):
-        slab = out[k].ravel()
-        _multiply(slab, transitions[target_actions[k]].ravel())
+def multiply_tables(out, out_bases, out_strides, values, bases, strides, blocks):
+    """``out_t[r, k] *= table_t[r, k]`` for every step ``t < T - 1`` (each output table its own place)."""
+    for t in range(blocks.shape[0] - 1):
+        rows = blocks[t, 1] - blocks[t, 0]
+        cols = blocks[t + 1, 1] - blocks[t + 1, 0]
+        for r in range(rows):
+            target = out_bases[t] + r * out_strides[t]
+            source = bases[t] + r * strides[t]
+            for k in range(cols):
+                out[target + k] *= values[source + k]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -263,7 +283,7 @@ def _pick_among_best(values, uniform):
     """Index of the maximum of ``values``; among exact ties, the ``floor(uniform * n_ties)``-th."""
     best = values[0]
     for k in range(1, values.size):
-        best = max(best, values[k])
+        best = _max(best, values[k])
     ties = 0
     for k in range(values.size):
         if values[k] == best:
@@ -280,24 +300,45 @@ def _pick_among_best(values, uniform):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def viterbi_backtrace(transitions, actions, blocks, offsets, max_messages, uniforms, path):
+def viterbi_backtrace(values, bases, strides, blocks, offsets, max_messages, uniforms, path):
     """Backtrace of the max-product forward messages into ``path`` (state indices, length ``T``).
 
     ``z_{T-1}`` maximises the last message; ``z_t`` maximises
-    ``max_messages_t[z] * transitions[a_t, z, z_{t+1}]`` over block ``t``. Exact ties are broken by
-    ``uniforms[t]`` in ``[0, 1)`` (all zeros: the lowest index).
+    ``max_messages_t[r] * table_t[r, z_{t+1} - blocks[t + 1, 0]]`` over block ``t``. Exact ties are
+    broken by ``uniforms[t]`` in ``[0, 1)`` (all zeros: the lowest index).
     """
     num_steps = blocks.shape[0]
-    scores = np.empty(transitions.shape[1])
+    width = 0
+    for t in range(num_steps):
+        width = max(width, blocks[t, 1] - blocks[t, 0])
+    scores = np.empty(width, dtype=max_messages.dtype)
     last = max_messages[offsets[num_steps - 1]:offsets[num_steps]]
     path[num_steps - 1] = blocks[num_steps - 1, 0] + _pick_among_best(last, uniforms[num_steps - 1])
     for t in range(num_steps - 2, -1, -1):
         start = blocks[t, 0]
         size = blocks[t, 1] - start
         delta = max_messages[offsets[t]:offsets[t + 1]]
-        column = path[t + 1]
-        table = transitions[actions[t]]
+        column = bases[t] + path[t + 1] - blocks[t + 1, 0]
         s = scores[:size]
         for k in range(size):
-            s[k] = delta[k] * table[start + k, column]
+            s[k] = delta[k] * values[column + k * strides[t]]
         path[t] = start + _pick_among_best(s, uniforms[t])
+
+
+@njit(cache=True)
+def block_row_sums(values, starts, row_starts, row_counts, col_counts, out):
+    """Add the row sums (float64) of every stored block into ``out[a, state]``, ``(A, N)``.
+
+    Block ``p`` is ``values[starts[p]:starts[p + 1]]``, an ``(A, row_counts[p], col_counts[p])``
+    C-ordered array whose rows are the states ``row_starts[p] .. row_starts[p] + row_counts[p] - 1``.
+    """
+    for p in range(row_counts.size):
+        rows = row_counts[p]
+        cols = col_counts[p]
+        for a in range(out.shape[0]):
+            for r in range(rows):
+                base = starts[p] + (a * rows + r) * cols
+                total = 0.0
+                for k in range(cols):
+                    total += values[base + k]
+                out[a, row_starts[p] + r] += total

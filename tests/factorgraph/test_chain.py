@@ -57,19 +57,19 @@ def test_forward_step_equals_kernel_contract_on_a_transition_block(semiring):
     table = rng.random((7, 9))
     vector = rng.random(3)  # over rows 2..4
     out = np.zeros(4)  # over columns 5..8
-    chain_kernels.contract_step(table, 2, 5, 5, 9, vector, semiring.code, out)
+    chain_kernels.contract_step(table.ravel(), 2 * 9 + 5, 9, 3, 4, vector, semiring.code, 1, out)
     expected = contract(table[None, 2:5, 5:9], [vector[None], None], keep=1, semiring=semiring)[0]
     np.testing.assert_allclose(out, expected, rtol=EXACT)
 
 
 @pytest.mark.parametrize("semiring", [SUM, MAX], ids=lambda s: s.name)
-def test_backward_step_on_the_transposed_table_equals_kernel_contract_keeping_prev(semiring):
+def test_backward_step_equals_kernel_contract_keeping_prev(semiring):
     rng = np.random.default_rng(2)
-    table = rng.random((6, 6))  # (prev, next)
-    message = rng.random(6)  # over next
-    out = np.zeros(6)
-    chain_kernels.contract_step(np.ascontiguousarray(table.T), 0, 6, 0, 6, message, semiring.code, out)
-    expected = contract(table[None], [None, message[None]], keep=0, semiring=semiring)[0]
+    table = rng.random((7, 9))  # (prev, next)
+    message = rng.random(5)  # over next 3..7
+    out = np.zeros(6)  # over prev 1..6
+    chain_kernels.contract_step(table.ravel(), 1 * 9 + 3, 9, 6, 5, message, semiring.code, 0, out)
+    expected = contract(table[None, 1:7, 3:8], [None, message[None]], keep=0, semiring=semiring)[0]
     np.testing.assert_allclose(out, expected, rtol=EXACT)
 
 
@@ -157,7 +157,7 @@ def test_expected_transition_counts_touch_only_the_blocks_of_consecutive_steps()
 
 def test_expected_transition_counts_need_a_sum_product_smoothing():
     with pytest.raises(ValueError, match="sum-product"):
-        expected_transition_counts(smooth(**small_problem(), semiring=MAX))
+        expected_transition_counts(forward(**small_problem(), semiring=MAX))
 
 
 def test_viterbi_without_rng_takes_the_lowest_index_among_ties():
@@ -258,6 +258,6 @@ def test_backward_refuses_log_normalisers_of_another_length():
         backward(**problem, log_normalisers=np.zeros(5))
 
 
-def test_pairwise_marginals_refuse_anything_but_a_smoothing():
-    with pytest.raises(TypeError, match="smoothed must be the result of smooth"):
-        pairwise_marginals(forward(**small_problem()))
+def test_pairwise_marginals_refuse_anything_but_a_forward_pass_or_smoothing():
+    with pytest.raises(TypeError, match=r"expected the result of forward\(\) or smooth\(\)"):
+        pairwise_marginals(small_problem())
