@@ -72,6 +72,10 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
     # wrap-around (negative indices), which keeps the inner loops from being vectorised.
     width = uint64(stride)
     n = uint64(cols)
+    # 1.0, but not known to the compiler: ``out[k] = max(out[k], p)`` alone is compiled to a masked store
+    # ("store p where p > out[k]"), which is microcoded and ~4x slower on AMD processors; storing
+    # ``max(...) * one`` keeps an unconditional store of a vector maximum (exact: x * 1.0 == x).
+    one = 1.0 if stride > 0 else 0.0
     r = 0
     while r + ROW_UNROLL <= rows:
         row0 = uint64(base) + uint64(r) * width
@@ -91,7 +95,7 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
                 for k in range(n):
                     best = _max(_max(v0 * values[row0 + k], v1 * values[row1 + k]),
                                 _max(v2 * values[row2 + k], v3 * values[row3 + k]))
-                    out[k] = _max(out[k], best)
+                    out[k] = _max(out[k], best) * one
         else:
             s0 = out[r]
             s1 = out[r + 1]
@@ -125,7 +129,7 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
                     out[k] += v * values[row + k]
             else:
                 for k in range(n):
-                    out[k] = _max(out[k], v * values[row + k])
+                    out[k] = _max(out[k], v * values[row + k]) * one
         else:
             s = out[rest]
             if semiring_code == SUM_CODE:

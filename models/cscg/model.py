@@ -17,11 +17,18 @@ Storage follows the blocks the data uses: counts live in one engine
 :class:`~factorgraph.storage.GrowableArray` of shape ``(n_actions, M_prev, M_next)`` per pair of
 observations ``(prev, next)`` that has any mass; a pair without a block has zero counts. Growing the clones
 of an observation grows the blocks in its row and column (the engine's growth, no copy of the rest).
-:meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions` are the dense views for export.
+Inference reads the transitions as :class:`~factorgraph.transition_blocks.TransitionBlocks` over the
+observation pairs that follow each other in the sequence (:meth:`CSCG.transition_blocks`), so memory is
+``O(T * M + used blocks)``, never ``N x N``; :meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions`
+are the dense views for export and small models.
 
-The inference algorithms (forward, backward, EM, Viterbi training, decoding, emission re-learning) are in
-:mod:`models.cscg.learning`, all on the engine's chain kernel; ``bridge`` planning is the max-product
-planner of :mod:`planners.viterbi` on the view of :mod:`models.cscg.planning`. This class exposes them as methods.
+Precision: ``dtype`` float64 (default) or float32 (the reference's), for the counts, the transitions and
+every message; log-likelihoods are accumulated in float64 either way.
+
+The inference algorithms (forward, EM, Viterbi training, decoding, emission re-learning) are functions of
+arrays in :mod:`models.cscg.learning`, all on the engine's chain kernel; ``bridge`` planning is the
+max-product planner of :mod:`planners.viterbi` on the view of :mod:`models.cscg.planning`. This class builds
+their inputs and calls them; neither module imports it.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from factorgraph.storage import GrowableArray
+from factorgraph.transition_blocks import FLOAT_TYPES, TransitionBlocks
 
 from . import learning, planning
 
@@ -46,6 +54,12 @@ def _check_pseudocount(pseudocount) -> float:
     if not np.isfinite(pseudocount) or pseudocount < 0:
         raise ValueError(f"pseudocount must be finite and >= 0, got {pseudocount}")
     return pseudocount
+
+
+def _check_iterations(n_iter) -> int:
+    if isinstance(n_iter, (bool, np.bool_)) or not isinstance(n_iter, (int, np.integer)) or n_iter < 1:
+        raise ValueError(f"n_iter must be an int >= 1, got {n_iter!r}")
+    return int(n_iter)
 
 
 def _check_n_clones(n_clones) -> np.ndarray:
@@ -69,24 +83,39 @@ class CSCG:
         rng: a seeded ``numpy.random.Generator``; used for the initial counts when ``init_counts`` is not
             given (uniform on ``[0, 1)``, like the reference), and for tie-breaking and sampling. Defaults to
             ``default_rng(0)`` so that an unseeded model is still reproducible.
+        init_x: with ``init_counts=None``, a sequence of observations: the random initial counts go only
+            into the blocks of the observation pairs that follow each other in it (block by block, in
+            pair order), so a model of any size starts in the memory of the blocks it will use. Without
+            it every block gets random counts, as the reference does (``n_actions * N**2`` numbers).
+        dtype: ``np.float64`` or ``np.float32``, the precision of the counts and of all inference.
 
     Raises:
-        TypeError / ValueError: bad ``n_clones``, ``n_actions``, ``pseudocount`` or ``init_counts``.
+        TypeError / ValueError: bad ``n_clones``, ``n_actions``, ``pseudocount``, ``init_counts``,
+            ``init_x`` or ``dtype``.
     """
 
-    def __init__(self, n_clones, n_actions: int, pseudocount: float = 0.0, init_counts=None, rng=None):
+    def __init__(self, n_clones, n_actions: int, pseudocount: float = 0.0, init_counts=None, rng=None,
+                 init_x=None, dtype=np.float64):
         clones = _check_n_clones(n_clones)
         self.n_actions = _check_positive_int(n_actions, "n_actions")
         self._pseudocount = _check_pseudocount(pseudocount)
         if rng is not None and not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if np.dtype(dtype) not in FLOAT_TYPES:
+            raise TypeError(f"dtype must be np.float64 or np.float32, got {dtype!r}")
+        self.dtype = np.dtype(dtype)
         self.rng = np.random.default_rng(0) if rng is None else rng
         self._n_clones = [int(c) for c in clones]
         self._blocks: dict[tuple[int, int], GrowableArray] = {}
         n = self.n_states
-        if init_counts is None:
-            init_counts = self.rng.random((self.n_actions, n, n))
-        self.set_counts(init_counts)
+        if init_counts is not None and init_x is not None:
+            raise ValueError("give init_counts or init_x, not both")
+        if init_x is not None:
+            x = self._check_indices(init_x, "init_x", self.n_observations, "observations")
+            self.set_block_counts({(int(i), int(j)): self.rng.random((self.n_actions, clones[i], clones[j]))
+                                   for i, j in learning.used_pairs(x, self.n_observations)})
+        else:
+            self.set_counts(self.rng.random((self.n_actions, n, n)) if init_counts is None else init_counts)
 
     @property
     def pseudocount(self) -> float:
@@ -179,7 +208,7 @@ class CSCG:
             for j in range(self.n_observations):
                 block = counts[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]]
                 if block.any():
-                    self._blocks[(i, j)] = GrowableArray(block)
+                    self._blocks[(i, j)] = GrowableArray(block, dtype=self.dtype)
 
     def set_block_counts(self, blocks: dict[tuple[int, int], np.ndarray]) -> None:
         """Replace all counts by ``{(prev, next): (n_actions, M_prev, M_next)}``; missing pairs are zero."""
@@ -191,8 +220,14 @@ class CSCG:
                 raise ValueError(f"counts block {(i, j)} has shape {block.shape}, expected {expected}")
             if not np.isfinite(block).all() or (block < 0).any():
                 raise ValueError(f"counts block {(i, j)} must be finite and non-negative")
-            stored[(int(i), int(j))] = GrowableArray(block)
+            stored[(int(i), int(j))] = GrowableArray(block, dtype=self.dtype)
         self._blocks = stored
+
+    def _take_block_counts(self, counts: TransitionBlocks) -> None:
+        """Replace all counts by those of ``counts`` (blocks over observation pairs, already checked)."""
+        self._blocks = {}
+        for p, (i, j) in enumerate(counts.pairs):
+            self._blocks[(int(i), int(j))] = GrowableArray(counts.block(p), dtype=self.dtype)
 
     def _check_dense_counts(self, counts, name: str) -> np.ndarray:
         counts = np.asarray(counts)
@@ -201,7 +236,7 @@ class CSCG:
         expected = (self.n_actions, self.n_states, self.n_states)
         if counts.shape != expected:
             raise ValueError(f"{name} has shape {counts.shape}, expected (n_actions, N, N) = {expected}")
-        counts = counts.astype(np.float64)
+        counts = counts.astype(self.dtype)
         if not np.isfinite(counts).all() or (counts < 0).any():
             raise ValueError(f"{name} must be finite and non-negative")
         return counts
@@ -209,19 +244,48 @@ class CSCG:
     def dense_counts(self) -> np.ndarray:
         """All counts as a dense ``(n_actions, N, N)`` array, ``[action, prev, next]`` (a copy)."""
         offsets = self.offsets
-        dense = np.zeros((self.n_actions, self.n_states, self.n_states))
+        dense = np.zeros((self.n_actions, self.n_states, self.n_states), dtype=self.dtype)
         for (i, j), block in self._blocks.items():
             dense[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]] = block.array
         return dense
 
     def row_totals(self, pseudocount: float | None = None) -> np.ndarray:
-        """``(n_actions, N)``: ``sum_j (counts[a, i, j] + pseudocount)``, the normaliser of each row of ``T``."""
+        """``(n_actions, N)`` float64: ``sum_j (counts[a, i, j] + pseudocount)``, the normaliser of each row of ``T``."""
         pseudocount = self.pseudocount if pseudocount is None else _check_pseudocount(pseudocount)
         offsets = self.offsets
         totals = np.full((self.n_actions, self.n_states), pseudocount * self.n_states)
         for (i, _), block in self._blocks.items():
-            totals[:, offsets[i] : offsets[i + 1]] += block.array.sum(axis=2)
+            totals[:, offsets[i] : offsets[i + 1]] += block.array.sum(axis=2, dtype=np.float64)
         return totals
+
+    def transition_blocks(self, x) -> TransitionBlocks:
+        """The transitions ``T[a, i, j]`` (rows normalised over all ``N`` clones) as blocks, over the pairs
+        ``(x[t], x[t + 1])`` of ``x`` only: what inference on ``x`` reads, in ``dtype``.
+
+        A pair with no counts is stored as its pseudocount share, ``pseudocount / row total``; with
+        pseudocount 0 it is left out, and the chain kernel names the first step that needs it (the
+        sequence is impossible under the model).
+        """
+        x = self._check_indices(x, "x", self.n_observations, "observations")
+        pseudocount = self.pseudocount
+        totals = self.row_totals()
+        inverse = 1.0 / np.where(totals > 0, totals, 1.0)
+        offsets = self.offsets
+        pairs = [(int(i), int(j)) for i, j in learning.used_pairs(x, self.n_observations)
+                 if pseudocount > 0 or (int(i), int(j)) in self._blocks]
+        sizes = [self.n_actions * self._n_clones[i] * self._n_clones[j] for i, j in pairs]
+        values = np.empty(int(sum(sizes)), dtype=self.dtype)
+        start = 0
+        for (i, j), size in zip(pairs, sizes):
+            block = values[start : start + size].reshape(self.n_actions, self._n_clones[i], self._n_clones[j])
+            stored = self._blocks.get((i, j))
+            if stored is None:
+                block[:] = pseudocount
+            else:
+                np.add(stored.array, pseudocount, out=block)
+            block *= inverse[:, offsets[i] : offsets[i + 1], None]
+            start += size
+        return TransitionBlocks(offsets, np.array(pairs, dtype=np.int64).reshape(-1, 2), values, self.n_actions)
 
     def dense_transitions(self, pseudocount: float | None = None) -> np.ndarray:
         """``T[a, i, j]`` dense, ``(n_actions, N, N)``, each row normalised over ``j`` (or zero).
@@ -233,7 +297,7 @@ class CSCG:
         pseudocount = self.pseudocount if pseudocount is None else _check_pseudocount(pseudocount)
         totals = self.row_totals(pseudocount)
         totals = np.where(totals > 0, totals, 1.0)
-        return (self.dense_counts() + pseudocount) / totals[:, :, None]
+        return ((self.dense_counts() + pseudocount) / totals[:, :, None]).astype(self.dtype)
 
     def transition_tensor(self, pseudocount: float | None = None) -> np.ndarray:
         """The transitions in the engine's order ``B[next, prev, action]`` (columns normalised over ``next``)."""
@@ -300,7 +364,8 @@ class CSCG:
 
     def step_bits(self, x, a) -> np.ndarray:
         """``(T,)``: ``-log2 p(x_t | x_{<t}, a_{<t})``; see :func:`models.cscg.learning.step_bits`."""
-        return learning.step_bits(self, x, a)
+        x, a = self.check_sequence(x, a)
+        return learning.step_bits(self.transition_blocks(x), x, a)
 
     def bits_per_step(self, x, a) -> float:
         """Mean of :meth:`step_bits`: ``-log2 p(x | a) / T``."""
@@ -308,36 +373,83 @@ class CSCG:
 
     def log_likelihood(self, x, a) -> float:
         """``ln p(x | a)``."""
-        return learning.log_likelihood(self, x, a)
+        x, a = self.check_sequence(x, a)
+        return learning.forward(self.transition_blocks(x), x, a).log_likelihood
 
     def filtered_belief(self, x, a) -> np.ndarray:
         """``(N,)``: the belief over clones after the last observation, ``p(z_{T-1} | x, a)``."""
-        return learning.filtered_belief(self, x, a)
+        x, a = self.check_sequence(x, a)
+        return learning.filtered_belief(self.transition_blocks(x), x, a)
+
+    def expected_block_counts(self, x, a) -> TransitionBlocks:
+        """E-step statistics over the observation pairs of ``x``, as blocks; they sum to ``T - 1``."""
+        x, a = self.check_sequence(x, a)
+        return learning.expected_counts(learning.forward(self.transition_blocks(x), x, a))
 
     def expected_counts(self, x, a) -> np.ndarray:
-        """E-step statistics, dense ``(n_actions, N, N)`` ``[action, prev, next]``; they sum to ``T - 1``."""
-        return learning.expected_counts(self, x, a)[0]
+        """E-step statistics, dense ``(n_actions, N, N)`` ``[action, prev, next]`` (for small models)."""
+        return self.expected_block_counts(x, a).dense()
+
+    def em_step(self, x, a) -> float:
+        """One EM iteration in place; returns the bits per step of the model *before* the update.
+
+        The old counts are released as soon as the forward pass has succeeded (the E-step replaces
+        them), so at the peak only the transitions, the forward messages and the new counts are held.
+        """
+        x, a = self.check_sequence(x, a)
+        fw = learning.forward(self.transition_blocks(x), x, a)
+        self._blocks = {}
+        counts = learning.expected_counts(fw)
+        bits = float(learning.bits(fw.log_normalisers).mean())
+        del fw
+        self._take_block_counts(counts)
+        return bits
 
     def learn_em(self, x, a, n_iter: int = 100, early_stop: bool = True) -> list[float]:
         """Soft EM on the transitions; returns the bits per step of the model before each update."""
-        return learning.learn_em(self, x, a, n_iter, early_stop)
+        x, a = self.check_sequence(x, a)
+        history: list[float] = []
+        for _ in range(_check_iterations(n_iter)):
+            history.append(self.em_step(x, a))
+            if learning.stop(history, early_stop):
+                break
+        return history
 
     def learn_viterbi(self, x, a, n_iter: int = 100, early_stop: bool = True) -> list[float]:
         """Viterbi training (hard counts of the decoded path); returns max-product bits per step before each update."""
-        return learning.learn_viterbi(self, x, a, n_iter, early_stop)
+        x, a = self.check_sequence(x, a)
+        history: list[float] = []
+        for _ in range(_check_iterations(n_iter)):
+            transitions = self.transition_blocks(x)
+            best = learning.viterbi_path(transitions, x, a, self.rng)
+            self._take_block_counts(learning.path_counts(transitions, x, a, best.path))
+            history.append(learning.max_product_bits(best, x.size))
+            if learning.stop(history, early_stop):
+                break
+        return history
 
     def decode(self, x, a) -> np.ndarray:
         """``(T,)`` clone index at each step of the most probable clone path (ties by ``self.rng``)."""
-        return learning.decode(self, x, a)
+        x, a = self.check_sequence(x, a)
+        return learning.viterbi_path(self.transition_blocks(x), x, a, self.rng).path
 
     def learn_emissions(self, x, a, n_iter: int = 100) -> tuple[list[float], np.ndarray]:
-        """Re-learn emissions with the transitions fixed; returns ``(history, E[clone, observation])``."""
-        return learning.learn_emissions(self, x, a, n_iter)
+        """Re-learn emissions with the transitions fixed; returns ``(history, E[clone, observation])``
+        (:func:`models.cscg.learning.learn_emissions`, dense in ``N``). The model is not changed."""
+        x, a = self.check_sequence(x, a)
+        return learning.learn_emissions(self.dense_transitions().astype(np.float64), x, a, self.n_observations,
+                                        self.pseudocount, _check_iterations(n_iter))
+
+    def graph(self) -> planning.CSCGGraph:
+        """The model's transitions as the planner's :class:`~models.cscg.planning.CSCGGraph` (a snapshot of
+        the layout; the tables are read when the planner asks)."""
+        return planning.CSCGGraph(lambda free: self.dense_transitions(0.0 if free else None).astype(np.float64),
+                                  self.n_states, self.n_actions)
 
     def bridge(self, belief, targets, max_steps: int = 100) -> planning.Path | None:
         """Most probable shortest path from ``belief`` to any of ``targets``, ignoring pseudocount mass
-        (:class:`planners.viterbi.ViterbiPlanner`; see :func:`models.cscg.planning.bridge`)."""
-        return planning.bridge(self, belief, targets, max_steps)
+        (:class:`planners.viterbi.ViterbiPlanner`; see :func:`models.cscg.planning.bridge`), ties by ``self.rng``."""
+        return planning.bridge(self.graph(), belief, targets, max_steps, self.rng)
 
     def __repr__(self) -> str:
         return (
