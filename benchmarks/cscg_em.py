@@ -1,44 +1,61 @@
-"""CSCG learning speed: EM iterations on the engine's block-sparse chain kernel vs a dense numpy HMM.
+"""CSCG learning at scale: the engine's block kernel against a same-run baseline, time and peak memory.
 
-The problem is the CSCG paper's acceptance case: a seeded 50,000-step random walk in the 6x8 room with 4
-observation values (``models.cscg.walks.ROOM_6X8``), 70 clones per value (N = 280), 4 actions,
-pseudocount 2e-3. Measured, all in this process unless said:
+The baseline is :mod:`cscg_reference` (beside this file): our numba reimplementation of the algorithm of
+the CSCG reference implementation (``chmm_actions.py``, George et al.; dense ``(A, N, N)`` counts and
+transitions, a BLAS product per step, float32), written from its description, not copied. Both sides get
+identical inputs (walk, initial counts, pseudocount, precision) in the same process; every ratio is
+baseline CPU time over ours, the median of ``--repeats`` runs after a warm-up, with the machine load
+(``os.getloadavg()``) recorded before and after. Peak memory is the peak resident set size
+(``VmHWM``) of a fresh subprocess (``cscg_memory_child.py``) that loads one problem and runs it on one side
+only, importing no environment code.
 
-- ``em_iteration_s``: CPU seconds per EM iteration (forward, backward, expected counts, M-step), median of
-  ``--repeats`` iterations after a warm-up.
-- ``dense_em_iteration_s``: the same EM iteration written as a dense numpy HMM (every step a full
-  ``N x N`` matrix-vector product and outer product, the observation as a mask), timed on the first
-  ``--dense-steps`` steps and scaled to the whole sequence; ``speedup`` is the ratio.
-- ``viterbi_iteration_s``: CPU seconds per Viterbi-training iteration.
-- ``fresh_process_first_iteration_s``: wall seconds for a new process to import the package and run one
-  EM iteration on a short sequence, with the numba on-disk cache warm (``cached``) and with an empty
-  cache directory (``cold``, via ``NUMBA_CACHE_DIR``; the project's own cache is not touched).
-- with ``--full``: EM to convergence (up to 1000 iterations, early stop), then Viterbi training (up to
-  100) at pseudocount 0, and the number of distinct clones on the decoded path.
+Commands (each writes ``benchmarks/results/<name>.json``):
 
-Run: ``python benchmarks/cscg_em.py [--full]``; prints the figures and writes
-``benchmarks/results/cscg_em.json``.
+- ``python benchmarks/cscg_em.py`` (``cscg_em.json``): the CSCG paper's case, a seeded 50,000-step random
+  walk in the 6x8 room (``models.cscg.walks.ROOM_6X8``), 4 observations x 70 clones (N = 280), 4 actions,
+  pseudocount 2e-3, in float32 and float64: CPU seconds and ratios of one EM iteration, the forward pass,
+  decoding and one ``learn_viterbi`` iteration; the bits per step of both sides after three EM
+  iterations; peak RSS of one EM iteration of each side; the fresh-process time of a first iteration.
+- ``--precision`` (``cscg_em_precision.json``): 100 EM iterations (no early stop) of the 6x8 case in
+  float32 and in float64 on our kernel, and the largest relative difference of their bits-per-step
+  histories.
+- ``--memory`` (``cscg_em_memory.json``): peak RSS of (a) one EM iteration in a seeded 12x12 room with 10
+  colours, 200 clones each (N = 2,000), 50,000 steps, float32, ours and the baseline; (b) five EM
+  iterations with 1,000 observations x 50 clones (N = 50,000) on a 100,000-step sparse walk (each
+  observation has 8 possible successors, 2 per action; pseudocount 0), float32, ours only (the baseline's
+  dense counts alone would be 4 x 50,000^2 x 4 bytes = 37 GiB), with its bits per step.
+- ``--full``: the 6x8 case trained to convergence (EM up to 1000 iterations, then Viterbi training at
+  pseudocount 0), decoded clones counted (added to ``cscg_em.json``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
+from cscg_reference import ReferenceCSCG, forward_sum
 from envs.world import World
 from models.cscg import CSCG
 from models.cscg.walks import ROOM_6X8, random_walk
 from results_file import write_results
 
 LENGTH, CLONES, ACTIONS, PSEUDOCOUNT = 50_000, 70, 4, 2e-3
-WALK_SEED, MODEL_SEED = 0, 1
+WALK_SEED, MODEL_SEED, TIE_SEED = 0, 1, 2
+AGREEMENT_ITERATIONS = 3
+PRECISION_ITERATIONS = 100
+BIG_ROOM_SIDE, BIG_ROOM_COLOURS, BIG_ROOM_CLONES = 12, 10, 200
+SPARSE_SYMBOLS, SPARSE_CLONES, SPARSE_LENGTH, SPARSE_CHOICES, SPARSE_ITERATIONS = 1000, 50, 100_000, 2, 5
+DTYPES = {"float32": np.float32, "float64": np.float64}
 
 FRESH_PROCESS = """
 import time
@@ -55,36 +72,48 @@ print(time.perf_counter() - start)
 """
 
 
-def dense_em_iteration(model: CSCG, x: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """One E-step of a plain dense HMM in numpy: returns the expected counts ``(A, N, N)``."""
-    T = model.dense_transitions()
-    n = model.n_states
-    offsets = model.offsets
-    masks = np.zeros((model.n_observations, n))
-    for o in range(model.n_observations):
-        masks[o, offsets[o] : offsets[o + 1]] = 1.0
-    steps = x.size
-    alpha = np.empty((steps, n))
-    scale = np.empty(steps)
-    message = masks[x[0]] / n
-    for t in range(steps):
-        if t:
-            message = (alpha[t - 1] @ T[a[t - 1]]) * masks[x[t]]
-        scale[t] = message.sum()
-        alpha[t] = message / scale[t]
-    beta = np.ones(n)
-    counts = np.zeros_like(T)
-    for t in range(steps - 2, -1, -1):
-        weighted = masks[x[t + 1]] * beta / scale[t + 1]
-        counts[a[t]] += np.outer(alpha[t], weighted) * T[a[t]]
-        beta = T[a[t]] @ weighted
-    return counts
+def room_problem():
+    """The 6x8 case: ``(x, a, n_clones, initial counts (A, N, N) float64)``."""
+    walk = random_walk(World(ROOM_6X8), LENGTH, np.random.default_rng(WALK_SEED))
+    n_clones = np.full(4, CLONES, dtype=np.int64)
+    n = int(n_clones.sum())
+    return walk.x, walk.a, n_clones, np.random.default_rng(MODEL_SEED).random((ACTIONS, n, n))
+
+
+def big_room_walk():
+    """The N = 2,000 case: a 50,000-step walk in a seeded 12x12 room of 10 colours."""
+    colours = np.random.default_rng(WALK_SEED).integers(BIG_ROOM_COLOURS, size=(BIG_ROOM_SIDE, BIG_ROOM_SIDE))
+    colours[0, :BIG_ROOM_COLOURS] = np.arange(BIG_ROOM_COLOURS)  # every colour present
+    walk = random_walk(World(colours), LENGTH, np.random.default_rng(WALK_SEED))
+    return walk.x, walk.a, np.full(BIG_ROOM_COLOURS, BIG_ROOM_CLONES, dtype=np.int64)
+
+
+def sparse_walk():
+    """The N = 50,000 case: ``next = successors[x, a, coin]``, 8 successors per observation (2 per action)."""
+    rng = np.random.default_rng(WALK_SEED)
+    successors = rng.integers(SPARSE_SYMBOLS, size=(SPARSE_SYMBOLS, ACTIONS, SPARSE_CHOICES))
+    a = rng.integers(ACTIONS, size=SPARSE_LENGTH)
+    coins = rng.integers(SPARSE_CHOICES, size=SPARSE_LENGTH)
+    x = np.empty(SPARSE_LENGTH, dtype=np.int64)
+    x[0] = 0
+    for t in range(1, SPARSE_LENGTH):
+        x[t] = successors[x[t - 1], a[t - 1], coins[t - 1]]
+    return x, a, np.full(SPARSE_SYMBOLS, SPARSE_CLONES, dtype=np.int64)
+
+
+def peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def cpu_seconds(call) -> float:
     start = time.process_time()
     call()
     return time.process_time() - start
+
+
+def median_cpu(call, repeats: int) -> float:
+    call()
+    return statistics.median(cpu_seconds(call) for _ in range(repeats))
 
 
 def fresh_process_seconds(cache_dir: str | None) -> float:
@@ -95,59 +124,119 @@ def fresh_process_seconds(cache_dir: str | None) -> float:
     return float(done.stdout.strip().splitlines()[-1])
 
 
+def child_run(problem: dict, side: str, dtype: str, iterations: int) -> dict:
+    """Run ``iterations`` EM iterations of ``problem`` (arrays: ``x``, ``a``, ``n_clones``, ``pseudocount``,
+    ``seed``, optionally ``init``) on ``side`` in a fresh process (``cscg_memory_child.py``); its figures."""
+    child = Path(__file__).resolve().parent / "cscg_memory_child.py"
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "problem.npz"
+        np.savez(path, **problem)
+        done = subprocess.run([sys.executable, str(child), str(path), side, dtype, str(iterations)],
+                              capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def relative(a: float, b: float) -> float:
+    return abs(a - b) / abs(b)
+
+
+def speed(args) -> dict:
+    """The 6x8 case, both sides in this process, both precisions."""
+    x, a, n_clones, init = room_problem()
+    results: dict = {}
+    for name, kind in DTYPES.items():
+        ours = CSCG(n_clones, ACTIONS, pseudocount=PSEUDOCOUNT, init_counts=init, rng=np.random.default_rng(TIE_SEED),
+                    dtype=kind)
+        base = ReferenceCSCG(n_clones, init, PSEUDOCOUNT, dtype=kind)
+        ours_history = ours.learn_em(x, a, n_iter=AGREEMENT_ITERATIONS, early_stop=False)
+        base_history = [base.em_iteration(x, a) for _ in range(AGREEMENT_ITERATIONS)]
+        rng = np.random.default_rng(TIE_SEED)
+        times = {
+            "em_iteration": (median_cpu(lambda: ours.em_step(x, a), args.repeats),
+                             median_cpu(lambda: base.em_iteration(x, a), args.repeats)),
+            "forward": (median_cpu(lambda: ours.step_bits(x, a), args.repeats),
+                        median_cpu(lambda: forward_sum(base.T.transpose(0, 2, 1), base.n_clones, x, a), args.repeats)),
+            "decode": (median_cpu(lambda: ours.decode(x, a), args.repeats),
+                       median_cpu(lambda: base.decode(x, a, rng), args.repeats)),
+            "learn_viterbi_iteration": (median_cpu(lambda: ours.learn_viterbi(x, a, n_iter=1), args.repeats),
+                                        median_cpu(lambda: base.viterbi_iteration(x, a, rng), args.repeats)),
+        }
+        results[name] = {
+            "cpu_s": {k: {"ours": o, "baseline": b, "ratio": b / o} for k, (o, b) in times.items()},
+            "bits_per_step_history": {"ours": ours_history, "baseline": base_history},
+            "bits_per_step_max_relative_difference": max(relative(o, b) for o, b in zip(ours_history, base_history)),
+        }
+    problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=PSEUDOCOUNT, seed=MODEL_SEED, init=init)
+    results["peak_rss_one_em_iteration_float32_mib"] = {
+        side: child_run(problem, side, "float32", 1)["peak_rss_mib"] for side in ("ours", "baseline")}
+    with tempfile.TemporaryDirectory() as empty_cache:
+        cold = fresh_process_seconds(empty_cache)
+    results["fresh_process_first_iteration_s"] = {"cached": fresh_process_seconds(None), "cold": cold}
+    return results
+
+
+def precision() -> dict:
+    """100 EM iterations in float32 and float64 on our kernel, from identical counts."""
+    x, a, n_clones, init = room_problem()
+    histories = {}
+    for name, kind in DTYPES.items():
+        model = CSCG(n_clones, ACTIONS, pseudocount=PSEUDOCOUNT, init_counts=init, dtype=kind)
+        histories[name] = model.learn_em(x, a, n_iter=PRECISION_ITERATIONS, early_stop=False)
+    gaps = [relative(s, d) for s, d in zip(histories["float32"], histories["float64"])]
+    return {"em_iterations": PRECISION_ITERATIONS, "max_relative_difference": max(gaps),
+            "final_bits_per_step": {k: v[-1] for k, v in histories.items()}, "histories": histories}
+
+
+def memory() -> dict:
+    x, a, n_clones = big_room_walk()
+    problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=PSEUDOCOUNT, seed=MODEL_SEED)
+    big = {side: child_run(problem, side, "float32", 1) for side in ("ours", "baseline")}
+    x, a, n_clones = sparse_walk()
+    problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=0.0, seed=MODEL_SEED)
+    sparse = child_run(problem, "ours", "float32", SPARSE_ITERATIONS)
+    history = sparse["bits_per_step_history"]
+    sparse["bits_per_step_never_increase"] = bool(np.all(np.diff(history) <= 0))
+    return {"room12x12_N2000_one_em_iteration": big, "sparse_N50000_five_em_iterations": sparse}
+
+
+def full() -> dict:
+    x, a, n_clones, init = room_problem()
+    model = CSCG(n_clones, ACTIONS, pseudocount=PSEUDOCOUNT, init_counts=init, rng=np.random.default_rng(TIE_SEED))
+    start = time.process_time()
+    em_history = model.learn_em(x, a, n_iter=1000)
+    model.pseudocount = 0.0
+    viterbi_history = model.learn_viterbi(x, a, n_iter=100)
+    return {"em_iterations": len(em_history), "em_final_bits_per_step": em_history[-1],
+            "viterbi_iterations": len(viterbi_history), "viterbi_final_bits_per_step": viterbi_history[-1],
+            "bits_per_step_after_training": model.bits_per_step(x, a),
+            "decoded_clones_used": int(np.unique(model.decode(x, a)).size), "cells": int(ROOM_6X8.size),
+            "cpu_s": time.process_time() - start}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--dense-steps", type=int, default=5000)
-    parser.add_argument("--full", action="store_true", help="also train to convergence (several minutes)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--precision", action="store_true", help="float32 against float64 over 100 EM iterations")
+    group.add_argument("--memory", action="store_true", help="peak RSS at N = 2,000 and N = 50,000")
+    group.add_argument("--full", action="store_true", help="also train the 6x8 case to convergence")
     args = parser.parse_args()
-
-    walk = random_walk(World(ROOM_6X8), LENGTH, np.random.default_rng(WALK_SEED))
-    model = CSCG(np.full(4, CLONES), ACTIONS, pseudocount=PSEUDOCOUNT, rng=np.random.default_rng(MODEL_SEED))
-    model.learn_em(walk.x, walk.a, n_iter=1)
-    em = statistics.median(cpu_seconds(lambda: model.learn_em(walk.x, walk.a, n_iter=1)) for _ in range(args.repeats))
-    k = args.dense_steps
-    dense = cpu_seconds(lambda: dense_em_iteration(model, walk.x[:k], walk.a[:k])) * LENGTH / k
-    check = dense_em_iteration(model, walk.x[:k], walk.a[:k])
-    agreement = float(np.abs(check - model.expected_counts(walk.x[:k], walk.a[:k])).max())
-    viterbi_model = CSCG(np.full(4, CLONES), ACTIONS, pseudocount=PSEUDOCOUNT, rng=np.random.default_rng(MODEL_SEED))
-    viterbi_model.learn_viterbi(walk.x, walk.a, n_iter=1)
-    viterbi = statistics.median(
-        cpu_seconds(lambda: viterbi_model.learn_viterbi(walk.x, walk.a, n_iter=1)) for _ in range(args.repeats)
-    )
-    with tempfile.TemporaryDirectory() as empty_cache:
-        cold = fresh_process_seconds(empty_cache)
-    cached = fresh_process_seconds(None)
-    results = {
-        "problem": {"steps": LENGTH, "clones_per_observation": CLONES, "states": int(model.n_states),
-                    "actions": ACTIONS, "pseudocount": PSEUDOCOUNT, "walk_seed": WALK_SEED, "model_seed": MODEL_SEED},
-        "em_iteration_s": em,
-        "dense_em_iteration_s": dense,
-        "speedup": dense / em,
-        "dense_counts_max_abs_difference": agreement,
-        "viterbi_iteration_s": viterbi,
-        "fresh_process_first_iteration_s": {"cached": cached, "cold": cold},
-        "reference_implementation_em_iteration_s": 2.2,
-    }
-    if args.full:
-        full = CSCG(np.full(4, CLONES), ACTIONS, pseudocount=PSEUDOCOUNT, rng=np.random.default_rng(MODEL_SEED))
-        start = time.process_time()
-        em_history = full.learn_em(walk.x, walk.a, n_iter=1000)
-        full.pseudocount = 0.0
-        viterbi_history = full.learn_viterbi(walk.x, walk.a, n_iter=100)
-        results["full"] = {
-            "em_iterations": len(em_history),
-            "em_final_bits_per_step": em_history[-1],
-            "viterbi_iterations": len(viterbi_history),
-            "viterbi_final_bits_per_step": viterbi_history[-1],
-            "bits_per_step_after_training": full.bits_per_step(walk.x, walk.a),
-            "decoded_clones_used": int(np.unique(full.decode(walk.x, walk.a)).size),
-            "cells": int(ROOM_6X8.size),
-            "cpu_s": time.process_time() - start,
-        }
+    load_before = os.getloadavg()
+    if args.precision:
+        name, results = "cscg_em_precision", precision()
+    elif args.memory:
+        name, results = "cscg_em_memory", memory()
+    else:
+        name, results = "cscg_em", speed(args)
+        if args.full:
+            results["full"] = full()
+    results["problem"] = {"steps": LENGTH, "clones_per_observation": CLONES, "actions": ACTIONS,
+                          "pseudocount": PSEUDOCOUNT, "walk_seed": WALK_SEED, "model_seed": MODEL_SEED}
+    results["machine"] = {"load_average_before": list(load_before), "load_average_after": list(os.getloadavg()),
+                          "cpus": os.cpu_count(), "peak_rss_this_process_mib": peak_rss_mib()}
     for key, value in results.items():
-        print(f"{key}: {value}")
-    write_results("cscg_em", results)
+        print(f"{key}: {value if key != 'histories' else '...'}")
+    write_results(name, results)
 
 
 if __name__ == "__main__":

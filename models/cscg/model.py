@@ -13,10 +13,12 @@ and each clone emits only its own observation. Transitions depend on the action 
 - ``x[t]`` is the observation at step ``t``; ``a[t]`` the action taken *after* it, so ``a[t]`` moves
   ``t -> t + 1`` and the last action of a sequence is not used.
 
-Storage follows the blocks the data uses: counts live in one engine
-:class:`~factorgraph.storage.GrowableArray` of shape ``(n_actions, M_prev, M_next)`` per pair of
-observations ``(prev, next)`` that has any mass; a pair without a block has zero counts. Growing the clones
-of an observation grows the blocks in its row and column (the engine's growth, no copy of the rest).
+Storage follows the blocks the data uses: the counts are one
+:class:`~factorgraph.transition_blocks.TransitionBlocks`, a ``(n_actions, M_prev, M_next)`` block per pair of
+observations ``(prev, next)`` that has mass, all in one flat array (the layout the chain kernel reads and
+writes in place, and one allocation, which the system takes back when it is replaced); a pair without a
+block has zero counts. Adding observations costs nothing for the stored blocks; adding clones or actions
+copies the stored blocks once into the grown layout (``O(stored counts)``, never ``N x N``).
 Inference reads the transitions as :class:`~factorgraph.transition_blocks.TransitionBlocks` over the
 observation pairs that follow each other in the sequence (:meth:`CSCG.transition_blocks`), so memory is
 ``O(T * M + used blocks)``, never ``N x N``; :meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions`
@@ -35,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from factorgraph.storage import GrowableArray
+from factorgraph.chain_kernels import block_row_sums
 from factorgraph.transition_blocks import FLOAT_TYPES, TransitionBlocks
 
 from . import learning, planning
@@ -106,16 +108,22 @@ class CSCG:
         self.dtype = np.dtype(dtype)
         self.rng = np.random.default_rng(0) if rng is None else rng
         self._n_clones = [int(c) for c in clones]
-        self._blocks: dict[tuple[int, int], GrowableArray] = {}
-        n = self.n_states
         if init_counts is not None and init_x is not None:
             raise ValueError("give init_counts or init_x, not both")
         if init_x is not None:
             x = self._check_indices(init_x, "init_x", self.n_observations, "observations")
-            self.set_block_counts({(int(i), int(j)): self.rng.random((self.n_actions, clones[i], clones[j]))
-                                   for i, j in learning.used_pairs(x, self.n_observations)})
+            self._counts = self._random_blocks(learning.used_pairs(x, self.n_observations))
         else:
+            n = self.n_states
             self.set_counts(self.rng.random((self.n_actions, n, n)) if init_counts is None else init_counts)
+
+    def _random_blocks(self, pairs: np.ndarray) -> TransitionBlocks:
+        """Counts uniform on ``[0, 1)`` in the blocks of ``pairs``, drawn one block at a time (float64 draws,
+        so both precisions start from the same numbers)."""
+        layout = self._layout(pairs)
+        for p in range(pairs.shape[0]):
+            layout.values[layout.starts[p] : layout.starts[p + 1]] = self.rng.random(layout.starts[p + 1] - layout.starts[p])
+        return layout
 
     @property
     def pseudocount(self) -> float:
@@ -191,28 +199,27 @@ class CSCG:
 
     def block(self, prev: int, next_: int) -> np.ndarray | None:
         """View of the counts from observation ``prev`` to ``next_``: ``(n_actions, M_prev, M_next)``, or None."""
-        stored = self._blocks.get((prev, next_))
-        return None if stored is None else stored.array
+        p = self._counts.index(prev, next_)
+        return None if p < 0 else self._counts.block(p)
 
     @property
     def block_pairs(self) -> list[tuple[int, int]]:
         """The ``(prev, next)`` observation pairs that hold counts, sorted."""
-        return sorted(self._blocks)
+        return [(int(i), int(j)) for i, j in self._counts.pairs]
+
+    @property
+    def counts(self) -> TransitionBlocks:
+        """The stored counts, ``[action, prev, next]`` by blocks (do not write)."""
+        return self._counts
 
     def set_counts(self, counts) -> None:
         """Replace all counts by a dense ``(n_actions, N, N)`` array; only blocks with mass are stored."""
         counts = self._check_dense_counts(counts, "counts")
-        offsets = self.offsets
-        self._blocks = {}
-        for i in range(self.n_observations):
-            for j in range(self.n_observations):
-                block = counts[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]]
-                if block.any():
-                    self._blocks[(i, j)] = GrowableArray(block, dtype=self.dtype)
+        self._counts = TransitionBlocks.from_dense(counts, self.offsets, dtype=self.dtype)
 
     def set_block_counts(self, blocks: dict[tuple[int, int], np.ndarray]) -> None:
         """Replace all counts by ``{(prev, next): (n_actions, M_prev, M_next)}``; missing pairs are zero."""
-        stored = {}
+        checked = {}
         for (i, j), block in blocks.items():
             block = np.asarray(block, dtype=np.float64)
             expected = (self.n_actions, self._n_clones[i], self._n_clones[j])
@@ -220,14 +227,17 @@ class CSCG:
                 raise ValueError(f"counts block {(i, j)} has shape {block.shape}, expected {expected}")
             if not np.isfinite(block).all() or (block < 0).any():
                 raise ValueError(f"counts block {(i, j)} must be finite and non-negative")
-            stored[(int(i), int(j))] = GrowableArray(block, dtype=self.dtype)
-        self._blocks = stored
+            checked[(int(i), int(j))] = block
+        pairs = sorted(checked)
+        values = np.concatenate([checked[pair].ravel() for pair in pairs]) if pairs else np.zeros(0)
+        self._counts = self._layout(np.array(pairs, dtype=np.int64).reshape(-1, 2), values.astype(self.dtype))
 
-    def _take_block_counts(self, counts: TransitionBlocks) -> None:
-        """Replace all counts by those of ``counts`` (blocks over observation pairs, already checked)."""
-        self._blocks = {}
-        for p, (i, j) in enumerate(counts.pairs):
-            self._blocks[(int(i), int(j))] = GrowableArray(counts.block(p), dtype=self.dtype)
+    def _layout(self, pairs: np.ndarray, values: np.ndarray | None = None) -> TransitionBlocks:
+        """Blocks of ``pairs`` in the current clone layout holding ``values`` (zeros when None)."""
+        sizes = np.asarray(self._n_clones, dtype=np.int64)
+        if values is None:
+            values = np.zeros(int((self.n_actions * sizes[pairs[:, 0]] * sizes[pairs[:, 1]]).sum()), dtype=self.dtype)
+        return TransitionBlocks(self.offsets, pairs, values, self.n_actions)
 
     def _check_dense_counts(self, counts, name: str) -> np.ndarray:
         counts = np.asarray(counts)
@@ -243,19 +253,16 @@ class CSCG:
 
     def dense_counts(self) -> np.ndarray:
         """All counts as a dense ``(n_actions, N, N)`` array, ``[action, prev, next]`` (a copy)."""
-        offsets = self.offsets
-        dense = np.zeros((self.n_actions, self.n_states, self.n_states), dtype=self.dtype)
-        for (i, j), block in self._blocks.items():
-            dense[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]] = block.array
-        return dense
+        return self._counts.dense()
 
     def row_totals(self, pseudocount: float | None = None) -> np.ndarray:
         """``(n_actions, N)`` float64: ``sum_j (counts[a, i, j] + pseudocount)``, the normaliser of each row of ``T``."""
         pseudocount = self.pseudocount if pseudocount is None else _check_pseudocount(pseudocount)
-        offsets = self.offsets
+        counts = self._counts
+        sizes = np.diff(counts.group_offsets)
         totals = np.full((self.n_actions, self.n_states), pseudocount * self.n_states)
-        for (i, _), block in self._blocks.items():
-            totals[:, offsets[i] : offsets[i + 1]] += block.array.sum(axis=2, dtype=np.float64)
+        block_row_sums(counts.values, counts.starts, counts.group_offsets[counts.pairs[:, 0]],
+                       sizes[counts.pairs[:, 0]], sizes[counts.pairs[:, 1]], totals)
         return totals
 
     def transition_blocks(self, x) -> TransitionBlocks:
@@ -271,21 +278,19 @@ class CSCG:
         totals = self.row_totals()
         inverse = 1.0 / np.where(totals > 0, totals, 1.0)
         offsets = self.offsets
-        pairs = [(int(i), int(j)) for i, j in learning.used_pairs(x, self.n_observations)
-                 if pseudocount > 0 or (int(i), int(j)) in self._blocks]
-        sizes = [self.n_actions * self._n_clones[i] * self._n_clones[j] for i, j in pairs]
-        values = np.empty(int(sum(sizes)), dtype=self.dtype)
-        start = 0
-        for (i, j), size in zip(pairs, sizes):
-            block = values[start : start + size].reshape(self.n_actions, self._n_clones[i], self._n_clones[j])
-            stored = self._blocks.get((i, j))
-            if stored is None:
+        pairs = learning.used_pairs(x, self.n_observations)
+        stored = np.array([self._counts.index(i, j) for i, j in pairs], dtype=np.int64).reshape(-1)
+        if pseudocount == 0:
+            pairs, stored = pairs[stored >= 0], stored[stored >= 0]
+        transitions = self._layout(pairs)
+        for p, (i, j) in enumerate(pairs):
+            block = transitions.block(p)
+            if stored[p] < 0:
                 block[:] = pseudocount
             else:
-                np.add(stored.array, pseudocount, out=block)
-            block *= inverse[:, offsets[i] : offsets[i + 1], None]
-            start += size
-        return TransitionBlocks(offsets, np.array(pairs, dtype=np.int64).reshape(-1, 2), values, self.n_actions)
+                np.add(self._counts.block(stored[p]), pseudocount, out=block)
+            block *= inverse[:, offsets[i] : offsets[i + 1], None].astype(self.dtype)
+        return transitions
 
     def dense_transitions(self, pseudocount: float | None = None) -> np.ndarray:
         """``T[a, i, j]`` dense, ``(n_actions, N, N)``, each row normalised over ``j`` (or zero).
@@ -310,23 +315,28 @@ class CSCG:
         if not 0 <= observation < self.n_observations:
             raise ValueError(f"observation must be in [0, {self.n_observations}), got {observation}")
         k = _check_positive_int(k, "k")
-        for (i, j), block in self._blocks.items():
-            if i == observation:
-                block.grow(1, k, 0.0)
-            if j == observation:
-                block.grow(2, k, 0.0)
+        old = self._counts
         self._n_clones[observation] += k
+        grown = self._layout(old.pairs)
+        for p in range(old.num_pairs):
+            _, rows, cols = old.block_shape(p)
+            grown.block(p)[:, :rows, :cols] = old.block(p)
+        self._counts = grown
 
     def add_observations(self, n_clones) -> None:
         """Append new observations with ``n_clones`` clones each (ints >= 1) and zero counts."""
         self._n_clones.extend(int(c) for c in _check_n_clones(np.atleast_1d(n_clones)))
+        self._counts = self._layout(self._counts.pairs, self._counts.values)
 
     def add_actions(self, k: int) -> None:
         """Append ``k`` actions with zero counts."""
         k = _check_positive_int(k, "k")
-        for block in self._blocks.values():
-            block.grow(0, k, 0.0)
+        old = self._counts
         self.n_actions += k
+        grown = self._layout(old.pairs)
+        for p in range(old.num_pairs):
+            grown.block(p)[: old.num_actions] = old.block(p)
+        self._counts = grown
 
     # ----------------------------------------------------------------------------------------- sampling
 
@@ -398,12 +408,9 @@ class CSCG:
         """
         x, a = self.check_sequence(x, a)
         fw = learning.forward(self.transition_blocks(x), x, a)
-        self._blocks = {}
-        counts = learning.expected_counts(fw)
-        bits = float(learning.bits(fw.log_normalisers).mean())
-        del fw
-        self._take_block_counts(counts)
-        return bits
+        self._counts = self._layout(np.zeros((0, 2), dtype=np.int64))  # the old counts are freed here
+        self._counts = learning.expected_counts(fw)
+        return float(learning.bits(fw.log_normalisers).mean())
 
     def learn_em(self, x, a, n_iter: int = 100, early_stop: bool = True) -> list[float]:
         """Soft EM on the transitions; returns the bits per step of the model before each update."""
@@ -422,7 +429,7 @@ class CSCG:
         for _ in range(_check_iterations(n_iter)):
             transitions = self.transition_blocks(x)
             best = learning.viterbi_path(transitions, x, a, self.rng)
-            self._take_block_counts(learning.path_counts(transitions, x, a, best.path))
+            self._counts = learning.path_counts(transitions, x, a, best.path)
             history.append(learning.max_product_bits(best, x.size))
             if learning.stop(history, early_stop):
                 break
@@ -454,5 +461,5 @@ class CSCG:
     def __repr__(self) -> str:
         return (
             f"CSCG({self.n_observations} observations, {self.n_states} clones, {self.n_actions} actions, "
-            f"pseudocount={self.pseudocount:g}, {len(self._blocks)} blocks)"
+            f"pseudocount={self.pseudocount:g}, {self._counts.num_pairs} blocks)"
         )

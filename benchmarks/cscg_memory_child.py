@@ -1,0 +1,71 @@
+"""One measured run for ``cscg_em.py``: EM iterations on one side, in a fresh process, with its peak RSS.
+
+Run by ``cscg_em.py`` as ``python cscg_memory_child.py PROBLEM.npz SIDE DTYPE ITERATIONS``: ``PROBLEM.npz`` holds
+``x``, ``a``, ``n_clones``, ``pseudocount``, ``seed`` and optionally ``init`` (dense initial counts); ``SIDE``
+is ``ours`` (the engine's CSCG; without ``init``, random counts on the blocks ``x`` uses, ``init_x``) or
+``baseline`` (:mod:`cscg_reference`; without ``init``, dense random float32 counts). Prints one JSON line. It
+imports only what the side needs (no environments), so the peak resident set size (``VmHWM``) is that of
+the model, its inputs and the Python, NumPy and numba runtime.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def peak_rss_mib() -> float:
+    """``VmHWM`` of ``/proc/self/status``: the peak RSS of this process's memory since ``exec``.
+
+    Not ``ru_maxrss``, which on Linux also keeps the RSS of the parent at ``fork`` (carried across ``exec``).
+    """
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    raise RuntimeError("no VmHWM in /proc/self/status (peak RSS needs Linux)")
+
+
+def main(path: str, side: str, dtype: str, iterations: int) -> None:
+    kind = {"float32": np.float32, "float64": np.float64}[dtype]
+    with np.load(path) as problem:
+        x, a, n_clones = problem["x"], problem["a"], problem["n_clones"]
+        pseudocount, seed = float(problem["pseudocount"]), int(problem["seed"])
+        init = problem["init"] if "init" in problem else None
+    start_rss = peak_rss_mib()
+    rng = np.random.default_rng(seed)
+    if side == "ours":
+        from models.cscg import CSCG
+
+        if init is None:
+            model = CSCG(n_clones, a.max() + 1, pseudocount=pseudocount, rng=rng, init_x=x, dtype=kind)
+        else:
+            model = CSCG(n_clones, a.max() + 1, pseudocount=pseudocount, init_counts=init, rng=rng, dtype=kind)
+        del init
+        built = peak_rss_mib()
+        start = time.process_time()
+        history = model.learn_em(x, a, n_iter=iterations, early_stop=False)
+        blocks = len(model.block_pairs)
+    else:
+        from cscg_reference import ReferenceCSCG
+
+        n = int(n_clones.sum())
+        if init is None:
+            init = rng.random((int(a.max()) + 1, n, n), dtype=np.float32)
+        model = ReferenceCSCG(n_clones, init, pseudocount, dtype=kind)
+        del init
+        built = peak_rss_mib()
+        start = time.process_time()
+        history = [model.em_iteration(x, a) for _ in range(iterations)]
+        blocks = None
+    print(json.dumps({"side": side, "dtype": dtype, "states": int(n_clones.sum()), "steps": int(x.size),
+                      "em_iterations": iterations, "cpu_s": time.process_time() - start,
+                      "peak_rss_before_model_mib": start_rss, "peak_rss_after_construction_mib": built,
+                      "peak_rss_mib": peak_rss_mib(), "bits_per_step_history": history, "stored_blocks": blocks}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]))
