@@ -219,8 +219,69 @@ def test_a_forward_pass_that_meets_an_impossible_transition_names_the_step():
         (dict(n_clones=[2], n_actions=1, init_counts=np.ones((1, 3, 3))), ValueError, r"expected \(n_actions, N, N\)"),
         (dict(n_clones=[2], n_actions=1, init_counts=-np.ones((1, 2, 2))), ValueError, "non-negative"),
         (dict(n_clones=[2], n_actions=1, rng=0), TypeError, "Generator"),
+        (dict(n_clones=[2], n_actions=1, dtype=np.float16), TypeError, "dtype must be np.float64 or np.float32"),
+        (dict(n_clones=[2], n_actions=1, init_counts=np.ones((1, 2, 2)), init_x=[0, 0]), ValueError,
+         "init_counts or init_x"),
     ],
 )
 def test_bad_construction_raises_naming_the_argument(kwargs, error, message):
     with pytest.raises(error, match=message):
         CSCG(**kwargs)
+
+
+def trained_on_pairs_01_and_10(pseudocount: float) -> CSCG:
+    """A model whose counts hold only the observation pairs (0, 1) and (1, 0) (then 2 never follows 0)."""
+    m = CSCG(N_CLONES, N_ACTIONS, pseudocount=pseudocount, rng=np.random.default_rng(0), init_x=[0, 1, 0])
+    m.learn_em(np.array([0, 1, 0, 1, 0, 1]), np.zeros(6, dtype=int), n_iter=3)
+    return m
+
+
+def test_an_unseen_pair_without_pseudocount_is_an_error_naming_the_step():
+    m = trained_on_pairs_01_and_10(pseudocount=0.0)
+    assert m.block_pairs == [(0, 1), (1, 0)]
+    with pytest.raises(ValueError, match=r"step t=3 is impossible: the transitions hold no block from group 0 "
+                                         r"\(step 2\) to group 2"):
+        m.bits_per_step(np.array([0, 1, 0, 2]), np.zeros(4, dtype=int))
+
+
+def test_an_unseen_pair_with_a_pseudocount_is_possible_and_costs_its_share():
+    m = trained_on_pairs_01_and_10(pseudocount=0.01)
+    x, a = np.array([0, 1, 0, 2]), np.zeros(4, dtype=int)
+    bits = m.step_bits(x, a)
+    assert np.isfinite(bits).all()
+    # the last step is reached by pseudocount mass only: p(x_3 = 2 | past) = belief_2 @ T[0][:, clones of 2]
+    offsets = m.offsets
+    share = m.filtered_belief(x[:3], a[:3]) @ m.dense_transitions()[0][:, offsets[2] : offsets[3]].sum(axis=1)
+    assert bits[3] == pytest.approx(-np.log2(share), rel=1e-12)
+
+
+def test_transition_blocks_are_the_dense_transitions_over_the_pairs_the_sequence_uses():
+    m = model(pseudocount=0.1)
+    x, _ = sequence()
+    blocks = m.transition_blocks(x)
+    dense = m.dense_transitions()
+    offsets = m.offsets
+    used = {(int(i), int(j)) for i, j in zip(x[:-1], x[1:])}
+    assert [tuple(p) for p in blocks.pairs.tolist()] == sorted(used)
+    for p, (i, j) in enumerate(blocks.pairs):
+        expected = dense[:, offsets[i] : offsets[i + 1], offsets[j] : offsets[j + 1]]
+        np.testing.assert_allclose(blocks.block(p), expected, rtol=1e-14)
+
+
+def test_random_initial_counts_from_a_sequence_fill_only_its_blocks():
+    x, a = sequence()
+    m = CSCG(N_CLONES, N_ACTIONS, pseudocount=0.01, rng=np.random.default_rng(0), init_x=x)
+    assert m.block_pairs == sorted({(int(i), int(j)) for i, j in zip(x[:-1], x[1:])})
+    assert (m.counts.values > 0).all() and (m.counts.values < 1).all()
+
+
+def test_float32_learning_follows_float64_to_single_precision():
+    # float32 rounding (~6e-8 per operation) over 5 EM iterations of a 200-step sequence stays below 1e-5.
+    x, a = sequence(length=200)
+    counts = np.random.default_rng(3).random((N_ACTIONS, 9, 9))
+    histories = {}
+    for dtype in (np.float32, np.float64):
+        m = CSCG(N_CLONES, N_ACTIONS, pseudocount=0.01, init_counts=counts, dtype=dtype)
+        histories[dtype] = m.learn_em(x, a, n_iter=5, early_stop=False)
+        assert m.counts.values.dtype == dtype
+    np.testing.assert_allclose(histories[np.float32], histories[np.float64], rtol=1e-5)
