@@ -47,7 +47,6 @@ AGREEMENT = 1e-9  # both sides compute the same normalised products; float64 rou
 # per value, so the log-likelihood (a sum over steps) is allowed AGREEMENT per step
 TARGET_DENSE_S = 0.020
 TARGET_EM_ITERATION_S = 0.5
-REFERENCE_CSCG_EM_ITERATION_S = 2.2  # the reference CSCG implementation, as quoted in the issue
 
 FRESH_PROCESS = """
 import time
@@ -206,7 +205,6 @@ def bench_block(repeats: int) -> dict:
         "dense_numpy_forward_backward": baseline,
         "speedup_smooth_vs_dense_numpy_min": baseline["min_s"] / engine["min_s"],
         "target_em_iteration_s": TARGET_EM_ITERATION_S,
-        "reference_cscg_em_iteration_s": REFERENCE_CSCG_EM_ITERATION_S,
         "max_marginal_disagreement": disagreement,
         "log_likelihood_disagreement": log_likelihood_gap,
         "prefix_counts_disagreement": counts_gap,

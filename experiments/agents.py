@@ -6,7 +6,7 @@ Agent names (:data:`AGENTS`):
   beyond the paper: ``benchmarks/ablation.py`` measures each switch beside ``PAPER``).
 - ``ours_paper``: the paper's agent as its authors' code runs it (``PAPER``); the paper's "ours" rows.
 - ``cscg``: the CSCG baseline on colours, navigating by its learned graph (the paper's "CSCG Viterbi nav"
-  row, with navigation where the authors' code walks at random; see ``models.cscg.agent``).
+  row, with navigation where the authors' code walks at random; see ``experiments.cscg_baseline``).
 - ``cscg_random``: the CSCG on colours with a random policy ("CSCG random policy").
 - ``cscg_pose_ob``: the CSCG on pose symbols (each visited cell its own symbol), navigating ("CSCG pose ob").
 - ``cscg_pose_ob_random``: the same with a random policy ("CSCG pose ob, random").
@@ -45,8 +45,8 @@ from envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertain
 from envs.world import Cell
 from experiments.episode import run_episode
 from experiments.scoring import UNMAPPED
-from models.cscg.agent import BaselineConfig, CSCGBaseline
-from models.cscg.agent import run_episode as run_cscg_episode
+from experiments.cscg_baseline import BaselineConfig, CSCGBaseline
+from experiments.cscg_baseline import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, NavigationConfig
 from models.navigation.planning import local_view
@@ -278,7 +278,7 @@ class CSCGMap:
 
 
 def cscg_map(world: World, start: Cell, episode) -> CSCGMap | None:
-    """The :class:`CSCGMap` of a CSCG episode (``models.cscg.agent.Episode``), None if it never retrained."""
+    """The :class:`CSCGMap` of a CSCG episode (``experiments.cscg_baseline.Episode``), None if it never retrained."""
     if episode.model is None or episode.cell_to_clone is None:
         return None
     cells = {(row - start[0], col - start[1]): int(clone)

@@ -1,4 +1,4 @@
-"""The clone-structured cognitive graph (CSCG) on the engine, and the paper's CSCG baseline agents."""
+"""The clone-structured cognitive graph (CSCG) on the engine (its baseline agents are in ``experiments.cscg_baseline``)."""
 
 from .model import CSCG
 from .planning import CSCGGraph

@@ -9,8 +9,8 @@ import pytest
 from envs import RoomsEnv, named_world
 from experiments.agents import goal_distance
 from experiments.episode import run_episode
-from models.cscg.agent import BaselineConfig
-from models.cscg.agent import run_episode as run_cscg_episode
+from experiments.cscg_baseline import BaselineConfig
+from experiments.cscg_baseline import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
 from models.navigation.config import IMPROVED as PAPER
 from models.navigation.model import MOVES, PoseStateModel, STAY

@@ -1,5 +1,8 @@
 """The paper's CSCG baselines as agents: observe, retrain on the whole history, act, and score.
 
+An experiment runner (it scores with :mod:`experiments.scoring` and drives an environment), so it lives with
+the experiments; the model it trains is :class:`models.cscg.CSCG`.
+
 Four variants (docs/paper_agent.md section 4), chosen by :class:`BaselineConfig`:
 
 - ``observation="colour"``: the CSCG sees the room colour (aliased worlds repeat colours).
@@ -49,7 +52,7 @@ from experiments.scoring import (
     true_transition_probabilities,
 )
 
-from .model import CSCG
+from models.cscg import CSCG
 
 OBSERVATIONS = ("colour", "pose")
 POLICIES = ("random", "navigate")

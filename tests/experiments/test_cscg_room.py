@@ -12,7 +12,7 @@ from envs.world import World
 from experiments.scoring import most_frequent_state, structure_learned
 from models.cscg import CSCG
 from envs import true_transitions
-from models.cscg.agent import CSCGBaseline
+from experiments.cscg_baseline import CSCGBaseline
 from models.cscg.walks import ROOM_6X8, random_walk
 
 

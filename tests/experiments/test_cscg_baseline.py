@@ -5,7 +5,7 @@ import pytest
 
 from envs.named_worlds import named_world
 from models.cscg import CSCG
-from models.cscg.agent import BaselineConfig, CSCGBaseline, run_episode
+from experiments.cscg_baseline import BaselineConfig, CSCGBaseline, run_episode
 
 
 @pytest.mark.parametrize("observation", ["colour", "pose"])
