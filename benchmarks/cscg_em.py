@@ -15,7 +15,8 @@ Commands (each writes ``benchmarks/results/<name>.json``):
   walk in the 6x8 room (``models.cscg.walks.ROOM_6X8``), 4 observations x 70 clones (N = 280), 4 actions,
   pseudocount 2e-3, in float32 and float64: CPU seconds and ratios of one EM iteration, the forward pass,
   decoding and one ``learn_viterbi`` iteration; the bits per step of both sides after three EM
-  iterations; peak RSS of one EM iteration of each side; the fresh-process time of a first iteration.
+  iterations; our max-product forward pass against our sum-product one (the same transitions, built
+  once); peak RSS of one EM iteration of each side; the fresh-process time of a first iteration.
 - ``--precision`` (``cscg_em_precision.json``): 100 EM iterations (no early stop) of the 6x8 case in
   float32 and in float64 on our kernel, and the largest relative difference of their bits-per-step
   histories.
@@ -45,7 +46,7 @@ import numpy as np
 
 from cscg_reference import ReferenceCSCG, forward_sum
 from envs.world import World
-from models.cscg import CSCG
+from models.cscg import CSCG, learning
 from models.cscg.walks import ROOM_6X8, random_walk
 from results_file import write_results
 
@@ -62,7 +63,7 @@ import time
 start = time.perf_counter()
 import numpy as np
 from envs.world import World
-from models.cscg import CSCG
+from models.cscg import CSCG, learning
 from models.cscg.walks import ROOM_6X8, random_walk
 w = random_walk(World(ROOM_6X8), 500, np.random.default_rng(0))
 m = CSCG(np.full(4, 10), 4, pseudocount=2e-3, rng=np.random.default_rng(1))
@@ -161,8 +162,13 @@ def speed(args) -> dict:
             "learn_viterbi_iteration": (median_cpu(lambda: ours.learn_viterbi(x, a, n_iter=1), args.repeats),
                                         median_cpu(lambda: base.viterbi_iteration(x, a, rng), args.repeats)),
         }
+        transitions = ours.transition_blocks(x)
+        passes = {semiring: median_cpu(lambda: learning.forward(transitions, x, a, semiring=semiring), args.repeats)
+                  for semiring in ("sum", "max")}
         results[name] = {
             "cpu_s": {k: {"ours": o, "baseline": b, "ratio": b / o} for k, (o, b) in times.items()},
+            "ours_forward_pass_cpu_s": passes,
+            "ours_max_product_over_sum_product_forward": passes["max"] / passes["sum"],
             "bits_per_step_history": {"ours": ours_history, "baseline": base_history},
             "bits_per_step_max_relative_difference": max(relative(o, b) for o, b in zip(ours_history, base_history)),
         }

@@ -75,7 +75,7 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
     # 1.0, but not known to the compiler: ``out[k] = max(out[k], p)`` alone is compiled to a masked store
     # ("store p where p > out[k]"), which is microcoded and ~4x slower on AMD processors; storing
     # ``max(...) * one`` keeps an unconditional store of a vector maximum (exact: x * 1.0 == x).
-    one = 1.0 if stride > 0 else 0.0
+    one = out.dtype.type(1.0 if stride > 0 else 0.0)  # in the type of ``out``: no float64 round trip
     r = 0
     while r + ROW_UNROLL <= rows:
         row0 = uint64(base) + uint64(r) * width
@@ -194,7 +194,7 @@ def forward_pass(values, bases, strides, initial, likelihoods, blocks, offsets, 
         normaliser = _eliminate(out, semiring_code)
         if not normaliser > 0.0:
             return t
-        scale = 1.0 / normaliser
+        scale = out.dtype.type(1.0 / normaliser)
         for k in range(out.size):
             out[k] *= scale
         normalisers[t] = normaliser
@@ -207,7 +207,7 @@ def _weighted_next(likelihoods, blocks, t, inverse_normalisers, next_messages, w
     back from step ``t`` to step ``t - 1``); returns the filled part of ``weighted``."""
     start = blocks[t, 0]
     stop = blocks[t, 1]
-    scale = inverse_normalisers[t]
+    scale = weighted.dtype.type(inverse_normalisers[t])
     w = weighted[:stop - start]
     if likelihoods.shape[0] > 0:
         lik = likelihoods[t, start:stop]
