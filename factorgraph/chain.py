@@ -265,7 +265,6 @@ def pairwise_marginals(result: ForwardResult | Smoothed) -> np.ndarray:
     flat = out.reshape(-1)
     _backward(chain, fw.log_normalisers, fw.semiring, np.empty(0, dtype=chain.dtype), flat, fw,
               out_bases, out_strides)
-    chain_kernels.multiply_tables(flat, out_bases, out_strides, chain.values, chain.bases, chain.strides, chain.blocks)
     return out
 
 
@@ -283,7 +282,6 @@ def expected_transition_counts(result: ForwardResult | Smoothed):
         raise ValueError(f"expected transition counts need a sum-product forward pass, got {fw.semiring.name!r}")
     out = np.zeros(chain.values.size, dtype=chain.dtype)
     _backward(chain, fw.log_normalisers, SUM, np.empty(0, dtype=chain.dtype), out, fw, chain.bases, chain.strides)
-    chain_kernels.multiply(out, chain.values)
     if chain.layout is None:
         return out.reshape(chain.num_actions, chain.num_states, chain.num_states)
     return chain.layout.with_values(out)

@@ -220,15 +220,31 @@ def _weighted_next(likelihoods, blocks, t, inverse_normalisers, next_messages, w
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _add_outer(out, base, stride, left, right):
-    """``out[base + r * stride + k] += left[r] * right[k]``."""
+def _add_pairwise(out, out_base, out_stride, values, base, stride, left, right, scale):
+    """``out[out_base + r * out_stride + k] += left[r] * scale * table[r, k] * right[k]``, ``table[r, k] =
+    values[base + r * stride + k]``."""
+    out_width = uint64(out_stride)
     width = uint64(stride)
     n = uint64(right.size)
     for r in range(left.size):
+        target = uint64(out_base) + uint64(r) * out_width
         row = uint64(base) + uint64(r) * width
-        v = left[r]
+        v = left[r] * scale
         for k in range(n):
-            out[row + k] += v * right[k]
+            out[target + k] += v * values[row + k] * right[k]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _combine(left, right, semiring_code):
+    """``(+)_r left[r] * right[r]`` in float64."""
+    total = 0.0
+    if semiring_code == SUM_CODE:
+        for r in range(left.size):
+            total += left[r] * right[r]
+    else:
+        for r in range(left.size):
+            total = _max(total, left[r] * right[r])
+    return total
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -242,11 +258,12 @@ def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_
 
     ``messages`` is either flat (``offsets[-1]``, every ``beta_t`` is kept) or empty, in which case
     only two vectors are held (``O(max block)`` memory: the pass that only wants counts).
-    When ``pair_out`` is not empty, ``alpha_t[r] * w_{t+1}[k]`` (``alpha`` the flat ``forward``
-    messages) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``; the caller
-    multiplies by the transitions afterwards (the transition factor is common to every step that
-    adds into the same place, so it is applied once). Nothing is eliminated when both axes are kept,
-    so this is the same under either semiring.
+    When ``pair_out`` is not empty, the pairwise term ``alpha_t[r] * table_t[r, k] * w_{t+1}[k] / z_t``
+    (``alpha`` the flat ``forward`` messages, ``z_t = (+)_r alpha_t[r] * beta_t[r]``, which is 1 but for
+    rounding) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``. Nothing is eliminated
+    when both axes are kept, so this is the same under either semiring; each term is accumulated whole
+    (not the outer products first, multiplied by the table at the end), so float32 counts add numbers of
+    their own size.
     """
     num_steps = blocks.shape[0]
     keep_all = messages.size > 0
@@ -262,24 +279,17 @@ def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_
     for t in range(num_steps - 2, -1, -1):
         w = _weighted_next(likelihoods, blocks, t + 1, inverse_normalisers, beta, weighted)
         rows = blocks[t, 1] - blocks[t, 0]
-        if pair_out.size > 0:
-            _add_outer(pair_out, pair_bases[t], pair_strides[t], forward[offsets[t]:offsets[t + 1]], w)
         beta = messages[offsets[t]:offsets[t + 1]] if keep_all else current[:rows]
         _fill(beta, 0.0)
         contract_step(values, bases[t], strides[t], rows, w.size, w, semiring_code, 0, beta)
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def multiply_tables(out, out_bases, out_strides, values, bases, strides, blocks):
-    """``out_t[r, k] *= table_t[r, k]`` for every step ``t < T - 1`` (each output table its own place)."""
-    for t in range(blocks.shape[0] - 1):
-        rows = blocks[t, 1] - blocks[t, 0]
-        cols = blocks[t + 1, 1] - blocks[t + 1, 0]
-        for r in range(rows):
-            target = out_bases[t] + r * out_strides[t]
-            source = bases[t] + r * strides[t]
-            for k in range(cols):
-                out[target + k] *= values[source + k]
+        if pair_out.size > 0:
+            # The pairwise term of step t sums (or maximises) to alpha_t (+) beta_t, 1 in exact arithmetic;
+            # dividing by its computed value keeps the rounding of earlier backward steps (a drift common
+            # to all entries of beta_t, ~4e-4 after 50,000 float32 steps) out of the counts.
+            alpha = forward[offsets[t]:offsets[t + 1]]
+            total = _combine(alpha, beta, semiring_code)
+            _add_pairwise(pair_out, pair_bases[t], pair_strides[t], values, bases[t], strides[t], alpha, w,
+                          alpha.dtype.type(1.0 / total))
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -284,12 +284,10 @@ class CSCG:
             pairs, stored = pairs[stored >= 0], stored[stored >= 0]
         transitions = self._layout(pairs)
         for p, (i, j) in enumerate(pairs):
-            block = transitions.block(p)
-            if stored[p] < 0:
-                block[:] = pseudocount
-            else:
-                np.add(self._counts.block(stored[p]), pseudocount, out=block)
-            block *= inverse[:, offsets[i] : offsets[i + 1], None].astype(self.dtype)
+            # computed in float64 and rounded once: a float32 row factor would scale a whole row by its one
+            # rounding error, and the bits per step would inherit a bias (~3e-8 per step on the 6x8 room)
+            counts = pseudocount if stored[p] < 0 else self._counts.block(stored[p]).astype(np.float64) + pseudocount
+            transitions.block(p)[:] = counts * inverse[:, offsets[i] : offsets[i + 1], None]
         return transitions
 
     def dense_transitions(self, pseudocount: float | None = None) -> np.ndarray:
