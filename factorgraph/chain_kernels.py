@@ -220,18 +220,33 @@ def _weighted_next(likelihoods, blocks, t, inverse_normalisers, next_messages, w
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _add_pairwise(out, out_base, out_stride, values, base, stride, left, right, scale):
-    """``out[out_base + r * out_stride + k] += left[r] * scale * table[r, k] * right[k]``, ``table[r, k] =
-    values[base + r * stride + k]``."""
-    out_width = uint64(out_stride)
+def _backward_step_keeping_pairs(values, base, stride, rows, w, alpha, scale, semiring_code, out, out_base,
+                                 out_stride, beta):
+    """One backward step that also keeps both axes: with ``p[r, k] = table[r, k] * w[k]``,
+    ``beta[r] = (+)_k p[r, k]`` and ``out[out_base + r * out_stride + k] += alpha[r] * scale * p[r, k]``.
+
+    The same contraction as :func:`contract_step` with ``keep == 0``, and the pairwise terms from the
+    same products, in one sweep over the table.
+    """
     width = uint64(stride)
-    n = uint64(right.size)
-    for r in range(left.size):
-        target = uint64(out_base) + uint64(r) * out_width
+    out_width = uint64(out_stride)
+    n = uint64(w.size)
+    for r in range(rows):
         row = uint64(base) + uint64(r) * width
-        v = left[r] * scale
-        for k in range(n):
-            out[target + k] += v * values[row + k] * right[k]
+        target = uint64(out_base) + uint64(r) * out_width
+        v = alpha[r] * scale
+        s = beta[r]
+        if semiring_code == SUM_CODE:
+            for k in range(n):
+                product = values[row + k] * w[k]
+                s += product
+                out[target + k] += v * product
+        else:
+            for k in range(n):
+                product = values[row + k] * w[k]
+                s = _max(s, product)
+                out[target + k] += v * product
+        beta[r] = s
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -259,8 +274,8 @@ def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_
     ``messages`` is either flat (``offsets[-1]``, every ``beta_t`` is kept) or empty, in which case
     only two vectors are held (``O(max block)`` memory: the pass that only wants counts).
     When ``pair_out`` is not empty, the pairwise term ``alpha_t[r] * table_t[r, k] * w_{t+1}[k] / z_t``
-    (``alpha`` the flat ``forward`` messages, ``z_t = (+)_r alpha_t[r] * beta_t[r]``, which is 1 but for
-    rounding) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``. Nothing is eliminated
+    (``alpha`` the flat ``forward`` messages, ``z_t = (+)_k alpha_{t+1}[k] * beta_{t+1}[k]``, which is the
+    term's own total and 1 but for rounding) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``. Nothing is eliminated
     when both axes are kept, so this is the same under either semiring; each term is accumulated whole
     (not the outer products first, multiplied by the table at the end), so float32 counts add numbers of
     their own size.
@@ -279,17 +294,19 @@ def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_
     for t in range(num_steps - 2, -1, -1):
         w = _weighted_next(likelihoods, blocks, t + 1, inverse_normalisers, beta, weighted)
         rows = blocks[t, 1] - blocks[t, 0]
+        if pair_out.size > 0:
+            # The pairwise term of step t sums (or maximises) to alpha_{t+1} (+) beta_{t+1}, 1 in exact
+            # arithmetic; dividing by its computed value keeps the rounding of earlier backward steps (a
+            # drift common to all entries of beta, ~4e-4 after 50,000 float32 steps) out of the counts.
+            total = _combine(forward[offsets[t + 1]:offsets[t + 2]], beta, semiring_code)
         beta = messages[offsets[t]:offsets[t + 1]] if keep_all else current[:rows]
         _fill(beta, 0.0)
-        contract_step(values, bases[t], strides[t], rows, w.size, w, semiring_code, 0, beta)
         if pair_out.size > 0:
-            # The pairwise term of step t sums (or maximises) to alpha_t (+) beta_t, 1 in exact arithmetic;
-            # dividing by its computed value keeps the rounding of earlier backward steps (a drift common
-            # to all entries of beta_t, ~4e-4 after 50,000 float32 steps) out of the counts.
-            alpha = forward[offsets[t]:offsets[t + 1]]
-            total = _combine(alpha, beta, semiring_code)
-            _add_pairwise(pair_out, pair_bases[t], pair_strides[t], values, bases[t], strides[t], alpha, w,
-                          alpha.dtype.type(1.0 / total))
+            _backward_step_keeping_pairs(values, bases[t], strides[t], rows, w, forward[offsets[t]:offsets[t + 1]],
+                                         w.dtype.type(1.0 / total), semiring_code, pair_out, pair_bases[t],
+                                         pair_strides[t], beta)
+        else:
+            contract_step(values, bases[t], strides[t], rows, w.size, w, semiring_code, 0, beta)
 
 
 @njit(cache=True, fastmath=FASTMATH)
