@@ -202,7 +202,11 @@ def memory() -> dict:
     sparse = child_run(problem, "ours", "float32", SPARSE_ITERATIONS)
     history = sparse["bits_per_step_history"]
     sparse["bits_per_step_never_increase"] = bool(np.all(np.diff(history) <= 0))
-    return {"room12x12_N2000_one_em_iteration": big, "sparse_N50000_five_em_iterations": sparse}
+    return {"room12x12_N2000_one_em_iteration": big, "sparse_N50000_five_em_iterations": sparse,
+            "problems": {"room12x12": {"side": BIG_ROOM_SIDE, "colours": BIG_ROOM_COLOURS, "clones": BIG_ROOM_CLONES,
+                                       "steps": LENGTH, "pseudocount": PSEUDOCOUNT, "seed": WALK_SEED},
+                         "sparse": {"observations": SPARSE_SYMBOLS, "clones": SPARSE_CLONES, "steps": SPARSE_LENGTH,
+                                    "successors_per_action": SPARSE_CHOICES, "pseudocount": 0.0, "seed": WALK_SEED}}}
 
 
 def full() -> dict:
@@ -236,8 +240,9 @@ def main() -> None:
         name, results = "cscg_em", speed(args)
         if args.full:
             results["full"] = full()
-    results["problem"] = {"steps": LENGTH, "clones_per_observation": CLONES, "actions": ACTIONS,
-                          "pseudocount": PSEUDOCOUNT, "walk_seed": WALK_SEED, "model_seed": MODEL_SEED}
+    if not args.memory:
+        results["problem"] = {"steps": LENGTH, "clones_per_observation": CLONES, "actions": ACTIONS,
+                              "pseudocount": PSEUDOCOUNT, "walk_seed": WALK_SEED, "model_seed": MODEL_SEED}
     results["machine"] = {"load_average_before": list(load_before), "load_average_after": list(os.getloadavg()),
                           "cpus": os.cpu_count(), "peak_rss_this_process_mib": peak_rss_mib()}
     for key, value in results.items():
