@@ -19,7 +19,8 @@ Commands (each writes ``benchmarks/results/<name>.json``):
   once); peak RSS of one EM iteration of each side; the fresh-process time of a first iteration.
 - ``--precision`` (``cscg_em_precision.json``): 100 EM iterations (no early stop) of the 6x8 case in
   float32 and in float64 on our kernel, and the largest relative difference of their bits-per-step
-  histories.
+  histories; as a control of how much EM itself amplifies one rounding, the same for a float64 run whose
+  initial counts were rounded to float32 once.
 - ``--memory`` (``cscg_em_memory.json``): peak RSS of (a) one EM iteration in a seeded 12x12 room with 10
   colours, 200 clones each (N = 2,000), 50,000 steps, float32, ours and the baseline; (b) five EM
   iterations with 1,000 observations x 50 clones (N = 50,000) on a 100,000-step sparse walk (each
@@ -188,8 +189,15 @@ def precision() -> dict:
     for name, kind in DTYPES.items():
         model = CSCG(n_clones, ACTIONS, pseudocount=PSEUDOCOUNT, init_counts=init, dtype=kind)
         histories[name] = model.learn_em(x, a, n_iter=PRECISION_ITERATIONS, early_stop=False)
-    gaps = [relative(s, d) for s, d in zip(histories["float32"], histories["float64"])]
-    return {"em_iterations": PRECISION_ITERATIONS, "max_relative_difference": max(gaps),
+    rounded = init.astype(np.float32).astype(np.float64)
+    model = CSCG(n_clones, ACTIONS, pseudocount=PSEUDOCOUNT, init_counts=rounded)
+    histories["float64_from_float32_rounded_counts"] = model.learn_em(x, a, n_iter=PRECISION_ITERATIONS,
+                                                                      early_stop=False)
+    gaps = {name: max(relative(s, d) for s, d in zip(histories[name], histories["float64"]))
+            for name in ("float32", "float64_from_float32_rounded_counts")}
+    return {"em_iterations": PRECISION_ITERATIONS, "max_relative_difference": gaps["float32"],
+            "sensitivity_max_relative_difference_float64_from_rounded_counts": gaps[
+                "float64_from_float32_rounded_counts"],
             "final_bits_per_step": {k: v[-1] for k, v in histories.items()}, "histories": histories}
 
 
