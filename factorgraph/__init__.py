@@ -21,6 +21,7 @@ from .result import InferenceResult
 from .semiring import MAX, SUM, Semiring, as_semiring
 from .sparse import SparseConditionalFactor
 from .storage import GrowableArray
+from .transition_blocks import TransitionBlocks
 from .variable import Variable
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "SUM",
     "Semiring",
     "SparseConditionalFactor",
+    "TransitionBlocks",
     "TreeConfig",
     "Variable",
     "as_semiring",
