@@ -1,9 +1,9 @@
 """The text format of a world, and its parser.
 
 A layout is one line per grid row, cells separated by whitespace; each cell is a non-negative integer (the
-room's floor colour) or ``#`` (void). ``;`` starts a comment; blank lines are skipped. After a line that reads
-``walls``, each line ``r1,c1 r2,c2`` blocks the door between two adjacent rooms (0-based row, col). Every
-other pair of adjacent rooms is joined by a door. Example::
+room's floor colour, below `envs.palette.MAX_COLOURS`) or ``#`` (void). ``;`` starts a comment; blank lines
+are skipped. After a line that reads ``walls``, each line ``r1,c1 r2,c2`` blocks the door between two
+adjacent rooms (0-based row, col). Every other pair of adjacent rooms is joined by a door. Example::
 
     ; four rooms; the top two are not joined directly
     0 1
@@ -21,6 +21,7 @@ import re
 
 import numpy as np
 
+from envs.palette import MAX_COLOURS
 from envs.world import VOID, Cell, World, unreachable_room, wall_problem
 
 VOID_TOKEN = "#"
@@ -46,7 +47,7 @@ def parse_layout(text: str, name: str = "") -> World:
 
     Raises:
         TypeError: ``text`` is not a string.
-        LayoutError: ragged rows, an unknown token, no room, a malformed or invalid wall line, or rooms that
+        LayoutError: ragged rows, an unknown token, a colour of ``MAX_COLOURS`` or more, no room, a malformed or invalid wall line, or rooms that
             are not all connected; the message starts with ``line L, column C``.
     """
     if not isinstance(text, str):
@@ -119,6 +120,9 @@ def _parse_row(
         if token == VOID_TOKEN:
             cells.append(VOID)
         elif _COLOUR.fullmatch(token):
+            if int(token) >= MAX_COLOURS:
+                raise LayoutError(line_no, column,
+                                  f"colour {token} is out of range: colours are 0 .. {MAX_COLOURS - 1}")
             cells.append(int(token))
         else:
             raise LayoutError(

@@ -25,11 +25,9 @@ from minigrid.minigrid_env import MiniGridEnv
 from minigrid.utils.rendering import fill_coords, point_in_rect
 
 from envs.named_worlds import resolve_world
-from envs.palette import colour_name, colour_rgb
+from envs.palette import MAX_COLOURS, colour_name, colour_rgb
 from envs.world import Cell, World
 
-MAX_COLOURS = 256
-"""Colour indices a MiniGrid observation can carry (its encoding is uint8)."""
 DOOR_COLOUR = "grey"
 """MiniGrid colour of the open doors."""
 STEPS_PER_TILE = 4

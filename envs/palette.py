@@ -36,6 +36,8 @@ _NAMED = (
 
 COLOUR_NAMES: tuple[str, ...] = tuple(name for name, _ in _NAMED)
 """Names of colour indices 0..15."""
+MAX_COLOURS = 256
+"""Colour indices a MiniGrid observation can carry (its encoding is uint8): a layout's colours are below it."""
 
 _GOLDEN_RATIO = (5**0.5 - 1) / 2
 _GENERATED_SATURATION = (0.9, 0.5)

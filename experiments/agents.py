@@ -34,17 +34,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
+from importlib.metadata import version as package_version
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 
-from envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World, named_world, oracle,
-                  parse_layout, room_graph)
+from envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World, format_layout,
+                  named_world, oracle, parse_layout, room_graph)
 from envs.world import Cell
 from experiments.episode import run_episode
 from experiments.scoring import UNMAPPED
+from experiments.sweep import fingerprint_of
 from models.cscg.agent import BaselineConfig, CSCGBaseline
 from models.cscg.agent import run_episode as run_cscg_episode
 from models.navigation.agent import NavigationAgent
@@ -155,14 +157,33 @@ def navigation_config(agent: str, options: AgentOptions = AgentOptions(), **chan
                    door_sense=options.door_sense, **changes)
 
 
+def read_layout(path: str | Path) -> World:
+    """The world of a layout file (``envs.parse_layout``'s format), named by the file's stem.
+
+    Raises:
+        OSError: the file cannot be read.
+        ValueError: it is not UTF-8 text, or not a valid layout (the message names the file, and the line).
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(f"{path} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x}): a layout "
+                         "file is rows of colour numbers and '#'") from None
+    try:
+        return parse_layout(text, name=path.stem)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
 def load_world(world: str) -> World:
-    """A world by name (:data:`envs.WORLD_NAMES`) or from a layout file (``envs.parse_layout``'s format)."""
+    """A world by name (:data:`envs.WORLD_NAMES`) or from a layout file (:func:`read_layout`)."""
     if world in WORLD_NAMES:
         return named_world(world)
-    path = Path(world)
-    if not path.is_file():
+    if not Path(world).is_file():
         raise ValueError(f"world must be one of {', '.join(WORLD_NAMES)} or a layout file, got {world!r}")
-    return parse_layout(path.read_text(), name=path.stem)
+    return read_layout(world)
 
 
 def step_limit(world: World) -> int:
@@ -448,8 +469,25 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
     return RunOutcome(summary, steps, list(trace.poses), navigator, start)
 
 
+RUN_FIELDS = ("world", "agent", "label", "options", "seed", "start", "max_steps", "success", "steps_structure",
+              "steps_discovery", "n_states", "steps_run", "oracle", "oracle_exact", "cpu_seconds")
+"""The fields of every run's summary (:func:`run`), so of every ``runs.jsonl`` record."""
+
+
 def run_spec(spec) -> dict:
     """The summary of one :class:`~experiments.sweep.RunSpec` (a sweep's run function; picklable)."""
     options = AgentOptions(**dict(spec.options))
     return run(load_world(spec.world), spec.agent, seed=spec.seed, max_steps=spec.max_steps,
                options=options).summary
+
+
+def fingerprint(spec) -> str:
+    """A hash of everything that determines the run of a :class:`~experiments.sweep.RunSpec` (a sweep's
+    fingerprint function): the spec (agent, seed, step limit, options and so the noise), the agent's full
+    configuration, the world's content (its rooms, colours and walls, not its file's comments) and the
+    package's version."""
+    options = AgentOptions(**dict(spec.options))
+    config = (asdict(navigation_config(spec.agent, options)) if spec.agent in OURS_CONFIGS
+              else asdict(CSCG_CONFIGS[spec.agent]))
+    return fingerprint_of({"spec": spec.to_json(), "config": config, "noise": options.noise(),
+                           "world": format_layout(load_world(spec.world)), "version": package_version("aifgraph")})

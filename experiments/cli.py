@@ -13,6 +13,7 @@ import json
 import os
 import sys
 import textwrap
+import zipfile
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -20,9 +21,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle, parse_layout
+from envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle
 from envs.palette import COLOUR_NAMES
-from experiments import agents
+from experiments import agents, files
 from experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
 from experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
                                  write_csv)
@@ -98,6 +99,14 @@ _count = _int_at_least(1)
 _non_negative = _int_at_least(0)
 
 
+def _distinct(names: list[str], what: str) -> list[str]:
+    """``names``, unless one is given twice (a sweep runs each once)."""
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise argparse.ArgumentTypeError(f"{what} {', '.join(twice)} given twice: name each once")
+    return names
+
+
 def _names(allowed: Sequence[str], what: str):
     def parse(text: str) -> list[str]:
         names = [n for n in text.split(",") if n]
@@ -105,7 +114,7 @@ def _names(allowed: Sequence[str], what: str):
         if unknown or not names:
             raise argparse.ArgumentTypeError(f"unknown {what} {', '.join(unknown) or repr(text)}; "
                                              f"choose from {', '.join(allowed)}")
-        return names
+        return _distinct(names, what)
     return parse
 
 
@@ -115,7 +124,7 @@ def _world_list(text: str) -> list[str]:
     if unknown or not names:
         raise argparse.ArgumentTypeError(f"unknown world {', '.join(unknown) or repr(text)}: give names from "
                                          f"{', '.join(WORLD_NAMES)} or layout files")
-    return names
+    return _distinct(names, "world")
 
 
 def _colour(text: str) -> int:
@@ -284,13 +293,11 @@ def _world(args) -> World:
     if args.world is not None:
         return named_world(args.world)
     try:
-        text = args.layout.read_text()
+        return agents.read_layout(args.layout)
     except OSError as error:
         raise UsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
-    try:
-        return parse_layout(text, name=args.layout.stem)
     except ValueError as error:
-        raise UsageError(f"--layout {args.layout}: {error}") from None
+        raise UsageError(f"--layout {error}") from None
 
 
 def _check_start(world: World, start) -> None:
@@ -299,8 +306,43 @@ def _check_start(world: World, start) -> None:
                          f"{world.shape[1]}; rooms: {', '.join(f'{r},{c}' for r, c in world.rooms[:6])}...)")
 
 
-def _write_jsonl(path: Path, rows) -> None:
-    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+def _output_dir(path: Path, option: str) -> Path:
+    """``path`` made and proved writable before any episode runs (:func:`experiments.files.check_writable`)."""
+    try:
+        return files.check_writable(path)
+    except OSError as error:
+        raise UsageError(f"{option} {path}: {error.strerror}: give a directory that can be written") from None
+
+
+def _output_file(path: Path, option: str) -> Path:
+    """``path`` (a file to be replaced) checked before any episode runs: not a directory, in a writable one."""
+    if path.is_dir():
+        raise UsageError(f"{option} {path} is a directory: give a file name")
+    try:
+        files.check_writable(path.parent)
+    except OSError as error:
+        raise UsageError(f"{option} {path}: cannot write in {path.parent} ({error.strerror}): give a file in a "
+                         "directory that can be written") from None
+    return path
+
+
+EPISODE_FILES = ("summary.json", "trace.jsonl")
+
+
+def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> list[Path]:
+    """An episode's files in ``out``, so that a kill never leaves them mismatched: the old ``summary.json`` is
+    removed first and the new one written last, each file replaced whole (`experiments.files`), and the old
+    episode files this run does not write are removed. ``write_rest()`` writes the others (the saved map, the
+    figures) and returns their paths."""
+    from experiments.figures import EPISODE_FIGURES
+
+    (out / "summary.json").unlink(missing_ok=True)
+    for name in ("trace.jsonl", *EPISODE_FIGURES.values()):
+        (out / name).unlink(missing_ok=True)
+    files.write_text(out / "trace.jsonl", "".join(json.dumps(row) + "\n" for row in steps))
+    written = [out / "trace.jsonl", *write_rest()]
+    files.write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    return [out / "summary.json", *written]
 
 
 class _StepBar:
@@ -365,31 +407,35 @@ def cmd_explore(args) -> int:
     _check_start(world, args.start)
     if args.save_map is not None and args.agent not in OURS_CONFIGS:
         raise UsageError(f"--save-map: agent {args.agent!r} has no map to save (only {', '.join(OURS_CONFIGS)})")
-    out = args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}")
-    out.mkdir(parents=True, exist_ok=True)
-    bar = _StepBar(f"{world.name} {args.agent}", args.no_progress)
-    try:
-        outcome = agents.run(world, args.agent, seed=args.seed, start=args.start, max_steps=args.max_steps,
-                             options=options, record_plans=not args.no_figures, on_step=bar)
-    finally:
-        bar.close()
-    summary = {**outcome.summary, "description": AGENTS[args.agent], "config": _config_of(args.agent, options)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    _write_jsonl(out / "trace.jsonl", outcome.steps)
-    written = [out / "summary.json", out / "trace.jsonl"]
+    out = _output_dir(args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}"), "--out")
     if args.save_map is not None:
-        written.append(_save_map(outcome.agent, args.save_map))
-    if not args.no_figures:
-        from experiments.figures import episode_figures
+        _output_file(args.save_map, "--save-map")
+    with files.DirectoryLock(out):
+        bar = _StepBar(f"{world.name} {args.agent}", args.no_progress)
+        try:
+            outcome = agents.run(world, args.agent, seed=args.seed, start=args.start, max_steps=args.max_steps,
+                                 options=options, record_plans=not args.no_figures, on_step=bar)
+        finally:
+            bar.close()
+        summary = {**outcome.summary, "description": AGENTS[args.agent], "config": _config_of(args.agent, options)}
 
-        written += episode_figures(world, outcome, out)
-        if outcome.cscg is not None:
-            from experiments.figures import EPISODE_FIGURES
-            from experiments.figures.transitions import transitions_figure
+        def write_rest() -> list[Path]:
+            written = [] if args.save_map is None else [_save_map(outcome.agent, args.save_map)]
+            if args.no_figures:
+                return written
+            from experiments.figures import EPISODE_FIGURES, episode_figures
 
-            written.append(transitions_figure(outcome.cscg, world, outcome.start, out / EPISODE_FIGURES["transitions"],
-                                              title=f"{world.name}, {outcome.summary['label']}: learnt transitions "
-                                                    "in true room order (red rings: the true ones; grey: no clone)"))
+            written += episode_figures(world, outcome, out)
+            if outcome.cscg is not None:
+                from experiments.figures.transitions import transitions_figure
+
+                written.append(transitions_figure(
+                    outcome.cscg, world, outcome.start, out / EPISODE_FIGURES["transitions"],
+                    title=f"{world.name}, {outcome.summary['label']}: learnt transitions in true room order (red "
+                          "rings: the true ones; grey: no clone)"))
+            return written
+
+        written = _write_episode(out, summary, outcome.steps, write_rest)
     print("\n".join(_episode_summary_lines(outcome.summary)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
@@ -402,10 +448,11 @@ def _config_of(agent: str, options: AgentOptions) -> dict:
 
 
 def _save_map(agent, path: Path) -> Path:
+    """``agent``'s map saved to ``path``, replacing an old map only once the new one is whole."""
     from models.navigation.persistence import save_map
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_map(path, agent.model)
+    with files.atomic_path(path) as temporary:
+        save_map(temporary, agent.model)
     return path
 
 
@@ -413,6 +460,8 @@ def _load_map(path: Path):
     """The model of a map file (the goal run gives it its own configuration)."""
     from models.navigation.persistence import load_map
 
+    if path.is_file() and not zipfile.is_zipfile(path):
+        raise UsageError(f"--map {path} is not a map file (an .npz archive written by 'explore --save-map')")
     try:
         return load_map(path)[0]
     except OSError as error:
@@ -454,21 +503,27 @@ def cmd_reproduce(args) -> int:
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
     specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
-    out = args.out or Path("results", "quick" if args.quick else "reproduce")
-    if (out / RUNS_FILE).exists() and not args.resume and (out / RUNS_FILE).stat().st_size:
-        raise UsageError(f"{out / RUNS_FILE} already holds runs: pass --resume to continue it, or choose --out")
-    bar = tqdm(desc="reproduce", unit="run", disable=args.no_progress, smoothing=0.1)
+    out = _output_dir(args.out or Path("results", "quick" if args.quick else "reproduce"), "--out")
+    with files.DirectoryLock(out):  # held across the sweep and its reports
+        runs_file = out / RUNS_FILE
+        if runs_file.exists() and not args.resume and runs_file.read_bytes().strip():
+            raise UsageError(f"{runs_file} already holds runs: pass --resume to continue it, or choose --out")
+        bar = tqdm(desc="reproduce", unit="run", disable=args.no_progress, smoothing=0.1)
 
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.update(done - bar.n)
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(done - bar.n)
 
-    try:
-        records = run_sweep(specs, agents.run_spec, out, resume=args.resume, jobs=args.jobs, executor=args.executor,
-                            scheduler=args.scheduler, progress=progress)
-    finally:
-        bar.close()
-    paths = write_reports(records, out, figures=not args.no_figures, quick=args.quick)
+        def warn(message: str) -> None:
+            print(f"{PROG} reproduce: warning: {message}", file=sys.stderr)
+
+        try:
+            records = run_sweep(specs, agents.run_spec, out, resume=args.resume, jobs=args.jobs,
+                                executor=args.executor, scheduler=args.scheduler, progress=progress,
+                                fingerprint=agents.fingerprint, fields=agents.RUN_FIELDS, warn=warn)
+        finally:
+            bar.close()
+        paths = write_reports(records, out, figures=not args.no_figures, quick=args.quick)
     cells = summarise(records, label="label")
     print(markdown_table(cells, oracle_by_world(records)))
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -480,7 +535,7 @@ def write_reports(records: list[dict], out: Path, *, figures: bool = True, quick
     cells = summarise(records, label="label")
     oracle = oracle_by_world(records)
     write_csv(cells, out / "summary.csv", oracle)
-    (out / "summary.md").write_text(summary_markdown(records, quick))
+    files.write_text(out / "summary.md", summary_markdown(records, quick))
     paths = [out / "summary.csv", out / "summary.md"]
     if figures:
         from experiments.figures import sweep_figures
@@ -544,24 +599,28 @@ def cmd_goal(args) -> int:
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
     options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env, **_noise(args))
     model = None if args.map is None else _load_map(args.map)
-    out = args.out or Path("results", "goal", f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}")
-    out.mkdir(parents=True, exist_ok=True)
-    bar = _StepBar(f"{world.name} goal {colour_name(args.goal)}", args.no_progress)
-    try:
-        outcome = agents.run_goal(world, args.goal, seed=args.seed, start=args.start, max_steps=args.max_steps,
-                                  options=options, map_model=model, on_step=bar)
-    finally:
-        bar.close()
-    summary = {**outcome.summary, "goal_name": colour_name(args.goal),
-               "map": None if args.map is None else str(args.map)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    _write_jsonl(out / "trace.jsonl", outcome.steps)
-    written = [out / "summary.json", out / "trace.jsonl"]
-    if not args.no_figures:
-        from experiments.figures.path import path_figure
+    out = _output_dir(args.out or Path("results", "goal",
+                                       f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}"), "--out")
+    with files.DirectoryLock(out):
+        bar = _StepBar(f"{world.name} goal {colour_name(args.goal)}", args.no_progress)
+        try:
+            outcome = agents.run_goal(world, args.goal, seed=args.seed, start=args.start, max_steps=args.max_steps,
+                                      options=options, map_model=model, on_step=bar)
+        finally:
+            bar.close()
+        summary = {**outcome.summary, "goal_name": colour_name(args.goal),
+                   "map": None if args.map is None else str(args.map)}
 
-        written.append(path_figure(world, outcome.poses, out / "path.png",
-                                   title=f"{world.name}: to {colour_name(args.goal)}, {len(outcome.poses) - 1} steps"))
+        def write_rest() -> list[Path]:
+            if args.no_figures:
+                return []
+            from experiments.figures import EPISODE_FIGURES
+            from experiments.figures.path import path_figure
+
+            return [path_figure(world, outcome.poses, out / EPISODE_FIGURES["path"],
+                                title=f"{world.name}: to {colour_name(args.goal)}, {len(outcome.poses) - 1} steps")]
+
+        written = _write_episode(out, summary, outcome.steps, write_rest)
     reached = "reached and stayed in" if summary["success"] else "did not settle in"
     print(f"{world.name}, goal {colour_name(args.goal)} ({args.goal}), seed {args.seed}, start "
           f"{tuple(summary['start'])}, {'from ' + str(args.map) if args.map else 'from scratch'}")
@@ -573,14 +632,31 @@ def cmd_goal(args) -> int:
 COMMANDS = {"worlds": cmd_worlds, "explore": cmd_explore, "reproduce": cmd_reproduce, "goal": cmd_goal}
 
 
+EXPECTED_FAILURES = (UsageError, files.Locked, OSError, MemoryError)
+"""What the command line reports in one line with exit code 2: bad input, an output another process holds, a
+file that cannot be read or written, too little memory. Anything else is a bug and keeps its traceback."""
+
+
+def _failure(error: BaseException) -> str:
+    """The message of an expected failure (:data:`EXPECTED_FAILURES`)."""
+    if isinstance(error, OSError):
+        where = f"{error.filename}: " if error.filename is not None else ""
+        return f"{where}{error.strerror or error}: check the path, its permissions and the free space"
+    if isinstance(error, MemoryError):
+        return f"not enough memory ({error or 'an allocation failed'}): try a smaller world"
+    return str(error)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (2 on bad input, with a one-line error on stderr)."""
+    """Run the command line; returns the exit code (2 on an expected failure: bad input, an unwritable or
+    busy output, too little memory; with a one-line error on stderr)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except UsageError as error:
-        print(f"{PROG} {args.command}: error: {error}", file=sys.stderr)
+    except EXPECTED_FAILURES as error:
+        message = " ".join(_failure(error).split())
+        print(f"{PROG} {args.command}: error: {message}", file=sys.stderr)
         return USAGE_ERROR
 
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.files import atomic_path
+
 PAPER_WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias",
                 "grid_donut")
 """The seven worlds of the paper's results, in its order."""
@@ -115,7 +117,7 @@ def write_csv(cells: Sequence[CellSummary], path: str | Path,
     """One row per cell, then (with ``oracle``) one row per world with agent ``"oracle"`` whose structure and
     discovery columns both hold the oracle's mean and std."""
     fields = list(CellSummary.__dataclass_fields__)
-    with open(path, "w", newline="") as f:
+    with atomic_path(path) as temporary, temporary.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         for c in cells:

@@ -2,9 +2,13 @@
 
 A sweep is a list of :class:`RunSpec`; each is run by a function ``run(spec) -> dict`` (a JSON-able
 summary, e.g. :func:`experiments.agents.run_spec`). Results are appended one line per finished run and flushed
-at once, so a killed sweep loses only the runs in flight; ``resume=True`` skips every spec whose key is
-already in the file, so a resumed sweep duplicates nothing. A line cut short by a kill is dropped on
-resume.
+at once, so a killed sweep loses only the runs in flight. Each record carries a fingerprint of everything that
+determines its run (``fingerprint(spec)``, e.g. :func:`experiments.agents.fingerprint`); ``resume=True``
+skips every spec whose record is in the file with that fingerprint and runs the others, so a resumed sweep
+duplicates nothing and reuses no run made with other settings. A line cut short by a kill, a line that is
+not a record, a record without the fields asked for, a record of another fingerprint and a second record of
+one run are dropped on resume, each kind reported in one line. The sweep holds its directory
+(`experiments.files.DirectoryLock`) while it runs, and rewrites ``runs.jsonl`` only by replacing it whole.
 
 Runs go through an executor: in this process (``jobs=1``), local processes (``jobs>1``, started with
 ``spawn`` so that no thread state of the parent is forked; a script that calls :func:`run_sweep` so needs
@@ -14,15 +18,19 @@ optional extra ``dask``: a running scheduler's address, or a local cluster of ``
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import os
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+import warnings
+from collections.abc import Callable, Collection, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+
+from experiments.files import DirectoryLock, write_text
 
 RUNS_FILE = "runs.jsonl"
 EXECUTORS = ("local", "dask")
@@ -58,35 +66,81 @@ class RunSpec:
         return d
 
 
-def read_runs(path: Path) -> list[dict]:
-    """The finished runs in ``path`` (a ``runs.jsonl``), dropping a last line cut short by a kill.
-
-    Raises:
-        ValueError: a line other than the last is not valid JSON (the file is corrupt, not just cut).
-    """
+def _read_lines(path: Path, warn: Callable[[str], None]) -> list[tuple[int, dict]]:
+    """``(line number, record)`` of every sound record line of ``path``; the others are reported to ``warn``."""
     if not path.exists():
         return []
-    lines = path.read_text().splitlines()
-    runs = []
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    records, unreadable = [], []
     for number, line in enumerate(lines, start=1):
         if not line.strip():
             continue
         try:
-            run = json.loads(line)
+            record = json.loads(line)
         except json.JSONDecodeError:
-            if number == len(lines):
-                break
-            raise ValueError(f"{path}: line {number} is not valid JSON; the file is corrupt") from None
-        if not isinstance(run, dict) or "key" not in run:
-            raise ValueError(f"{path}: line {number} is not a run record (no 'key')")
-        runs.append(run)
-    return runs
+            record = None
+        if isinstance(record, dict) and isinstance(record.get("key"), str):
+            records.append((number, record))
+        else:
+            unreadable.append(number)
+    if unreadable:
+        warn(f"{path}: {_lines(unreadable)} not a run record (cut short by a kill, or not JSON, or no 'key'); "
+             "dropped, the runs are done again")
+    return records
+
+
+def _lines(numbers: list[int]) -> str:
+    shown = ", ".join(str(n) for n in numbers[:5]) + (f" and {len(numbers) - 5} more" if len(numbers) > 5 else "")
+    return f"line{'s' * (len(numbers) > 1)} {shown} {'are' if len(numbers) > 1 else 'is'}"
+
+
+def read_runs(path: Path, warn: Callable[[str], None] = warnings.warn) -> list[dict]:
+    """The run records in ``path`` (a ``runs.jsonl``), in file order; a line that is not a record (cut short
+    by a kill, not JSON, no ``key``) is reported to ``warn`` and left out."""
+    return [record for _, record in _read_lines(Path(path), warn)]
+
+
+def spec_fingerprint(spec: RunSpec) -> str:
+    """The default fingerprint of a run: a hash of its spec (so a changed step limit or option is a new run)."""
+    return fingerprint_of(spec.to_json())
+
+
+def fingerprint_of(value) -> str:
+    """A short hash of a JSON-able ``value`` (keys sorted)."""
+    return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _usable(lines: list[tuple[int, dict]], wanted: dict[str, str], fields: Collection[str], path: Path,
+            warn: Callable[[str], None]) -> list[dict]:
+    """The records to keep: each key once (the first sound line), those of ``wanted`` (key -> fingerprint)
+    only when they carry that fingerprint and every field of ``fields``; the others are reported."""
+    kept, seen = [], {}
+    problems: dict[str, list[int]] = {}
+    for number, record in lines:
+        key = record["key"]
+        if key in wanted:
+            missing = [name for name in fields if name not in record]
+            if missing:
+                problems.setdefault(f"without the fields {', '.join(missing)}", []).append(number)
+                continue
+            if record.get("fingerprint") != wanted[key]:
+                problems.setdefault("recorded with another configuration (its fingerprint differs: step limit, "
+                                    "agent configuration, world content, noise or package version changed)",
+                                    []).append(number)
+                continue
+        if key in seen:
+            problems.setdefault(f"a repeat of an earlier record (first: line {seen[key]})", []).append(number)
+            continue
+        seen[key] = number
+        kept.append(record)
+    for problem, numbers in problems.items():
+        then = "the first is kept" if problem.startswith("a repeat") else "the runs are done again"
+        warn(f"{path}: {_lines(numbers)} {problem}; dropped, {then}")
+    return kept
 
 
 def _rewrite(path: Path, runs: list[dict]) -> None:
-    tmp = path.with_suffix(".jsonl.tmp")
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in runs))
-    os.replace(tmp, path)
+    write_text(path, "".join(json.dumps(r) + "\n" for r in runs))
 
 
 PARENT_POLL_SECONDS = 1.0
@@ -148,11 +202,20 @@ def run_sweep(
     executor: str = "local",
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    fingerprint: Callable[[RunSpec], str] = spec_fingerprint,
+    fields: Collection[str] = (),
+    warn: Callable[[str], None] = warnings.warn,
 ) -> list[dict]:
     """Run every spec not yet in ``out_dir/runs.jsonl`` and return the records of ``specs``.
 
-    A record is ``{"key": spec.key, **spec.to_json(), **run(spec)}``. Records in the file that belong to
-    none of ``specs`` (an earlier, larger sweep) are kept in the file and not returned.
+    A record is ``{"key": spec.key, **run(spec), **spec.to_json(), "fingerprint": fingerprint(spec)}`` (the
+    spec's fields win over the result's). Records in the file that belong to none of ``specs`` (an earlier,
+    larger sweep) are kept in the file and not returned. While it runs, the sweep holds ``out_dir``
+    (`experiments.files.DirectoryLock`): a second sweep of the same directory is refused at once.
+
+    On resume, a record of one of ``specs`` is used only if it carries the spec's fingerprint and every name
+    of ``fields``; else it is dropped and its run done again. A line that is not a record, and the second
+    record of one key, are dropped too. Each of these is reported to ``warn`` (one message per kind).
 
     Args:
         specs: the sweep; keys must be unique.
@@ -164,6 +227,14 @@ def run_sweep(
         executor: ``"local"`` or ``"dask"``.
         scheduler: address of a running Dask scheduler (``executor="dask"``); None starts a local cluster.
         progress: called as ``progress(done, total)`` after each run.
+        fingerprint: ``fingerprint(spec) -> str``, a hash of everything that determines the run's result.
+        fields: the names every usable record holds (besides the spec's).
+        warn: called with a one-line message for each kind of record dropped on resume.
+
+    Raises:
+        ValueError: duplicate keys, a bad ``jobs``, ``executor`` or ``scheduler``, or runs in the file without
+            ``resume``.
+        experiments.files.Locked: another process holds ``out_dir``.
     """
     specs = list(specs)
     keys = [s.key for s in specs]
@@ -176,27 +247,28 @@ def run_sweep(
     if scheduler is not None and executor != "dask":
         raise ValueError("scheduler is the address of a Dask scheduler: give it with executor='dask'")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     path = out / RUNS_FILE
-    done = read_runs(path)
-    if done and not resume:
-        raise ValueError(f"{path} already holds {len(done)} runs; pass resume to continue it or choose another out dir")
-    _rewrite(path, done)
-    finished = {r["key"] for r in done}
-    pending = [s for s in specs if s.key not in finished]
-    total = len(specs)
-    count = total - len(pending)
-    if progress:
-        progress(count, total)
-    with path.open("a") as f:
-        for spec, result in _execute(pending, run, jobs, executor, scheduler):
-            record = {"key": spec.key, **spec.to_json(), **result}
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-            done.append(record)
-            count += 1
-            if progress:
-                progress(count, total)
-    wanted = set(keys)
+    wanted = {s.key: fingerprint(s) for s in specs}
+    required = ("key", *RunSpec.__dataclass_fields__, *fields)
+    with DirectoryLock(out):
+        if not resume and path.exists() and path.read_bytes().strip():
+            raise ValueError(f"{path} already holds runs; pass resume to continue it or choose another out dir")
+        done = _usable(_read_lines(path, warn), wanted, required, path, warn)
+        _rewrite(path, done)
+        finished = {r["key"] for r in done}
+        pending = [s for s in specs if s.key not in finished]
+        total = len(specs)
+        count = total - len(pending)
+        if progress:
+            progress(count, total)
+        with path.open("a") as f:
+            for spec, result in _execute(pending, run, jobs, executor, scheduler):
+                record = {"key": spec.key, **result, **spec.to_json(), "fingerprint": wanted[spec.key]}
+                f.write(json.dumps(record) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+                done.append(record)
+                count += 1
+                if progress:
+                    progress(count, total)
     return [r for r in done if r["key"] in wanted]

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from envs import MiniGridRooms, World
 from envs.world import Cell
+from experiments.files import atomic_path
 
 TILE_PIXELS = 24
 """Pixels per MiniGrid tile in the pictures."""
@@ -65,7 +66,8 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save(figure: Figure, path: str | Path) -> Path:
-    """Write ``figure`` as a PNG to ``path`` and return the path."""
+    """Write ``figure`` as a PNG to ``path`` (replacing it whole, `experiments.files`) and return the path."""
     path = Path(path)
-    figure.savefig(path, format="png")
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png")
     return path

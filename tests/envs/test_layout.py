@@ -79,6 +79,8 @@ def test_format_layout_round_trips():
         ("0 1\n2 x", "line 2, column 3: unknown token 'x' (expected a non-negative integer or '#')"),
         ("0 -1", "line 1, column 3: unknown token '-1'"),
         ("  0 1.5", "line 1, column 5: unknown token '1.5'"),
+        ("0 256", "line 1, column 3: colour 256 is out of range: colours are 0 .. 255"),
+        ("0\n9223372036854775808", "line 2, column 1: colour 9223372036854775808 is out of range"),
         ("# #\n# #", "line 1: no room"),
         ("; only a comment\n", "line 1: no grid rows"),
         ("0 1\n2 3\nwalls\n0,0 1,1", "line 4, column 1: wall between (0, 0) and (1, 1): the cells are not adjacent"),
@@ -97,6 +99,10 @@ def test_bad_layout_is_reported_with_line_and_column(text, fragment):
     with pytest.raises(LayoutError) as caught:
         parse_layout(text)
     assert fragment in str(caught.value)
+
+
+def test_the_largest_colour_a_minigrid_observation_carries_is_a_colour():
+    assert parse_layout("0 255").n_colours == 256
 
 
 def test_layout_error_is_a_value_error_with_position():

@@ -1,9 +1,10 @@
 """The MiniGrid build of a world: rooms of coloured floor, walls, open doors where rooms are joined."""
 
+import numpy as np
 import pytest
 from minigrid.core.world_object import Door, Wall
 
-from envs import RoomFloor, RoomWorldMiniGrid, named_world, parse_layout
+from envs import RoomFloor, RoomWorldMiniGrid, World, named_world, parse_layout
 
 WALLED = "0 1 #\n2 3 4\nwalls\n1,0 1,1"
 
@@ -90,7 +91,7 @@ def test_room_at_is_none_on_walls_and_doors():
     [
         (dict(world="grid_3x3", room_size=4), "room_size must be an odd int >= 3"),
         (dict(world="grid_3x3", room_size=1), "room_size must be an odd int >= 3"),
-        (dict(layout="0 300"), "a MiniGrid world holds at most 256"),
+        (dict(world=World(np.array([[0, 300]]))), "a MiniGrid world holds at most 256"),
         (dict(world="grid_3x3", layout="0"), "give exactly one of world"),
     ],
 )

@@ -1,0 +1,94 @@
+"""Safe files on disk: a file is replaced whole or not at all; a directory is held by one process at a time."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from experiments.files import LOCK_FILE, DirectoryLock, Locked, atomic_path, check_writable, write_text
+
+
+class Killed(Exception):
+    """Stands for the process dying in the middle of a write."""
+
+
+def test_a_write_that_fails_halfway_leaves_the_old_file_whole_and_no_temporary(tmp_path):
+    path = tmp_path / "map.npz"
+    path.write_text("old map")
+    with pytest.raises(Killed):
+        with atomic_path(path) as temporary:
+            temporary.write_text("half a new m")
+            raise Killed
+    assert path.read_text() == "old map"
+    assert os.listdir(tmp_path) == ["map.npz"]
+
+
+def test_a_write_replaces_the_file_only_when_it_is_whole(tmp_path):
+    path = tmp_path / "summary.json"
+    path.write_text("old")
+    with atomic_path(path) as temporary:
+        temporary.write_text("new")
+        assert path.read_text() == "old" and temporary.parent == tmp_path
+    assert path.read_text() == "new"
+    assert os.listdir(tmp_path) == ["summary.json"]
+
+
+def test_write_text_creates_a_file_with_the_usual_permissions(tmp_path):
+    path = write_text(tmp_path / "a.md", "é\n")
+    assert path.read_bytes() == "é\n".encode()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_check_writable_creates_the_directory(tmp_path):
+    assert check_writable(tmp_path / "a" / "b").is_dir()
+    assert os.listdir(tmp_path / "a" / "b") == []
+
+
+def test_check_writable_refuses_a_file(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(NotADirectoryError) as error:
+        check_writable(tmp_path / "file")
+    assert error.value.filename == str(tmp_path / "file")
+
+
+def hold(directory):
+    """A process that holds ``directory`` until killed, started and holding it."""
+    process = subprocess.Popen([sys.executable, "-c", (
+        "import time; from experiments.files import DirectoryLock\n"
+        f"with DirectoryLock({str(directory)!r}):\n"
+        "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    assert process.stdout.readline() == "held\n"
+    return process
+
+
+def test_a_held_directory_is_refused_to_another_process_naming_the_holder(tmp_path):
+    holder = hold(tmp_path)
+    try:
+        with pytest.raises(Locked, match=f"{tmp_path} is in use by process {holder.pid}"):
+            with DirectoryLock(tmp_path):
+                pass
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_lock_goes_with_its_holder_even_when_killed(tmp_path):
+    holder = hold(tmp_path)
+    holder.kill()
+    holder.wait()
+    with DirectoryLock(tmp_path):
+        assert (tmp_path / LOCK_FILE).read_text() == f"{os.getpid()}\n"
+
+
+def test_the_holder_may_take_its_directory_again_and_keeps_it_until_the_outer_block_ends(tmp_path):
+    with DirectoryLock(tmp_path):
+        with DirectoryLock(tmp_path / "."):
+            pass
+        probe = subprocess.run([sys.executable, "-c", (
+            "from experiments.files import DirectoryLock, Locked\n"
+            f"try:\n    DirectoryLock({str(tmp_path)!r}).__enter__()\nexcept Locked:\n    print('refused')")],
+            capture_output=True, text=True, check=True)
+        assert probe.stdout == "refused\n"
