@@ -1,12 +1,16 @@
 """The ``aifgraph`` command line on tiny worlds: commands, the files they write, and bad input."""
 
+import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from envs import WORLD_NAMES
+from experiments import agents, files
 from experiments.cli import main
 from experiments.sweep import RUNS_FILE, read_runs
 
@@ -200,3 +204,242 @@ def test_python_dash_m_experiments_is_the_same_command_line():
     result = subprocess.run([sys.executable, "-m", "experiments", "explore", "--help"], capture_output=True,
                             text=True, check=True)
     assert "--no-door-sense" in result.stdout and "ours_paper" in result.stdout
+
+
+# --- expected failures: exit code 2, one line naming the file, found before any episode runs ------------------
+
+
+class Killed(Exception):
+    """Stands for the process being killed while it writes."""
+
+
+def failed_in_one_line(capsys, code) -> str:
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "error" in err, err
+    return err
+
+
+@pytest.fixture
+def no_episode(monkeypatch):
+    """Any episode run fails the test: the failure must be found before."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("an episode ran before the bad input was found")
+
+    monkeypatch.setattr(agents, "run", refuse)
+    monkeypatch.setattr(agents, "run_goal", refuse)
+
+
+def can_create_in(folder: Path) -> bool:
+    try:
+        (folder / "probe").touch()
+    except OSError:
+        return False
+    (folder / "probe").unlink()
+    return True
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """A directory that cannot be written: a read-only one, or, for root (who writes there anyway), /sys."""
+    folder = tmp_path / "read-only"
+    folder.mkdir()
+    folder.chmod(0o555)
+    found = next((d for d in (folder, Path("/sys")) if d.is_dir() and not can_create_in(d)), None)
+    if found is None:
+        pytest.skip("no directory here refuses new files")
+    yield found
+    folder.chmod(0o755)
+
+
+@pytest.mark.parametrize("colour", ["256", "300", str(2**63), str(2**70)])
+def test_a_colour_a_minigrid_observation_cannot_carry_is_a_usage_error(capsys, tmp_path, no_episode, colour):
+    layout = tmp_path / "big.txt"
+    layout.write_text(f"0 {colour}\n")
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", layout, "--out", tmp_path / "out"))
+    assert f"{layout}: line 1, column 3: colour {colour} is out of range: colours are 0 .. 255" in err
+
+
+def test_a_layout_file_that_is_not_utf8_is_a_usage_error(capsys, tmp_path, no_episode):
+    layout = tmp_path / "latin1.txt"
+    layout.write_bytes("0 1 ; café\n".encode("latin-1"))
+    for argv in (["explore", "--layout", layout], ["reproduce", "--worlds", layout, "--jobs", "1"]):
+        err = failed_in_one_line(capsys, run_cli(*argv, "--out", tmp_path / "out"))
+        assert f"{layout} is not UTF-8 text" in err
+
+
+def test_an_out_that_is_a_file_is_found_before_the_episode(capsys, square, tmp_path, no_episode):
+    (tmp_path / "taken").write_text("a file")
+    for command in (["explore", "--layout", square], ["goal", "--layout", square, "--goal", "3"],
+                    ["reproduce", "--worlds", square, "--jobs", "1"]):
+        err = failed_in_one_line(capsys, run_cli(*command, "--out", tmp_path / "taken"))
+        assert f"--out {tmp_path / 'taken'}" in err and "not a directory" in err
+
+
+def test_a_read_only_out_is_found_before_the_episode(capsys, square, read_only, no_episode):
+    for out in (read_only, read_only / "new"):
+        err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", out))
+        assert f"--out {out}" in err
+
+
+def test_a_save_map_that_cannot_be_written_is_found_before_the_episode(capsys, square, tmp_path, read_only,
+                                                                       no_episode):
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path / "out",
+                                             "--save-map", read_only / "map.npz"))
+    assert f"--save-map {read_only / 'map.npz'}: cannot write in {read_only}" in err
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path / "out",
+                                             "--save-map", tmp_path))
+    assert f"--save-map {tmp_path} is a directory" in err
+
+
+def test_an_npy_file_renamed_npz_is_not_a_map(capsys, square, tmp_path, no_episode):
+    renamed = tmp_path / "map.npz"
+    with renamed.open("wb") as f:
+        np.save(f, np.arange(3))
+    err = failed_in_one_line(capsys, run_cli("goal", "--layout", square, "--goal", "3", "--map", renamed,
+                                             "--out", tmp_path / "out"))
+    assert f"--map {renamed} is not a map file" in err
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--agents", "ours,ours", "agent ours given twice"),
+    ("--inference", "mmp,mmp", "inference mode mmp given twice"),
+    ("--worlds", "grid_3x3,grid_donut,grid_3x3", "world grid_3x3 given twice"),
+])
+def test_a_name_given_twice_to_a_sweep_is_a_usage_error(capsys, tmp_path, no_episode, option, value, message):
+    err = failed_in_one_line(capsys, run_cli("reproduce", option, value, "--jobs", "1", "--out", tmp_path))
+    assert message in err
+
+
+def test_running_out_of_memory_is_one_line_not_a_traceback(capsys, square, tmp_path, monkeypatch):
+    def too_large(world):
+        raise MemoryError("Unable to allocate 59.6 GiB for an array with shape (40000, 40000, 5)")
+
+    monkeypatch.setattr("experiments.episode.true_transitions", too_large)
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress"))
+    assert "not enough memory (Unable to allocate 59.6 GiB" in err and "smaller world" in err
+
+
+def test_a_file_that_cannot_be_written_is_one_line_naming_it(capsys, square, tmp_path, monkeypatch):
+    def disk_full(path, text):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(files, "write_text", disk_full)
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress",
+                                             "--no-figures"))
+    assert f"{tmp_path / 'trace.jsonl'}: No space left on device" in err
+
+
+def holding(directory):
+    """A process that holds ``directory`` (`experiments.files.DirectoryLock`) until killed."""
+    process = subprocess.Popen([sys.executable, "-c", (
+        "import time; from experiments.files import DirectoryLock\n"
+        f"with DirectoryLock({str(directory)!r}):\n"
+        "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    assert process.stdout.readline() == "held\n"
+    return process
+
+
+def test_a_second_sweep_of_one_out_is_refused_naming_the_first(capsys, corridor, tmp_path, no_episode):
+    first = holding(tmp_path)
+    try:
+        err = failed_in_one_line(capsys, run_cli("reproduce", "--worlds", corridor, "--agents", "ours", "--runs", "1",
+                                                 "--jobs", "1", "--out", tmp_path, "--resume", "--no-progress"))
+    finally:
+        first.kill()
+        first.wait()
+    assert f"{tmp_path} is in use by process {first.pid}" in err
+    assert not (tmp_path / RUNS_FILE).exists()
+
+
+# --- results on disk: never mismatched, never destroyed, nothing reused that differs --------------------------
+
+
+def test_a_kill_while_explore_writes_never_leaves_the_old_summary_beside_the_new_trace(capsys, square, tmp_path,
+                                                                                   monkeypatch):
+    explore(capsys, square, tmp_path, "--no-figures", "--seed", "0")
+
+    def killed(*args, **kwargs):
+        raise Killed
+
+    monkeypatch.setattr("experiments.figures.episode_figures", killed)
+    with pytest.raises(Killed):
+        explore(capsys, square, tmp_path, "--seed", "3", "--max-steps", "2")
+    assert not (tmp_path / "summary.json").exists()  # no summary: the directory holds no finished episode
+
+
+def test_explore_removes_the_figures_of_an_older_episode_it_does_not_draw(capsys, square, tmp_path):
+    out = tmp_path / "out"
+    explore(capsys, square, out)
+    assert (out / "map.png").exists()
+    explore(capsys, square, out, "--no-figures")
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["summary.json", "trace.jsonl"]
+
+
+def test_a_kill_while_a_map_is_saved_leaves_the_old_map_whole(capsys, square, tmp_path, monkeypatch):
+    from models.navigation import persistence
+
+    map_file = tmp_path / "map.npz"
+    explore(capsys, square, tmp_path / "a", "--no-figures", "--save-map", map_file)
+    old = map_file.read_bytes()
+
+    def killed_halfway(path, model):
+        Path(path).write_bytes(b"PK half a map")
+        raise Killed
+
+    monkeypatch.setattr(persistence, "save_map", killed_halfway)
+    with pytest.raises(Killed):
+        explore(capsys, square, tmp_path / "b", "--no-figures", "--save-map", map_file)
+    assert map_file.read_bytes() == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "map.npz", "square.txt"]  # no temporary left
+
+
+def sweep(capsys, out, *extra) -> tuple[int, str]:
+    code = run_cli("reproduce", "--agents", "ours", "--inference", "fixed-point", "--jobs", "1", "--out", out,
+                   "--no-progress", "--no-figures", *extra)
+    return code, capsys.readouterr().err
+
+
+def test_resuming_with_another_step_limit_runs_again(capsys, corridor, tmp_path):
+    assert sweep(capsys, tmp_path, "--worlds", corridor, "--runs", "2", "--max-steps", "1")[0] == 0
+    code, err = sweep(capsys, tmp_path, "--worlds", corridor, "--runs", "2", "--max-steps", "40", "--resume")
+    assert code == 0 and "lines 1, 2 are recorded with another configuration" in err, err
+    runs = read_runs(tmp_path / RUNS_FILE)
+    assert [r["max_steps"] for r in runs] == [40, 40] and all(r["success"] for r in runs)
+    assert "2 runs." in (tmp_path / "summary.md").read_text()
+
+
+def test_resuming_after_the_layout_file_changed_runs_again(capsys, tmp_path):
+    layout = tmp_path / "world.txt"
+    layout.write_text("0 1 0\n")
+    sweep(capsys, tmp_path / "out", "--worlds", layout, "--runs", "1")
+    layout.write_text("0 1 0 ; a comment changes nothing\n")
+    code, err = sweep(capsys, tmp_path / "out", "--worlds", layout, "--runs", "1", "--resume")
+    assert code == 0 and "warning" not in err
+    layout.write_text("0 1 0 2\n")
+    code, err = sweep(capsys, tmp_path / "out", "--worlds", layout, "--runs", "1", "--resume")
+    assert code == 0 and "line 1 is recorded with another configuration" in err
+    [run] = read_runs(tmp_path / "out" / RUNS_FILE)
+    assert run["n_states"] == 4
+
+
+def test_a_resume_counts_a_duplicated_line_once_and_reruns_a_garbage_one(capsys, corridor, tmp_path):
+    sweep(capsys, tmp_path, "--worlds", corridor, "--runs", "3")
+    path = tmp_path / RUNS_FILE
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0], "garbage", lines[2], lines[0]]) + "\n")
+    code, err = sweep(capsys, tmp_path, "--worlds", corridor, "--runs", "3", "--resume")
+    assert code == 0
+    assert "line 2 is not a run record" in err and "line 4 is a repeat of an earlier record (first: line 1)" in err
+    assert sorted(r["seed"] for r in read_runs(path)) == [0, 1, 2]
+    assert "3 runs." in (tmp_path / "summary.md").read_text()
+
+
+def test_two_layout_files_of_one_name_in_two_folders_are_two_worlds(capsys, tmp_path):
+    for folder, text in (("a", "0 1\n"), ("b", "0 1 2\n")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "world.txt").write_text(text)
+    worlds = f"{tmp_path / 'a' / 'world.txt'},{tmp_path / 'b' / 'world.txt'}"
+    assert sweep(capsys, tmp_path / "out", "--worlds", worlds, "--runs", "1")[0] == 0
+    with open(tmp_path / "out" / "summary.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert {r["world"] for r in rows if r["agent"] == "ours (fixed-point)"} == set(worlds.split(","))
