@@ -3,7 +3,9 @@
 Commands: ``worlds`` (the named worlds), ``explore`` (one episode, its summary, trace and figures),
 ``reproduce`` (the paper's experiment as a resumable sweep: tables and bar charts) and ``goal``
 (goal-directed navigation, from scratch or from a map saved by ``explore --save-map``). ``aifgraph COMMAND
---help`` describes each. Bad input gives a one-line error and exit code 2.
+--help`` describes each. Bad input, an output that cannot be written or is held by another sweep, and too
+little memory give a one-line error and exit code 2 (:data:`EXPECTED_FAILURES`); output paths are checked
+before an episode runs, and every file is written by `experiments.files` (replaced whole).
 """
 
 from __future__ import annotations
@@ -187,7 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
         commands, "reproduce", "the paper's experiment: a resumable sweep, tables and bar charts",
         "The paper's experiment: every agent in every world from seeded random starts (run k starts in the room "
         "drawn from seed k), step limits 400 (3x3 worlds) and 600 (others). Each finished run is appended to "
-        f"DIR/{RUNS_FILE} at once; --resume skips the runs already there. At the end: DIR/summary.csv, "
+        f"DIR/{RUNS_FILE} at once; --resume skips the runs already there made with the same settings (agent "
+        "configuration, step limit, noise, world content, package version) and runs the others again; one sweep "
+        "at a time holds DIR. At the end: DIR/summary.csv, "
         "DIR/summary.md (mean, std, failures per world and agent, the oracle, the paper's published numbers) and "
         "the bar charts. Our agents run in both inference modes unless --inference says otherwise. --quick runs "
         f"ours and ours_paper, both inference modes, {QUICK.runs} runs per world, and each CSCG baseline "
@@ -327,6 +331,7 @@ def _output_file(path: Path, option: str) -> Path:
 
 
 EPISODE_FILES = ("summary.json", "trace.jsonl")
+"""An episode's files besides its figures, the summary first (the first removed, the last written)."""
 
 
 def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> list[Path]:
@@ -336,8 +341,7 @@ def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> l
     figures) and returns their paths."""
     from experiments.figures import EPISODE_FIGURES
 
-    (out / "summary.json").unlink(missing_ok=True)
-    for name in ("trace.jsonl", *EPISODE_FIGURES.values()):
+    for name in (*EPISODE_FILES, *EPISODE_FIGURES.values()):
         (out / name).unlink(missing_ok=True)
     files.write_text(out / "trace.jsonl", "".join(json.dumps(row) + "\n" for row in steps))
     written = [out / "trace.jsonl", *write_rest()]

@@ -102,7 +102,8 @@ class DirectoryLock:
             holder = file.read().strip()
             file.close()
             who = f"process {holder}" if holder.isdigit() else "another process"
-            raise Locked(f"{self.directory} is in use by {who} (another sweep writing it)") from None
+            raise Locked(f"{self.directory} is in use by {who} (another run writing it): wait for it to end, "
+                         "or write elsewhere") from None
         file.truncate(0)
         file.write(f"{os.getpid()}\n")
         file.flush()

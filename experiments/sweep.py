@@ -123,7 +123,10 @@ def _usable(lines: list[tuple[int, dict]], wanted: dict[str, str], fields: Colle
             if missing:
                 problems.setdefault(f"without the fields {', '.join(missing)}", []).append(number)
                 continue
-            if record.get("fingerprint") != wanted[key]:
+            if "fingerprint" not in record:
+                problems.setdefault("recorded without a fingerprint (by an older version)", []).append(number)
+                continue
+            if record["fingerprint"] != wanted[key]:
                 problems.setdefault("recorded with another configuration (its fingerprint differs: step limit, "
                                     "agent configuration, world content, noise or package version changed)",
                                     []).append(number)

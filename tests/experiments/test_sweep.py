@@ -230,3 +230,16 @@ def test_a_local_dask_cluster_gives_the_records_of_a_serial_sweep(tmp_path):
     serial = run_sweep(specs, run_spec, tmp_path / "serial")
     on_dask = run_sweep(specs, run_spec, tmp_path / "dask", jobs=2, executor="dask")
     assert without_timing(on_dask) == without_timing(serial)
+
+
+def test_a_record_of_an_older_version_without_a_fingerprint_is_run_again(tmp_path):
+    run_sweep(SPECS[:1], fake_run, tmp_path)
+    path = tmp_path / RUNS_FILE
+    record = json.loads(path.read_text())
+    del record["fingerprint"]
+    path.write_text(json.dumps(record) + "\n")
+    messages = []
+    run, calls = counting(fake_run)
+    run_sweep(SPECS[:1], run, tmp_path, resume=True, warn=messages.append)
+    assert calls == [SPECS[0].key]
+    assert len(messages) == 1 and "line 1 is recorded without a fingerprint" in messages[0], messages
