@@ -329,24 +329,10 @@ def test_a_file_that_cannot_be_written_is_one_line_naming_it(capsys, square, tmp
     assert f"{tmp_path / 'trace.jsonl'}: No space left on device" in err
 
 
-def holding(directory):
-    """A process that holds ``directory`` (`experiments.files.DirectoryLock`) until killed."""
-    process = subprocess.Popen([sys.executable, "-c", (
-        "import time; from experiments.files import DirectoryLock\n"
-        f"with DirectoryLock({str(directory)!r}):\n"
-        "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
-    assert process.stdout.readline() == "held\n"
-    return process
-
-
-def test_a_second_sweep_of_one_out_is_refused_naming_the_first(capsys, corridor, tmp_path, no_episode):
-    first = holding(tmp_path)
-    try:
-        err = failed_in_one_line(capsys, run_cli("reproduce", "--worlds", corridor, "--agents", "ours", "--runs", "1",
-                                                 "--jobs", "1", "--out", tmp_path, "--resume", "--no-progress"))
-    finally:
-        first.kill()
-        first.wait()
+def test_a_second_sweep_of_one_out_is_refused_naming_the_first(capsys, corridor, tmp_path, no_episode, hold):
+    first = hold(tmp_path)
+    err = failed_in_one_line(capsys, run_cli("reproduce", "--worlds", corridor, "--agents", "ours", "--runs", "1",
+                                             "--jobs", "1", "--out", tmp_path, "--resume", "--no-progress"))
     assert f"{tmp_path} is in use by process {first.pid}" in err
     assert not (tmp_path / RUNS_FILE).exists()
 

@@ -54,28 +54,14 @@ def test_check_writable_refuses_a_file(tmp_path):
     assert error.value.filename == str(tmp_path / "file")
 
 
-def hold(directory):
-    """A process that holds ``directory`` until killed, started and holding it."""
-    process = subprocess.Popen([sys.executable, "-c", (
-        "import time; from experiments.files import DirectoryLock\n"
-        f"with DirectoryLock({str(directory)!r}):\n"
-        "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
-    assert process.stdout.readline() == "held\n"
-    return process
-
-
-def test_a_held_directory_is_refused_to_another_process_naming_the_holder(tmp_path):
+def test_a_held_directory_is_refused_to_another_process_naming_the_holder(tmp_path, hold):
     holder = hold(tmp_path)
-    try:
-        with pytest.raises(Locked, match=f"{tmp_path} is in use by process {holder.pid}"):
-            with DirectoryLock(tmp_path):
-                pass
-    finally:
-        holder.kill()
-        holder.wait()
+    with pytest.raises(Locked, match=f"{tmp_path} is in use by process {holder.pid}"):
+        with DirectoryLock(tmp_path):
+            pass
 
 
-def test_a_lock_goes_with_its_holder_even_when_killed(tmp_path):
+def test_a_lock_goes_with_its_holder_even_when_killed(tmp_path, hold):
     holder = hold(tmp_path)
     holder.kill()
     holder.wait()

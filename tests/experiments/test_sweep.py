@@ -153,21 +153,12 @@ def test_resuming_with_another_fingerprint_runs_again_only_the_runs_it_changes(t
     assert sorted(keys_on_disk(tmp_path)) == sorted(s.key for s in SPECS)
 
 
-def test_a_second_sweep_of_a_held_directory_is_refused_naming_the_holder(tmp_path):
-    import subprocess
-    import sys
-
-    holder = subprocess.Popen([sys.executable, "-c", (
-        "import sys, time; from experiments.files import DirectoryLock\n"
-        f"with DirectoryLock({str(tmp_path)!r}):\n"
-        "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
-    try:
-        assert holder.stdout.readline() == "held\n"
-        with pytest.raises(Locked, match=f"in use by process {holder.pid}"):
-            run_sweep(SPECS, fake_run, tmp_path)
-    finally:
-        holder.kill()
-        holder.wait()
+def test_a_second_sweep_of_a_held_directory_is_refused_naming_the_holder(tmp_path, hold):
+    holder = hold(tmp_path)
+    with pytest.raises(Locked, match=f"in use by process {holder.pid}"):
+        run_sweep(SPECS, fake_run, tmp_path)
+    holder.kill()
+    holder.wait()
     assert not (tmp_path / RUNS_FILE).exists()
     run_sweep(SPECS, fake_run, tmp_path)  # the lock went with its holder
     assert (tmp_path / LOCK_FILE).exists()
