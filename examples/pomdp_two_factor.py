@@ -18,7 +18,7 @@ os.environ.setdefault("JAX_ENABLE_X64", "1")
 
 import numpy as np  # noqa: E402
 
-from models.pomdp import POMDP, construct_policies  # noqa: E402
+from models.pomdp import POMDP, Agent, construct_policies  # noqa: E402
 
 LEFT, STAY, RIGHT = 0, 1, 2
 WAIT, TOGGLE = 0, 1
@@ -52,16 +52,13 @@ def corridor_lamp() -> POMDP:
 def run(model: POMDP, steps: int, seed: int) -> None:
     """Act in a world simulated from the model itself; print what the agent believes and does."""
     rng = np.random.default_rng(seed)
-    policies = construct_policies(model.num_controls, policy_len=3)
+    agent = Agent(model, policy_len=3, gamma=16.0, sampling_mode="marginal")
     state = [0, 0]
-    qs, action = model.D, None
     for t in range(steps):
         obs = [int(rng.choice(n, p=model.A[m][(slice(None), *[state[f] for f in deps])]))
                for m, (n, deps) in enumerate(zip(model.num_obs, model.A_dependencies))]
-        prior = model.D if action is None else model.predict_states(qs, action)
-        qs = model.infer_states(obs, prior=prior)
-        q_pi, _ = model.infer_policies(qs, policies)
-        action = model.sample_action(q_pi, policies)
+        action = agent.step(obs)
+        qs = agent.qs
         print(f"t={t} obs={obs} q(cell)={np.round(qs[0], 2)} q(lamp on)={qs[1][1]:.2f} action={action.tolist()}")
         state = [int(rng.choice(3, p=model.B[0][:, state[0], action[0]])),
                  int(rng.choice(2, p=model.B[1][:, state[1], state[0], action[1]]))]

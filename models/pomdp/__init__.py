@@ -2,6 +2,8 @@
 
 - :class:`POMDP` (:mod:`models.pomdp.model`): the matrices as engine factors, growth, and every
   computation as a method.
+- :class:`Agent` (:mod:`models.pomdp.agent`): the perception-action loop around a POMDP (beliefs,
+  history, MMP window, learning, a planner), with pymdp JAX's and legacy pymdp's defaults as presets.
 - :mod:`models.pomdp.inference`: fixed-point iteration, marginal message passing, free energy.
 - :mod:`models.pomdp.prediction`: next states under actions, outcomes of states.
 - :mod:`models.pomdp.efe`: utility, state information gain, novelty, one step at a time.
@@ -11,6 +13,7 @@
 - :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a one-factor POMDP as the planners see it.
 """
 
+from .agent import Agent
 from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions, LogFloor
 from .efe import EFETerms
 from .model import POMDP
@@ -18,6 +21,7 @@ from .planning_model import POMDPPlanningModel
 from .policies import construct_policies
 
 __all__ = [
+    "Agent",
     "Conventions",
     "EFETerms",
     "LogFloor",

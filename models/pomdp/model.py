@@ -506,41 +506,56 @@ class POMDP:
 
     # ------------------------------------------------------------------ learning
 
-    def update_A(self, obs, qs, lr: float = 1.0) -> None:
-        """``pA[m] += lr * onehot(o_m) (x) q(s_deps)`` for every modality, then ``A = normalised pA``.
+    def update_A(self, obs, qs, lr: float = 1.0, modalities=None) -> None:
+        """``pA[m] += lr * onehot(o_m) (x) q(s_deps)`` for each modality learnt, then ``A[m] = normalised pA[m]``.
+
+        Args:
+            obs: one outcome index per modality.
+            qs: one ``(num_states[f],)`` belief per factor.
+            lr: learning rate.
+            modalities: the modalities to learn (pymdp's ``modalities``); default all. The others keep
+                ``pA[m]`` and ``A[m]``.
 
         With ``conventions.mask_learning`` the entries where ``A[m]`` is 0 are not updated (legacy).
         """
         self._require_counts(self._A, "update_A", "pA")
         outcomes = self._outcome_indices(obs)
         beliefs = self._check_beliefs(qs, "qs", batched=False)
-        for m, factor in enumerate(self._A):
+        for m in _subset(modalities, self.num_modalities, "modalities"):
+            factor = self._A[m]
             child = np.zeros(self.num_obs[m])
             child[outcomes[m]] = 1.0
             self._learn(factor, child, [beliefs[d] for d in self._A_dependencies[m]], lr, factor.table)
         self._invalidate(observations=True)
 
-    def update_B(self, qs, qs_prev, action, lr: float = 1.0) -> None:
-        """``pB[f][..., a_f] += lr * q(s_f,t+1) (x) q(s_deps,t)`` for every factor, then ``B = normalised pB``.
+    def update_B(self, qs, qs_prev, action, lr: float = 1.0, factors=None) -> None:
+        """``pB[f][..., a_f] += lr * q(s_f,t+1) (x) q(s_deps,t)`` for each factor learnt, then ``B[f] = normalised pB[f]``.
 
         Args:
             qs: beliefs after the transition; qs_prev: before it; action: ``(num_factors,)`` taken.
+            lr: learning rate.
+            factors: the factors to learn (pymdp's ``factors``); default all.
         """
         self._require_counts(self._B, "update_B", "pB")
         beliefs = self._check_beliefs(qs, "qs", batched=False)
         previous = self._check_beliefs(qs_prev, "qs_prev", batched=False)
         actions = self._check_actions(action, None)[0]
-        for f, factor in enumerate(self._B):
+        for f in _subset(factors, self.num_factors, "factors"):
+            factor = self._B[f]
             taken = np.zeros(self.num_controls[f])
             taken[actions[f]] = 1.0
             self._learn(factor, beliefs[f], [previous[d] for d in self._B_dependencies[f]] + [taken], lr, factor.table)
         self._invalidate(transitions=True)
 
-    def update_D(self, qs, lr: float = 1.0) -> None:
-        """``pD[f] += lr * q(s_f,0)``, then ``D = normalised pD`` (legacy masks where ``pD`` is 0)."""
+    def update_D(self, qs, lr: float = 1.0, factors=None) -> None:
+        """``pD[f] += lr * q(s_f,0)``, then ``D[f] = normalised pD[f]`` (legacy masks where ``pD`` is 0).
+
+        ``factors``: the factors to learn (pymdp's ``factors``); default all.
+        """
         self._require_counts(self._D, "update_D", "pD")
         beliefs = self._check_beliefs(qs, "qs", batched=False)
-        for f, factor in enumerate(self._D):
+        for f in _subset(factors, self.num_factors, "factors"):
+            factor = self._D[f]
             self._learn(factor, beliefs[f], [], lr, factor.counts)
         self._invalidate(priors=True)
 
@@ -847,6 +862,18 @@ def _index(value, count: int, what: str) -> int:
     if not 0 <= value < count:
         raise ValueError(f"{what} must be in 0..{count - 1}, got {value}")
     return int(value)
+
+
+def _subset(indices, count: int, name: str) -> list[int]:
+    """``indices`` (None: all of ``0..count - 1``) as a list of distinct valid indices."""
+    if indices is None:
+        return list(range(count))
+    if isinstance(indices, (str, bytes)) or not isinstance(indices, (list, tuple, np.ndarray, range)):
+        raise TypeError(f"{name} must be a list of indices or None (all), got {indices!r}")
+    values = [_index(i, count, f"each entry of {name}") for i in indices]
+    if len(set(values)) != len(values):
+        raise ValueError(f"{name} repeats an index: {values}")
+    return values
 
 
 def _positive_int(value, name: str) -> int:

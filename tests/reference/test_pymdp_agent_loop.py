@@ -1,0 +1,60 @@
+"""The perception-action loop of :class:`models.pomdp.Agent` against pymdp JAX's own loop.
+
+pymdp's ``rollout`` runs its JAX ``Agent`` in pymdp's T-maze (``pymdp.envs.TMaze``: location and reward
+condition factors, location, reward and cue modalities, 5^3 policies of 3 steps) for a batch of 20
+trials with one seed; :meth:`Agent.like_pymdp_jax`, built from the same keyword arguments, is then fed
+each trial's observations and must choose pymdp's action at every step. Both choose deterministically
+(the JAX Agent's default), so equal actions mean equal argmaxes of ``q(pi)`` at every step.
+"""
+
+import numpy as np
+import pytest
+
+from models.pomdp import Agent
+
+TRIALS = 20
+STEPS = 6
+POLICY_LEN = 3
+REWARD, PUNISHMENT = 3.0, -3.0
+
+
+@pytest.fixture(scope="module")
+def tmaze_rollout(pymdp_jax):
+    """The T-maze's arrays and pymdp's rollout of them: ``(kwargs, observations (M, TRIALS, STEPS + 1), actions)``."""
+    pytest.importorskip("pymdp.envs")
+    from pymdp.envs import TMaze, rollout
+
+    jnp = pymdp_jax.jnp
+    env = TMaze(reward_probability=0.9, cue_validity=0.95)
+    A = [np.asarray(a) for a in env.A]
+    C = [np.zeros(a.shape[0]) for a in A]
+    C[1] = np.array([0.0, REWARD, PUNISHMENT])  # reward modality: [no outcome, reward, punishment]
+    kwargs = dict(A=A, B=[np.asarray(b) for b in env.B], C=C, D=[np.asarray(d) for d in env.D],
+                  A_dependencies=env.A_dependencies, B_dependencies=env.B_dependencies)
+    arrays = {k: [jnp.asarray(x) for x in v] if k in ("A", "B", "C", "D") else v for k, v in kwargs.items()}
+    agent = pymdp_jax.agent.Agent(**arrays, policy_len=POLICY_LEN, batch_size=TRIALS)
+    # under float64 the rollout's first action must be int64 like the agent's later ones
+    start = {"action": -jnp.ones((TRIALS, len(env.B)), dtype=jnp.int64)}
+    _, info = rollout(agent, env, STEPS, pymdp_jax.jax.random.PRNGKey(0), initial_carry=start)
+    observations = np.stack([np.asarray(o)[:, :, 0] for o in info["observation"]]).astype(np.int64)
+    return kwargs, observations, np.asarray(info["action"])
+
+
+def test_like_pymdp_jax_takes_the_jax_agents_action_on_every_step_of_the_tmaze(tmaze_rollout):
+    kwargs, observations, actions = tmaze_rollout
+    agent = Agent.like_pymdp_jax(**kwargs, policy_len=POLICY_LEN)
+    differing = []
+    for trial in range(TRIALS):
+        agent.reset()
+        for t in range(STEPS + 1):
+            action = agent.step(observations[:, trial, t].tolist())
+            if not np.array_equal(action, actions[trial, t]):
+                differing.append((trial, t, action.tolist(), actions[trial, t].tolist()))
+    assert differing == []
+
+
+def test_the_tmaze_trials_are_not_all_alike(tmaze_rollout):
+    # The comparison above means something only if the trials differ: both arms are chosen.
+    _, _, actions = tmaze_rollout
+    arms = set(actions[:, :, 0].ravel().tolist()) & {1, 2}
+    assert arms == {1, 2}
