@@ -5,12 +5,17 @@ condition factors, location, reward and cue modalities, 5^3 policies of 3 steps)
 trials with one seed; :meth:`Agent.like_pymdp_jax`, built from the same keyword arguments, is then fed
 each trial's observations and must choose pymdp's action at every step. Both choose deterministically
 (the JAX Agent's default), so equal actions mean equal argmaxes of ``q(pi)`` at every step.
+
+:meth:`Agent.like_pymdp_legacy` is run beside ``pymdp.legacy.agent.Agent`` step by step (beliefs,
+``neg_efe``, learnt ``pA`` and actions, to 1e-8).
 """
 
 import numpy as np
 import pytest
 
-from models.pomdp import Agent
+from models.pomdp import POMDP, PYMDP_LEGACY, Agent
+
+from reference_models import random_model
 
 TRIALS = 20
 STEPS = 6
@@ -58,3 +63,26 @@ def test_the_tmaze_trials_are_not_all_alike(tmaze_rollout):
     _, _, actions = tmaze_rollout
     arms = set(actions[:, :, 0].ravel().tolist()) & {1, 2}
     assert arms == {1, 2}
+
+
+def test_like_pymdp_legacy_follows_the_legacy_agent_step_by_step_while_learning_one_modality():
+    # One factor (fixed-point iteration is exact, so legacy's early stop does not matter); the legacy
+    # script's order: infer_states, infer_policies, update_A, sample_action.
+    from pymdp.legacy.agent import Agent as LegacyAgent
+
+    kwargs = random_model("one_factor_two_modalities", seed=30, counts=True)
+    model = POMDP(**kwargs, conventions=PYMDP_LEGACY)
+    theirs = LegacyAgent(**model.to_pymdp("legacy"), policy_len=2, modalities_to_learn=[1])
+    ours = Agent.like_pymdp_legacy(**model.to_pymdp("legacy"), policy_len=2, learn_A=True, modalities_to_learn=[1])
+    rng = np.random.default_rng(31)
+    for _ in range(8):
+        obs = [int(rng.integers(n)) for n in model.num_obs]
+        theirs.infer_states(obs)
+        q_pi, neg_efe = theirs.infer_policies()
+        theirs.update_A(obs)
+        action = theirs.sample_action()
+        np.testing.assert_array_equal(ours.step(obs), action.astype(np.int64))
+        np.testing.assert_allclose(ours.qs[0], theirs.qs[0], atol=1e-8, rtol=0)
+        np.testing.assert_allclose(ours.neg_efe, neg_efe, atol=1e-8, rtol=0)
+        for m in range(model.num_modalities):
+            np.testing.assert_allclose(ours.model.pA[m], theirs.pA[m], atol=1e-8, rtol=0)
