@@ -88,19 +88,30 @@ def policy_neg_efe(model: PlanningModel, belief: np.ndarray, tree: PrefixTree) -
 
 
 class PolicySetPlanner:
-    """Chooses an action by expected free energy over a fixed policy set (default: the paper's 145).
+    """Chooses an action by expected free energy over a fixed policy set.
+
+    The set is always the caller's: :meth:`room_corners` is the paper's 145 for the room worlds' action
+    order; any other model gives its own (``construct_policies(num_controls, L)[:, :, 0]`` for every
+    sequence of a one-factor POMDP).
 
     Args:
-        policies: ``(P, L)`` action sequences; default :func:`corner_policies` of length 6.
+        policies: ``(P, L)`` action sequences, or pymdp's ``(P, L, 1)`` (one state factor); the planners
+            see one-factor models, so ``(P, L, F)`` with ``F > 1`` is refused.
         gamma: policy precision, ``q(pi) = softmax(gamma * neg_efe)``.
         alpha: action precision, ``P(a) ~ m(a) ** alpha``.
     """
 
-    def __init__(self, policies: np.ndarray | None = None, gamma: float = 16.0, alpha: float = 16.0):
-        self.policies = corner_policies() if policies is None else np.asarray(policies)
+    def __init__(self, policies: np.ndarray, gamma: float = 16.0, alpha: float = 16.0):
+        self.policies = _checked_policies(policies)
         self.tree = PrefixTree.from_policies(self.policies)
         self.gamma = float(gamma)
         self.alpha = float(alpha)
+
+    @classmethod
+    def room_corners(cls, length: int = 6, gamma: float = 16.0, alpha: float = 16.0) -> "PolicySetPlanner":
+        """The paper's set for the room worlds (:func:`corner_policies`, ``4 length**2 + 1`` policies over
+        LEFT, RIGHT, UP, DOWN, STAY = 0..4)."""
+        return cls(corner_policies(length), gamma=gamma, alpha=alpha)
 
     def neg_efe(self, model: PlanningModel, belief: np.ndarray) -> np.ndarray:
         """``(P,)`` negative expected free energy of every policy."""
@@ -116,3 +127,24 @@ class PolicySetPlanner:
         neg_efe = self.neg_efe(model, belief)
         return choose(neg_efe, self.policies[:, 0], allowed, self.gamma, self.alpha, rng, self.tree.num_nodes,
                       log_prior)
+
+
+def _checked_policies(policies) -> np.ndarray:
+    """``policies`` as ``(P, L)`` non-negative int64, from ``(P, L)`` or pymdp's ``(P, L, 1)``, or a clear error."""
+    if policies is None:
+        raise TypeError("policies is required: give the policy set (PolicySetPlanner.room_corners() is the "
+                        "paper's for the room worlds)")
+    array = np.asarray(policies)
+    if not np.issubdtype(array.dtype, np.integer):
+        raise TypeError(f"policies must hold integer actions, got dtype {array.dtype}")
+    if array.ndim == 3:
+        if array.shape[2] != 1:
+            raise ValueError(f"policies has pymdp's shape (P, L, F) with F = {array.shape[2]} factors; the planners "
+                             "see one-factor models, so F must be 1 (or give (P, L))")
+        array = array[:, :, 0]
+    if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
+        raise ValueError(f"policies must have shape (num_policies, policy_len) or (num_policies, policy_len, 1), "
+                         f"got {np.shape(policies)}")
+    if array.min() < 0:
+        raise ValueError(f"policies must hold actions >= 0, got {array.min()}")
+    return array.astype(np.int64, copy=False)

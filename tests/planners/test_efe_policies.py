@@ -42,7 +42,7 @@ def test_the_planner_only_chooses_allowed_actions():
     model, rng = random_model(1)
     belief = rng.dirichlet(np.ones(6))
     allowed = np.array([False, True, False, False, True])
-    planner = PolicySetPlanner()
+    planner = PolicySetPlanner.room_corners()
     for seed in range(20):
         plan = planner.plan(model, belief, allowed, np.random.default_rng(seed))
         assert allowed[plan.action]
@@ -52,7 +52,7 @@ def test_the_planner_only_chooses_allowed_actions():
 def test_the_same_generator_seed_gives_the_same_action():
     model, rng = random_model(2)
     belief = rng.dirichlet(np.ones(6))
-    planner = PolicySetPlanner(alpha=1.0)
+    planner = PolicySetPlanner.room_corners(alpha=1.0)
     allowed = np.ones(5, dtype=bool)
     first = [planner.plan(model, belief, allowed, np.random.default_rng(7)).action for _ in range(5)]
     assert len(set(first)) == 1
@@ -66,4 +66,35 @@ def test_the_same_generator_seed_gives_the_same_action():
 def test_bad_plan_inputs_are_refused(belief, allowed, match):
     model, _ = random_model(3)
     with pytest.raises(ValueError, match=match):
-        PolicySetPlanner().plan(model, belief, allowed, np.random.default_rng(0))
+        PolicySetPlanner.room_corners().plan(model, belief, allowed, np.random.default_rng(0))
+
+
+def test_the_planner_has_no_default_policy_set():
+    with pytest.raises(TypeError, match="policies"):
+        PolicySetPlanner()
+    with pytest.raises(TypeError, match="room_corners"):
+        PolicySetPlanner(None)
+
+
+def test_room_corners_is_the_paper_set():
+    np.testing.assert_array_equal(PolicySetPlanner.room_corners(4).policies, corner_policies(4))
+
+
+def test_pymdp_shaped_policies_of_one_factor_score_as_their_sequences():
+    model, rng = random_model(4)
+    belief = rng.dirichlet(np.ones(6))
+    sequences = corner_policies(3)
+    pymdp_shaped = PolicySetPlanner(sequences[:, :, None]).neg_efe(model, belief)
+    np.testing.assert_array_equal(pymdp_shaped, PolicySetPlanner(sequences).neg_efe(model, belief))
+
+
+@pytest.mark.parametrize("policies, error, match", [
+    (np.zeros((4, 2, 2), dtype=int), ValueError, "F = 2"),
+    (np.zeros((4,), dtype=int), ValueError, "shape"),
+    (np.zeros((0, 3), dtype=int), ValueError, "shape"),
+    (np.full((2, 3), -1), ValueError, ">= 0"),
+    (np.zeros((2, 3)), TypeError, "integer"),
+])
+def test_bad_policy_sets_are_refused_where_they_enter(policies, error, match):
+    with pytest.raises(error, match=match):
+        PolicySetPlanner(policies)
