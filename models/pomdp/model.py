@@ -74,7 +74,9 @@ class POMDP:
         pA, pB, pD: Dirichlet counts (all modalities / factors, or None).
         A_dependencies, B_dependencies: dependency lists (pymdp's; defaults as in pymdp).
         normalise: if False (default), ``A``, ``B``, ``D`` and ``E`` must be normalised (within
-            :data:`~models.pomdp.validation.SUM_TOLERANCE`); if True they are normalised.
+            :func:`~models.pomdp.validation.sum_tolerance` of their dtype: 1e-8 in float64, the
+            column's length times 1.2e-7 in float32); if True they are normalised. Everything is
+            stored and computed in float64; narrower input is renormalised in float64.
         conventions: numerical conventions (:mod:`models.pomdp.conventions`); default pymdp JAX's.
     """
 
@@ -96,14 +98,14 @@ class POMDP:
     ):
         if not isinstance(conventions, Conventions):
             raise TypeError(f"conventions must be a Conventions, got {type(conventions).__name__}")
-        B = as_array_list(B, "B", "state factor")
+        B = as_array_list(B, "B", "state factor", keep_precision=True)
         B_dependencies = check_dependencies(
             [[f] for f in range(len(B))] if B_dependencies is None else B_dependencies,
             "B_dependencies", len(B), len(B), "factor",
         )
         B = check_transitions(B, B_dependencies, normalise)
         num_states = [b.shape[0] for b in B]
-        A = as_array_list(A, "A", "modality")
+        A = as_array_list(A, "A", "modality", keep_precision=True)
         A_dependencies = check_dependencies(
             [list(range(len(B))) for _ in A] if A_dependencies is None else A_dependencies,
             "A_dependencies", len(A), len(B), "modality",
@@ -636,18 +638,20 @@ class POMDP:
         return kwargs
 
     @classmethod
-    def from_pymdp(cls, source, conventions: Conventions | None = None) -> "POMDP":
+    def from_pymdp(cls, source, conventions: Conventions | None = None, *, normalise: bool = False) -> "POMDP":
         """A model from a pymdp ``Agent`` (JAX with ``batch_size == 1``, or legacy) or from keyword arguments.
 
         Args:
             source: ``pymdp.agent.Agent``, ``pymdp.legacy.agent.Agent``, or a dict such as
-                :meth:`to_pymdp` returns (legacy when it has ``A_factor_list``).
+                :meth:`to_pymdp` returns (legacy when it has ``A_factor_list``). Arrays keep their
+                dtype until they are checked (float32, JAX's default, with float32's tolerance).
             conventions: default: :data:`PYMDP_LEGACY` for a legacy source, :data:`PYMDP_JAX` otherwise.
+            normalise: normalise ``A``, ``B``, ``D`` and ``E`` instead of requiring them normalised.
         """
         arrays, legacy = arrays_from_pymdp(source)
         if conventions is None:
             conventions = PYMDP_LEGACY if legacy else PYMDP_JAX
-        return cls(**arrays, conventions=conventions)
+        return cls(**arrays, normalise=normalise, conventions=conventions)
 
     # ------------------------------------------------------------------ internals
 

@@ -47,7 +47,7 @@ def arrays_from_pymdp(source) -> tuple[dict, bool]:
         value = values.get(key)
         if value is None:
             return None
-        return [np.asarray(v, dtype=np.float64)[0] if batch else np.asarray(v, dtype=np.float64) for v in value]
+        return [np.asarray(v)[0] if batch else np.asarray(v) for v in value]  # dtype kept for the checks
 
     out = {key: arrays(key) for key in ("A", "B", "C", "D", "pA", "pB")}
     if legacy:
@@ -61,7 +61,7 @@ def arrays_from_pymdp(source) -> tuple[dict, bool]:
         out["B_dependencies"] = _lists(values.get("B_dependencies"))
     E = values.get("E")
     if E is not None:
-        E = np.asarray(E, dtype=np.float64)
+        E = np.asarray(E)
         out["E"] = E[0] if batch else E
     return out, legacy
 

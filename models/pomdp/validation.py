@@ -2,8 +2,12 @@
 
 Every check names the matrix (``A[1]``, ``pB[0]``, ...), what its axis means (outcomes of modality 1,
 next states of factor 0, ...) and what was expected. Probabilities must be finite and non-negative;
-conditional distributions must have columns (axis 0) summing to 1 within :data:`SUM_TOLERANCE`, or be
-normalised when the caller asks for it.
+conditional distributions must have columns (axis 0) summing to 1 within :func:`sum_tolerance` of their
+dtype, or be normalised when the caller asks for it.
+
+Precision: every matrix is stored and computed in float64. A conditional distribution given in a
+narrower float type (pymdp JAX's default float32) is checked with that type's tolerance and then
+renormalised in float64, a change below its own rounding.
 """
 
 from __future__ import annotations
@@ -13,16 +17,31 @@ from collections.abc import Sequence
 import numpy as np
 
 SUM_TOLERANCE = 1e-8
-"""Largest accepted ``|column sum - 1|`` of a conditional distribution (the engine's own tolerance)."""
+"""Largest accepted ``|column sum - 1|`` of a float64 conditional distribution (the engine's own tolerance)."""
 
 
-def as_array_list(value, name: str, what: str) -> list[np.ndarray]:
-    """``value`` (a list or tuple of arrays, or a numpy object array) as a list of float64 arrays.
+def sum_tolerance(dtype, length: int) -> float:
+    """Largest accepted ``|column sum - 1|`` for a column of ``length`` entries of ``dtype``.
+
+    :data:`SUM_TOLERANCE` for float64 and integer input; for a narrower float type, ``length`` times its
+    machine epsilon when that is larger (a sum of ``length`` rounded entries is off by up to about
+    that much: 1.2e-7 per entry in float32).
+    """
+    dtype = np.dtype(dtype)
+    if dtype.kind != "f" or dtype.itemsize >= 8:
+        return SUM_TOLERANCE
+    return max(SUM_TOLERANCE, max(int(length), 1) * float(np.finfo(dtype).eps))
+
+
+def as_array_list(value, name: str, what: str, keep_precision: bool = False) -> list[np.ndarray]:
+    """``value`` (a list or tuple of arrays, or a numpy object array) as a list of real arrays.
 
     Args:
         value: the matrices, one per ``what`` (e.g. ``"modality"``).
         name: the argument's name, for errors (``"A"``).
         what: what one entry is, for errors.
+        keep_precision: keep a float type narrower than float64 (for :func:`check_columns` to choose
+            its tolerance); else float64.
     """
     if isinstance(value, np.ndarray) and value.dtype == object:
         value = list(value)
@@ -35,17 +54,19 @@ def as_array_list(value, name: str, what: str) -> list[np.ndarray]:
         raise TypeError(f"{name} must be a list of arrays, one per {what}; got {type(value).__name__}")
     if len(value) == 0:
         raise ValueError(f"{name} must hold at least one array (one per {what})")
-    return [as_real_array(v, f"{name}[{i}]") for i, v in enumerate(value)]
+    return [as_real_array(v, f"{name}[{i}]", keep_precision) for i, v in enumerate(value)]
 
 
-def as_real_array(value, name: str) -> np.ndarray:
-    """``value`` as a float64 array; real, finite entries only."""
+def as_real_array(value, name: str, keep_precision: bool = False) -> np.ndarray:
+    """``value`` as a float64 array (or, with ``keep_precision``, in its own narrower float type); real,
+    finite entries only."""
     array = np.asarray(value)
     if array.dtype == object or not (
         np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)
     ):
         raise TypeError(f"{name} must hold real numbers, got dtype {array.dtype}")
-    array = array.astype(np.float64)
+    narrow = array.dtype.kind == "f" and array.dtype.itemsize < 8
+    array = array if keep_precision and narrow else array.astype(np.float64)
     if np.isnan(array).any():
         raise ValueError(f"{name} contains NaN")
     if not np.isfinite(array).all():
@@ -64,37 +85,41 @@ def check_columns(array: np.ndarray, name: str, axis_meaning: str, normalise: bo
     """A conditional distribution over axis 0: non-negative, every column summing to 1.
 
     Args:
-        array: shape ``(d_0, ...)``; each ``array[:, j...]`` is a distribution over axis 0.
+        array: shape ``(d_0, ...)``; each ``array[:, j...]`` is a distribution over axis 0; its dtype
+            sets the tolerance (:func:`sum_tolerance`).
         name: e.g. ``"A[0]"``.
         axis_meaning: what axis 0 indexes, e.g. ``"outcomes of modality 0"``.
         normalise: if True, columns are normalised instead of checked; an all-zero column is refused
             either way.
 
     Returns:
-        The array, normalised if asked.
+        The array in float64, normalised if asked or if it came in a narrower float type.
     """
     check_non_negative(array, name)
+    tolerance = sum_tolerance(array.dtype, array.shape[0] if array.ndim else 1)
+    renormalise = normalise or tolerance > SUM_TOLERANCE
+    array = array.astype(np.float64)
     sums = array.sum(axis=0)
     if array.ndim == 1:
         if sums == 0:
             raise ValueError(f"{name} is all zero; it must be a distribution over {axis_meaning}")
-        if not normalise and abs(sums - 1.0) > SUM_TOLERANCE:
-            raise ValueError(f"{name} must sum to 1 over {axis_meaning}, sums to {sums:.10g} (pass normalise=True to normalise)")
-        return array / sums if normalise else array
+        if not normalise and abs(sums - 1.0) > tolerance:
+            raise ValueError(f"{name} must sum to 1 over {axis_meaning}, sums to {sums:.10g} "
+                             f"(tolerance {tolerance:.1e}; pass normalise=True to normalise)")
+        return array / sums if renormalise else array
     if (sums == 0).any():
         where = tuple(int(i) for i in np.argwhere(sums == 0)[0])
         raise ValueError(f"{name}: column {where} is all zero; each column must be a distribution over {axis_meaning}")
-    if normalise:
-        return array / sums
-    error = np.abs(sums - 1.0)
-    if (error > SUM_TOLERANCE).any():
-        where = np.unravel_index(int(np.argmax(error)), sums.shape)
-        raise ValueError(
-            f"{name}: columns must sum to 1 over axis 0 ({axis_meaning}); column "
-            f"{tuple(int(i) for i in where)} sums to {sums[where]:.10g} "
-            "(pass normalise=True to normalise)"
-        )
-    return array
+    if not normalise:
+        error = np.abs(sums - 1.0)
+        if (error > tolerance).any():
+            where = np.unravel_index(int(np.argmax(error)), sums.shape)
+            raise ValueError(
+                f"{name}: columns must sum to 1 over axis 0 ({axis_meaning}); column "
+                f"{tuple(int(i) for i in where)} sums to {sums[where]:.10g} "
+                f"(tolerance {tolerance:.1e}; pass normalise=True to normalise)"
+            )
+    return array / sums if renormalise else array
 
 
 def check_shape(array: np.ndarray, expected: tuple[int, ...], name: str, axes: Sequence[str]) -> None:
@@ -174,7 +199,7 @@ def check_likelihoods(
 
 def check_priors(D, num_states: list[int], normalise: bool) -> list[np.ndarray]:
     """``D[f]``: ``(num_states[f],)``, summing to 1."""
-    D = as_array_list(D, "D", "state factor")
+    D = as_array_list(D, "D", "state factor", keep_precision=True)
     if len(D) != len(num_states):
         raise ValueError(f"D must have one array per state factor ({len(num_states)}), got {len(D)}")
     out = []
@@ -211,7 +236,7 @@ def check_preferences(C, num_obs: list[int]) -> list[np.ndarray]:
 
 def check_policy_prior(E, normalise: bool) -> np.ndarray:
     """``E``: ``(num_policies,)``, summing to 1."""
-    E = as_real_array(E, "E")
+    E = as_real_array(E, "E", keep_precision=True)
     if E.ndim != 1 or E.size == 0:
         raise ValueError(f"E must have shape (num_policies,), got {E.shape}")
     return check_columns(E, "E", "policies", normalise)

@@ -138,3 +138,41 @@ def test_changing_conventions_drops_cached_tables():
     jax_value = model.neg_efe(qs, policies, use_states_info_gain=False)
     model.conventions = PYMDP_LEGACY  # ln softmax(C) instead of raw C: a different utility
     assert model.neg_efe(qs, policies, use_states_info_gain=False)[0] != pytest.approx(jax_value[0])
+
+
+def float32_matrices(seed: int = 0):
+    """The two-factor matrices normalised in float32, as pymdp JAX holds them by default."""
+    A, B, deps = two_factor_matrices(seed)
+    narrow = lambda xs: [(x / x.sum(axis=0)).astype(np.float32) for x in xs]  # noqa: E731
+    A, B = narrow(A), narrow(B)
+    for x in A + B:
+        x /= x.sum(axis=0)  # normalised in float32 arithmetic
+    return A, B, deps
+
+
+def test_float32_matrices_are_accepted_within_float32s_tolerance_and_stored_in_float64():
+    A, B, deps = float32_matrices()
+    # the premise: their float64 column sums miss 1 by more than float64's tolerance
+    assert max(np.abs(x.astype(np.float64).sum(axis=0) - 1.0).max() for x in A + B) > 1e-8
+    model = POMDP(A, B, **deps)
+    for ours, given in zip(model.A + model.B, A + B):
+        assert ours.dtype == np.float64
+        np.testing.assert_allclose(ours.sum(axis=0), 1.0, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(ours, given, atol=0, rtol=4 * np.finfo(np.float32).eps)
+
+
+def test_float32_columns_off_by_more_than_float32_rounding_are_refused():
+    A, B, deps = float32_matrices()
+    B[0][0] += np.float32(1e-4)
+    with pytest.raises(ValueError, match=r"B\[0\].*tolerance"):
+        POMDP(A, B, **deps)
+
+
+def test_from_pymdp_normalises_when_asked():
+    A, B, deps = two_factor_matrices()
+    source = dict(A=[a * 2.0 for a in A], B=B, **deps)
+    with pytest.raises(ValueError, match="normalise=True"):
+        POMDP.from_pymdp(source)
+    model = POMDP.from_pymdp(source, normalise=True)
+    for ours, expected in zip(model.A, A):
+        np.testing.assert_allclose(ours, expected, atol=1e-15, rtol=0)

@@ -116,3 +116,18 @@ def test_action_marginals_match_pymdp_jax(pymdp_jax):
     ours = model.action_probabilities(q_pi, policies, mode="marginal", alpha=1.0)
     for p, r in zip(ours, theirs):
         np.testing.assert_allclose(p, np.asarray(r), atol=TOLERANCE, rtol=0)
+
+
+def test_from_pymdp_reads_a_float32_jax_agent(pymdp_jax):
+    # float32 is pymdp JAX's default; its matrices are checked with float32's tolerance.
+    model = POMDP(**random_model("two_factors_coupled", seed=12))
+    jnp = pymdp_jax.jnp
+    kwargs = model.to_pymdp("jax")
+    for key in ("A", "B", "C", "D"):
+        kwargs[key] = [jnp.asarray(x, dtype=jnp.float32) for x in kwargs[key]]
+    kwargs["A"] = [a / a.sum(axis=0) for a in kwargs["A"]]  # renormalised in float32, as JAX code does
+    agent = pymdp_jax.agent.Agent(**kwargs, policy_len=1)
+    assert agent.A[0].dtype == jnp.float32
+    back = POMDP.from_pymdp(agent)
+    for ours, theirs in zip(model.A + model.B, back.A + back.B):
+        np.testing.assert_allclose(theirs, ours, atol=1e-6, rtol=0)  # float32 rounding
