@@ -26,8 +26,15 @@ Other differences are not options here:
   every state (the difference is below ``exp(-16) * ln(num_obs)`` per such state);
 - legacy's deterministic action choice breaks near-ties (within 1e-8) with numpy's global random
   generator; ours takes the lowest index, as JAX's ``argmax``;
-- MMP: ours has the fixed point of JAX's ``run_mmp`` and legacy's ``run_mmp`` (SPM's scheme); the
-  legacy Agent's ``run_mmp_factorized`` weighs its messages differently and converges elsewhere.
+- MMP's likelihood message (:attr:`Conventions.mmp_likelihood`): ours and pymdp JAX's ``run_mmp`` send
+  ``E_q[ln P(o|s)]`` (the other factors averaged in log space, per modality); SPM's ``spm_MDP_VB_X`` and
+  legacy's ``run_mmp`` send ``ln E_q[P(o|s)]`` of the joint likelihood of all modalities
+  (``mmp_likelihood="log_expected"``). With one state factor, or when no modality reads a factor
+  together with another, the two differ by a constant and give the same marginals, so ours then has
+  the fixed point of both ``run_mmp``; with a modality over several factors the fixed points differ
+  (``tests/reference/test_pymdp_inference.py`` measures both). Neither preset sets ``"log_expected"``: the legacy
+  *Agent* runs neither scheme but ``run_mmp_factorized``, which sends ``ln E_q[P(o_m|s)]`` per
+  modality and weighs its messages differently, so it converges elsewhere again.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ EPS = float(np.finfo(np.float64).eps)
 
 LOG_MODES = ("clip", "add")
 UTILITIES = ("raw", "log_softmax")
+MMP_LIKELIHOODS = ("expected_log", "log_expected")
 NOVELTIES = ("exact", "inverse")
 
 
@@ -86,6 +94,9 @@ class Conventions:
         novelty: Dirichlet weight of the parameter information gain, ``"exact"`` or ``"inverse"``.
         mask_learning: if True, Dirichlet updates skip the entries where ``A`` (or the ``B`` slice of
             the action taken, or ``pD``) is zero, so structural zeros stay zero.
+        mmp_likelihood: MMP's likelihood message, ``"expected_log"`` (``E_q[ln P(o|s)]``, pymdp JAX)
+            or ``"log_expected"`` (``ln E_q[P(o|s)]`` of the joint over modalities, SPM and legacy
+            ``run_mmp``); see the module docstring.
     """
 
     log: LogFloor = LogFloor()
@@ -93,12 +104,15 @@ class Conventions:
     utility: str = "raw"
     novelty: str = "exact"
     mask_learning: bool = False
+    mmp_likelihood: str = "expected_log"
 
     def __post_init__(self):
         if self.utility not in UTILITIES:
             raise ValueError(f"Conventions.utility must be one of {UTILITIES}, got {self.utility!r}")
         if self.novelty not in NOVELTIES:
             raise ValueError(f"Conventions.novelty must be one of {NOVELTIES}, got {self.novelty!r}")
+        if self.mmp_likelihood not in MMP_LIKELIHOODS:
+            raise ValueError(f"Conventions.mmp_likelihood must be one of {MMP_LIKELIHOODS}, got {self.mmp_likelihood!r}")
 
 
 PYMDP_JAX = Conventions()

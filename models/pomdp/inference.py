@@ -20,7 +20,11 @@ observations and the actions between them, every marginal ``q(s_f,t)`` is driven
 with ``w_t = 1/2`` when a transition leaves ``t`` and 1 at the last step, ``B~`` the transition
 marginalised over the child's other parents and normalised over the parent ``f``. All marginals are
 updated together, ``ln q <- ln q + tau (target - ln q)``, until no entry moves by more than ``tolerance``
-or ``num_iter`` iterations.
+or ``num_iter`` iterations. The likelihood term ``E[ln A(o_t|s)]`` (the other factors averaged in log
+space) is pymdp JAX's; SPM's ``spm_MDP_VB_X`` and legacy pymdp's ``run_mmp`` send ``ln E[prod_m A_m(o_m,t|s)]``
+instead (``likelihood="log_expected"``, :data:`Conventions.mmp_likelihood`). With one factor, or when
+no modality reads a factor together with another, the two are equal up to a constant and give the same
+marginals; otherwise the fixed points differ.
 
 Sequential message passing (pymdp legacy's ``run_mmp``, one factor; the scheme the paper's authors run,
 :func:`sequential_message_passing`): a different fixed point and schedule. Over a window of ``T`` steps of
@@ -44,7 +48,7 @@ import numpy as np
 
 from factorgraph.kernel import contract
 
-from .conventions import EPS, PYMDP_LEGACY, LogFloor
+from .conventions import EPS, MMP_LIKELIHOODS, PYMDP_LEGACY, LogFloor
 from .maths import softmax
 
 MMP_HALF_WEIGHT = 0.5
@@ -105,6 +109,41 @@ def fixed_point_iteration(
     return [q[0] for q in qs]
 
 
+def log_expected_joint_likelihood(
+    log_likelihood: Sequence[np.ndarray],
+    A_dependencies: Sequence[Sequence[int]],
+    qs: Sequence[np.ndarray],
+    f: int,
+    log: LogFloor,
+) -> np.ndarray:
+    """``ln E_q(other factors)[prod_m A_m(o_m | s)]`` as a function of ``s_f``, ``(T, num_states[f])``.
+
+    SPM's (``spm_MDP_VB_X``) and legacy pymdp ``run_mmp``'s likelihood message: the joint likelihood of
+    every modality over every factor, averaged under the other factors' beliefs, then the log (floored
+    by ``log``). It equals :func:`expected_log_likelihood` up to a constant in ``s_f`` when the joint
+    likelihood factorises into a function of ``s_f`` times one of the other factors (one factor, or no
+    modality reading ``f`` with another factor); else the two fixed points differ.
+
+    Args:
+        log_likelihood: ``ln A[m][o_m]`` per modality, ``(T, *deps of m)``.
+        A_dependencies: the state factors of each modality.
+        qs: beliefs, one ``(T, num_states[d])`` array per factor.
+        f: the factor kept.
+        log: the floor of the log.
+    """
+    num_steps = qs[0].shape[0]
+    num_factors = len(qs)
+    joint = np.zeros((num_steps, *[q.shape[1] for q in qs]))
+    for ll, deps in zip(log_likelihood, A_dependencies):
+        order = np.argsort(deps)
+        shape = [num_steps] + [1] * num_factors
+        for d in deps:
+            shape[1 + d] = qs[d].shape[1]
+        joint = joint + np.transpose(ll, [0] + [1 + int(i) for i in order]).reshape(shape)
+    messages = [None if d == f else qs[d] for d in range(num_factors)]
+    return log.log(contract(np.exp(joint), messages, keep=f))
+
+
 def marginal_message_passing(
     log_likelihood: Sequence[np.ndarray],
     transitions: Sequence[np.ndarray],
@@ -115,6 +154,7 @@ def marginal_message_passing(
     tau: float,
     tolerance: float,
     log: LogFloor,
+    likelihood: str = "expected_log",
 ) -> list[np.ndarray]:
     """Marginals over a window of ``T`` steps (see the module docstring for the fixed point).
 
@@ -128,10 +168,15 @@ def marginal_message_passing(
         tau: step size in log space (1 = plain fixed-point iteration).
         tolerance: stop when no marginal entry changes by more than this.
         log: floor of the logs of messages and marginals.
+        likelihood: the likelihood message, ``"expected_log"`` (``E_q[ln A]``, pymdp JAX's,
+            :func:`expected_log_likelihood`) or ``"log_expected"`` (``ln E_q[prod_m A_m]``, SPM's and
+            legacy ``run_mmp``'s, :func:`log_expected_joint_likelihood`).
 
     Returns:
         One ``(T, num_states[f])`` array of marginals per factor.
     """
+    if likelihood not in MMP_LIKELIHOODS:
+        raise ValueError(f"likelihood must be one of {MMP_LIKELIHOODS}, got {likelihood!r}")
     num_steps = log_likelihood[0].shape[0]
     num_factors = len(log_prior)
     children = [[i for i, deps in enumerate(B_dependencies) if f in deps] for f in range(num_factors)]
@@ -140,7 +185,10 @@ def marginal_message_passing(
     for _ in range(num_iter):
         updated = []
         for f in range(num_factors):
-            target = expected_log_likelihood(log_likelihood, A_dependencies, qs, f)
+            if likelihood == "log_expected" and num_factors > 1:
+                target = log_expected_joint_likelihood(log_likelihood, A_dependencies, qs, f, log)
+            else:
+                target = expected_log_likelihood(log_likelihood, A_dependencies, qs, f)
             forward = np.empty_like(target)
             forward[0] = log_prior[f]
             if num_steps > 1:

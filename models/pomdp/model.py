@@ -307,6 +307,7 @@ class POMDP:
                 float(tau),
                 float(tolerance),
                 self._conventions.log,
+                self._conventions.mmp_likelihood,
             )
         raise ValueError(f"method must be 'fpi' or 'mmp', got {method!r}")
 

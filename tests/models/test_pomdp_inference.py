@@ -4,10 +4,13 @@ Tolerances: 1e-10 for results that are exact in exact arithmetic (closed forms, 
 to 1e-14); the beliefs are float64 and the models small, so rounding stays near 1e-15.
 """
 
+import dataclasses
 import itertools
 
 import numpy as np
 import pytest
+
+from models.pomdp import PYMDP_JAX
 
 from pomdp_test_models import joint_states, outcome_likelihood, product_belief, random_beliefs, random_pomdp
 
@@ -136,3 +139,25 @@ def test_prior_must_be_a_distribution_per_factor():
 def test_unknown_method_is_refused():
     with pytest.raises(ValueError, match=r"method must be 'fpi' or 'mmp'"):
         one_factor().infer_states([0, 1], method="vmp")
+
+
+@pytest.mark.parametrize("dependencies", [
+    dict(num_states=(4,), num_obs=(3, 2), num_controls=(2,), A_dependencies=((0,), (0,)), B_dependencies=((0,),)),
+    dict(num_states=(3, 2), num_obs=(3, 2), num_controls=(3, 2), A_dependencies=((0,), (1,)),
+         B_dependencies=((0,), (0, 1))),
+])
+def test_both_mmp_likelihood_messages_agree_when_no_modality_reads_two_factors(dependencies):
+    # ln E_q[prod_m A_m] then differs from E_q[ln A] by a constant in each factor's states.
+    ours = random_pomdp(50, **dependencies)
+    spm = random_pomdp(50, **dependencies, conventions=dataclasses.replace(PYMDP_JAX, mmp_likelihood="log_expected"))
+    rng = np.random.default_rng(51)
+    obs = [rng.integers(0, n, size=3) for n in ours.num_obs]
+    actions = np.stack([rng.integers(0, u, size=2) for u in ours.num_controls], axis=1)
+    kwargs = dict(method="mmp", past_actions=actions, num_iter=500, tolerance=1e-14)
+    for a, b in zip(ours.infer_states(obs, **kwargs), spm.infer_states(obs, **kwargs)):
+        np.testing.assert_allclose(a, b, atol=1e-12, rtol=0)
+
+
+def test_an_unknown_mmp_likelihood_message_is_refused():
+    with pytest.raises(ValueError, match="mmp_likelihood"):
+        dataclasses.replace(PYMDP_JAX, mmp_likelihood="joint")

@@ -7,10 +7,13 @@ averaged away:
 - legacy fixed-point iteration stops once the free energy moves by < 1e-3: compared at a fixed
   iteration count (``compute_vfe=False``), and its early stop is checked to land on one of our iterates;
 - MMP is compared at convergence; legacy's ``run_mmp`` is the SPM-validated scheme, while the legacy
-  Agent's ``run_mmp_factorized`` weighs the messages differently and has another fixed point.
+  Agent's ``run_mmp_factorized`` weighs the messages differently and has another fixed point. With a
+  modality over two factors, ``run_mmp``'s likelihood message is SPM's ``ln E_q[P(o|s)]``
+  (``Conventions.mmp_likelihood="log_expected"``), not JAX's ``E_q[ln P(o|s)]``.
 """
 
 import contextlib
+import dataclasses
 import io
 
 import numpy as np
@@ -22,7 +25,7 @@ from pymdp.legacy import utils as legacy_utils
 from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
 from models.pomdp.inference import sequential_message_passing
 
-from reference_models import random_beliefs, random_model
+from reference_models import conditional, random_beliefs, random_model
 
 TOLERANCE = 1e-8
 
@@ -267,3 +270,49 @@ def test_each_convention_matches_its_own_pymdp_where_the_log_floor_is_hit(pymdp_
     assert legacy_ours == pytest.approx(float(np.squeeze(legacy_theirs)), abs=TOLERANCE)
     assert jax_ours == pytest.approx(float(jax_theirs), abs=TOLERANCE)
     assert abs(legacy_ours - jax_ours) > 0.1
+
+
+def spm_two_factor_model(seed: int) -> dict:
+    """Two factors with their own transitions (legacy run_mmp's assumption) and two modalities reading both."""
+    rng = np.random.default_rng(seed)
+    A = [conditional(rng, (3, 3, 2)), conditional(rng, (2, 3, 2))]
+    B = [conditional(rng, (3, 3, 2)), conditional(rng, (2, 2, 2))]
+    return dict(A=A, B=B, D=[conditional(rng, (3,)), conditional(rng, (2,))])
+
+
+def legacy_run_mmp(model: POMDP, obs, actions, prior, steps: int):
+    likelihood = legacy_maths.get_joint_likelihood_seq(
+        obj(model.A), [obj([onehot(o[t], n) for o, n in zip(obs, model.num_obs)]) for t in range(steps)],
+        model.num_states,
+    )
+    with contextlib.redirect_stdout(io.StringIO()):  # run_mmp prints on every inner step
+        theirs, _ = legacy_algos.run_mmp(
+            likelihood, obj(model.B), np.zeros((1, model.num_factors), dtype=int), prev_actions=actions,
+            prior=obj(prior), num_iter=600,
+        )
+    return theirs
+
+
+def test_spms_likelihood_message_gives_legacy_run_mmps_fixed_point_with_two_factors():
+    conventions = dataclasses.replace(PYMDP_LEGACY, mmp_likelihood="log_expected")
+    model = POMDP(**spm_two_factor_model(40), conventions=conventions)
+    rng = np.random.default_rng(41)
+    obs, actions = draw_window(model, rng, steps=4)
+    prior = random_beliefs(rng, model.num_states)
+    ours = model.infer_states(obs, prior=prior, method="mmp", past_actions=actions, num_iter=3000, tolerance=1e-14)
+    theirs = legacy_run_mmp(model, obs, actions, prior, steps=4)
+    for t in range(4):
+        for f in range(model.num_factors):
+            np.testing.assert_allclose(ours[f][t], theirs[t][f], atol=TOLERANCE, rtol=0)
+
+
+def test_the_two_likelihood_messages_have_different_fixed_points_with_two_factors():
+    # The claim of conventions.py: with a modality over two factors, E_q[ln A] (ours, JAX) is not SPM's.
+    spm = POMDP(**spm_two_factor_model(40), conventions=dataclasses.replace(PYMDP_LEGACY, mmp_likelihood="log_expected"))
+    jax = POMDP(**spm_two_factor_model(40), conventions=PYMDP_LEGACY)
+    rng = np.random.default_rng(41)
+    obs, actions = draw_window(spm, rng, steps=4)
+    prior = random_beliefs(rng, spm.num_states)
+    kwargs = dict(prior=prior, method="mmp", past_actions=actions, num_iter=3000, tolerance=1e-14)
+    gap = max(np.abs(a - b).max() for a, b in zip(spm.infer_states(obs, **kwargs), jax.infer_states(obs, **kwargs)))
+    assert gap > 1e-3
