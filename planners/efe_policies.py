@@ -91,21 +91,24 @@ class PolicySetPlanner:
     """Chooses an action by expected free energy over a fixed policy set.
 
     The set is always the caller's: :meth:`room_corners` is the paper's 145 for the room worlds' action
-    order; any other model gives its own (``construct_policies(num_controls, L)[:, :, 0]`` for every
-    sequence of a one-factor POMDP).
+    order; any other model gives its own (``construct_policies(num_controls, L)`` for every sequence of
+    a POMDP).
 
     Args:
-        policies: ``(P, L)`` action sequences, or pymdp's ``(P, L, 1)`` (one state factor); the planners
-            see one-factor models, so ``(P, L, F)`` with ``F > 1`` is refused.
+        policies: ``(P, L)`` action sequences (joint actions, for a model of several factors), or pymdp's
+            ``(P, L, F)``: ``(P, L, 1)`` is a ``(P, L)`` set; with ``F > 1`` each step's ``F`` actions are
+            turned into the model's joint action when planning (``model.action_index``, a model stating
+            ``factor_sizes`` of ``F`` factors).
         gamma: policy precision, ``q(pi) = softmax(gamma * neg_efe)``.
         alpha: action precision, ``P(a) ~ m(a) ** alpha``.
     """
 
     def __init__(self, policies: np.ndarray, gamma: float = 16.0, alpha: float = 16.0):
         self.policies = _checked_policies(policies)
-        self.tree = PrefixTree.from_policies(self.policies)
+        self.tree = PrefixTree.from_policies(self.policies) if self.policies.ndim == 2 else None
         self.gamma = float(gamma)
         self.alpha = float(alpha)
+        self._joint: tuple[tuple, np.ndarray, PrefixTree] | None = None
 
     @classmethod
     def room_corners(cls, length: int = 6, gamma: float = 16.0, alpha: float = 16.0) -> "PolicySetPlanner":
@@ -115,36 +118,54 @@ class PolicySetPlanner:
 
     def neg_efe(self, model: PlanningModel, belief: np.ndarray) -> np.ndarray:
         """``(P,)`` negative expected free energy of every policy."""
-        return policy_neg_efe(model, belief, self.tree)
+        return policy_neg_efe(model, belief, self._sequences(model)[1])
 
     def plan(self, model: PlanningModel, belief: np.ndarray, allowed: np.ndarray,
              rng: np.random.Generator, log_prior: np.ndarray | None = None) -> Plan:
         """Choose an action; ``log_prior`` ``(P,)`` is added to ``gamma * neg_efe`` in ``q(pi)`` (pymdp's
         ``ln E``, or ``-F`` of per-policy MMP)."""
         belief, allowed = check_plan_inputs(model, belief, allowed)
-        if self.policies.max() >= model.num_actions:
-            raise ValueError(f"policies use action {self.policies.max()}, the model has {model.num_actions}")
-        neg_efe = self.neg_efe(model, belief)
-        return choose(neg_efe, self.policies[:, 0], allowed, self.gamma, self.alpha, rng, self.tree.num_nodes,
-                      log_prior)
+        sequences, tree = self._sequences(model)
+        if sequences.max() >= model.num_actions:
+            raise ValueError(f"policies use action {sequences.max()}, the model has {model.num_actions}")
+        neg_efe = policy_neg_efe(model, belief, tree)
+        return choose(neg_efe, sequences[:, 0], allowed, self.gamma, self.alpha, rng, tree.num_nodes, log_prior)
+
+    def _sequences(self, model: PlanningModel) -> tuple[np.ndarray, PrefixTree]:
+        """The ``(P, L)`` sequences of (joint) actions the model takes, and their prefix tree."""
+        if self.tree is not None:
+            return self.policies, self.tree
+        num_factors = self.policies.shape[2]
+        sizes = getattr(model, "factor_sizes", None)
+        if sizes is None or len(sizes) != num_factors or not hasattr(model, "action_index") \
+                or not hasattr(model, "num_controls"):
+            raise ValueError(f"policies have {num_factors} factors per step; the model must state factor_sizes of "
+                             f"{num_factors} factors, num_controls and action_index (a POMDPPlanningModel of a {num_factors}-factor "
+                             f"POMDP), got {type(model).__name__} with factor_sizes={sizes}")
+        key = tuple(int(u) for u in model.num_controls)
+        if self._joint is None or self._joint[0] != key:
+            for f, u in enumerate(key):
+                if self.policies[:, :, f].max() >= u:
+                    raise ValueError(f"policies use action {self.policies[:, :, f].max()} of factor {f}, "
+                                     f"which has {u} actions")
+            joint = np.asarray(model.action_index(self.policies), dtype=np.int64)
+            self._joint = (key, joint, PrefixTree.from_policies(joint))
+        return self._joint[1], self._joint[2]
 
 
 def _checked_policies(policies) -> np.ndarray:
-    """``policies`` as ``(P, L)`` non-negative int64, from ``(P, L)`` or pymdp's ``(P, L, 1)``, or a clear error."""
+    """``policies`` as non-negative int64, ``(P, L)`` (also from ``(P, L, 1)``) or ``(P, L, F)``, or a clear error."""
     if policies is None:
         raise TypeError("policies is required: give the policy set (PolicySetPlanner.room_corners() is the "
                         "paper's for the room worlds)")
     array = np.asarray(policies)
     if not np.issubdtype(array.dtype, np.integer):
         raise TypeError(f"policies must hold integer actions, got dtype {array.dtype}")
-    if array.ndim == 3:
-        if array.shape[2] != 1:
-            raise ValueError(f"policies has pymdp's shape (P, L, F) with F = {array.shape[2]} factors; the planners "
-                             "see one-factor models, so F must be 1 (or give (P, L))")
+    if array.ndim == 3 and array.shape[2] == 1:
         array = array[:, :, 0]
-    if array.ndim != 2 or array.shape[0] == 0 or array.shape[1] == 0:
-        raise ValueError(f"policies must have shape (num_policies, policy_len) or (num_policies, policy_len, 1), "
-                         f"got {np.shape(policies)}")
+    if array.ndim not in (2, 3) or 0 in array.shape:
+        raise ValueError(f"policies must have shape (num_policies, policy_len) or pymdp's (num_policies, policy_len, "
+                         f"num_factors), got {np.shape(policies)}")
     if array.min() < 0:
         raise ValueError(f"policies must hold actions >= 0, got {array.min()}")
     return array.astype(np.int64, copy=False)

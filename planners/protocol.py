@@ -8,6 +8,11 @@ row normalised over states) and asks the model three things:
 - ``score(beliefs, outcomes)``: the negative expected free energy of one step, ``(N,)`` (larger is better;
   pymdp's ``neg_efe``: utility plus information gain).
 
+A model of several state factors (a mean-field belief, :class:`~models.pomdp.planning_model.POMDPPlanningModel`)
+states ``factor_sizes``: a belief row is then the factors' beliefs side by side, each block normalised, and an
+action is a joint index over the factors' actions; the planners treat the row and the index as they treat
+one factor's (without it, a row is one distribution).
+
 Two optional facts let a planner skip useless sequences; a model that cannot state them gives ``None`` / -1:
 
 - ``stay_action``: an action whose prediction is the identity (the belief does not change), or ``None``.
@@ -126,12 +131,15 @@ class Planner(Protocol):
 
 
 def check_plan_inputs(model: PlanningModel, belief, allowed) -> tuple[np.ndarray, np.ndarray]:
-    """``belief`` as a normalised ``(num_states,)`` float array and ``allowed`` as ``(num_actions,)`` bools."""
+    """``belief`` as a normalised ``(num_states,)`` float array (each ``factor_sizes`` block normalised, when
+    the model states them) and ``allowed`` as ``(num_actions,)`` bools."""
     belief = np.asarray(belief, dtype=np.float64)
     if belief.shape != (model.num_states,):
         raise ValueError(f"belief must have shape ({model.num_states},), got {belief.shape}")
-    if np.isnan(belief).any() or (belief < 0).any() or abs(belief.sum() - 1.0) > 1e-8:
-        raise ValueError("belief must be non-negative and sum to 1")
+    blocks = np.split(belief, np.cumsum(getattr(model, "factor_sizes", (model.num_states,)))[:-1])
+    if np.isnan(belief).any() or (belief < 0).any() or any(abs(b.sum() - 1.0) > 1e-8 for b in blocks):
+        what = "each factor's block must sum to 1" if len(blocks) > 1 else "sum to 1"
+        raise ValueError(f"belief must be non-negative and {what}")
     allowed = np.asarray(allowed)
     if allowed.shape != (model.num_actions,) or allowed.dtype != bool:
         raise ValueError(f"allowed must be ({model.num_actions},) bools, got {allowed.dtype} {allowed.shape}")

@@ -74,8 +74,9 @@ class Agent:
         learn_B, learn_D: learn ``pB`` / ``pD``: False, True (every factor) or the list of factors.
         lr_pA, lr_pB, lr_pD: learning rates.
         planner: a planner of :mod:`planners` (``plan(model, belief, allowed, rng) -> Plan``) that
-            chooses the action instead of the policy set; the model must then have one state factor
-            (:class:`~models.pomdp.planning_model.POMDPPlanningModel`).
+            chooses the action instead of the policy set; it sees the model through
+            :class:`~models.pomdp.planning_model.POMDPPlanningModel` (several factors: their beliefs side
+            by side and joint actions; the max-product planner needs one factor).
         rng: a ``numpy.random.Generator`` or a seed; needed for stochastic selection and planners.
     """
 
@@ -215,6 +216,7 @@ class Agent:
         self.q_pi: np.ndarray | None = None
         self.neg_efe: np.ndarray | None = None
         self.plan = None
+        self._planned_action: np.ndarray | None = None
         self.action: np.ndarray | None = None
         self.actions: list[np.ndarray] = []
         self.t = 0
@@ -275,9 +277,10 @@ class Agent:
         if self.qs is None:
             raise ValueError("infer_policies needs beliefs: call infer_states (or step) first")
         if self.planner is not None:
-            allowed = np.ones(self.model.num_controls[0], dtype=bool)
             view = POMDPPlanningModel(self.model, **self.terms)  # built per plan: the model may have learnt
-            self.plan = self.planner.plan(view, self.qs[0], allowed, self.rng)
+            allowed = np.ones(view.num_actions, dtype=bool)
+            self.plan = self.planner.plan(view, np.concatenate(self.qs), allowed, self.rng)
+            self._planned_action = view.factor_actions(self.plan.action)
             return self.plan
         self.q_pi, self.neg_efe = self.model.infer_policies(self.qs, self.policies, gamma=self.gamma, **self.terms)
         return self.q_pi, self.neg_efe
@@ -287,7 +290,7 @@ class Agent:
         if self.planner is not None:
             if self.plan is None:
                 raise ValueError("sample_action needs a plan: call infer_policies (or step) first")
-            action = np.array([self.plan.action], dtype=np.int64)
+            action = self._planned_action
         else:
             if self.q_pi is None:
                 raise ValueError("sample_action needs q_pi: call infer_policies (or step) first")

@@ -1,10 +1,14 @@
 """A POMDP as the planners see it: :class:`POMDPPlanningModel` implements :class:`planners.protocol.PlanningModel`.
 
-Planners hold a batch of beliefs ``(N, num_states)`` (linear space, rows normalised) and one action per row,
-so the adapter takes a POMDP with one state factor; its actions are that factor's controls. Each protocol
-call is one of the POMDP's own:
+Planners hold a batch of beliefs ``(N, num_states)`` (linear space) and one action per row. With one state
+factor a row is that factor's belief and an action is its control. With several factors nothing is
+flattened: a row is the factors' beliefs side by side (``factor_sizes``, each block normalised; the
+mean-field belief the POMDP itself predicts, factor by factor, as pymdp does) and an action is a joint
+index over the factors' controls (:meth:`POMDPPlanningModel.action_index`, the last factor fastest, as
+pymdp orders its policies; :meth:`POMDPPlanningModel.factor_actions` converts back). Each protocol call
+is one of the POMDP's own:
 
-- ``predict_states(beliefs, actions)``: :meth:`POMDP.predict_states` (``q' = B[:, :, a] q`` per row);
+- ``predict_states(beliefs, actions)``: :meth:`POMDP.predict_states` (``q'_f = B_f[a_f] prod q(parents)``);
 - ``predict_outcomes(beliefs)``: None (the POMDP's scoring predicts the outcomes itself);
 - ``score(beliefs, None)``: :meth:`POMDP.score_beliefs` with the adapter's flags, so that a policy's
   ``neg_efe`` summed by a planner is :meth:`POMDP.neg_efe`'s.
@@ -13,12 +17,14 @@ The protocol scores a step from its predicted beliefs alone, at no particular st
 things :meth:`POMDP.neg_efe` can score are refused: a ``C`` that varies over the policy's steps, and the
 ``pB`` novelty (it needs the beliefs before the step too).
 
-It is also a :class:`planners.protocol.TransitionGraph` for the max-product planner:
+With one factor it is also a :class:`planners.protocol.TransitionGraph` for the max-product planner:
 ``transition_graph()`` is ``B`` as ``T[a, prev, next]``, the same with or without ``pseudocount_free`` (a
-POMDP's ``B`` carries no prior mass that could be told apart from what was learnt).
+POMDP's ``B`` carries no prior mass that could be told apart from what was learnt). With several factors
+there is no one graph of states to search, and ``transition_graph`` refuses.
 
-``stay_action`` is the first action whose ``B[:, :, a]`` is the identity (None if there is none);
-``reverse_actions`` are all -1 (a POMDP does not say which action undoes which).
+``stay_action`` is the first (joint) action under which every factor's ``B`` is the identity over its own
+state, whatever its other parents (None if there is none); ``reverse_actions`` are all -1 (a POMDP does
+not say which action undoes which).
 """
 
 from __future__ import annotations
@@ -29,21 +35,23 @@ from .model import POMDP
 
 
 class POMDPPlanningModel:
-    """The one-factor ``pomdp`` behind the planners' protocol, scored with pymdp's flags.
+    """The ``pomdp`` behind the planners' protocol, scored with pymdp's flags (module docstring).
 
     Args:
-        pomdp: a :class:`~models.pomdp.model.POMDP` with one state factor.
+        pomdp: a :class:`~models.pomdp.model.POMDP`.
         use_utility, use_states_info_gain, use_param_info_gain, states_info_gain: as
             :meth:`POMDP.neg_efe`.
+
+    Attributes:
+        factor_sizes: ``num_states`` of each factor, the blocks of a belief row.
+        num_states: the length of a belief row, ``sum(factor_sizes)``.
+        num_actions: ``prod(num_controls)``, the joint actions.
     """
 
     def __init__(self, pomdp: POMDP, *, use_utility: bool = True, use_states_info_gain: bool = True,
                  use_param_info_gain: bool = False, states_info_gain: str = "per_modality"):
         if not isinstance(pomdp, POMDP):
             raise TypeError(f"pomdp must be a POMDP, got {type(pomdp).__name__}")
-        if pomdp.num_factors != 1:
-            raise ValueError(f"the planners hold one belief array: the POMDP must have 1 state factor, "
-                             f"got {pomdp.num_factors}")
         if use_utility and any(np.ndim(c) != 1 for c in pomdp.C):
             raise ValueError("C varies over the policy's steps; the planners' protocol scores a step without "
                              "its index, so C must be (num_obs[m],) per modality")
@@ -53,21 +61,38 @@ class POMDPPlanningModel:
         self.pomdp = pomdp
         self.flags = {"use_utility": use_utility, "use_states_info_gain": use_states_info_gain,
                       "use_param_info_gain": use_param_info_gain, "states_info_gain": states_info_gain}
-        B = pomdp.B[0]
-        self.num_states = B.shape[0]
-        self.num_actions = B.shape[-1]
-        identity = np.eye(self.num_states)
-        stays = [a for a in range(self.num_actions) if np.array_equal(B[:, :, a], identity)]
-        self.stay_action = stays[0] if stays else None
+        self.factor_sizes = tuple(pomdp.num_states)
+        self.num_controls = tuple(pomdp.num_controls)
+        self.num_states = int(sum(self.factor_sizes))
+        self.num_actions = int(np.prod(self.num_controls))
+        self._offsets = np.cumsum((0,) + self.factor_sizes)
+        stays = [_identity_actions(b, deps, f) for f, (b, deps) in enumerate(zip(pomdp.B, pomdp.B_dependencies))]
+        self.stay_action = None if not all(stays) else self.action_index([s[0] for s in stays])
         self.reverse_actions = (-1,) * self.num_actions
 
+    def action_index(self, actions) -> np.ndarray | int:
+        """Joint action indices of per-factor actions ``(..., num_factors)`` (an int for one ``(num_factors,)``)."""
+        actions = np.asarray(actions, dtype=np.int64)
+        if actions.shape[-1:] != (len(self.num_controls),):
+            raise ValueError(f"actions must end in an axis of {len(self.num_controls)} factors, got {actions.shape}")
+        index = np.ravel_multi_index(tuple(np.moveaxis(actions, -1, 0)), self.num_controls)
+        return int(index) if actions.ndim == 1 else index
+
+    def factor_actions(self, index) -> np.ndarray:
+        """Per-factor actions ``(..., num_factors)`` of joint action indices."""
+        return np.stack(np.unravel_index(np.asarray(index, dtype=np.int64), self.num_controls), axis=-1)
+
     def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
-        """``T[a, prev, next]`` ``(num_actions, num_states, num_states)``: ``B[next, prev, a]`` transposed."""
+        """``T[a, prev, next]`` ``(num_actions, num_states, num_states)``: ``B[next, prev, a]`` transposed (one factor)."""
+        if len(self.factor_sizes) != 1:
+            raise ValueError(f"the max-product planner searches one factor's graph of states; this POMDP has "
+                             f"{len(self.factor_sizes)} factors (plan with the policy-set or tree planner)")
         return np.transpose(self.pomdp.B[0], (2, 1, 0)).copy()
 
     def predict_states(self, beliefs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """``(N, num_states)`` beliefs and ``(N,)`` actions -> ``(N, num_states)``."""
-        return self.pomdp.predict_states([beliefs], np.asarray(actions)[:, None])[0]
+        """``(N, num_states)`` beliefs and ``(N,)`` joint actions -> ``(N, num_states)``."""
+        predicted = self.pomdp.predict_states(self._split(beliefs), self.factor_actions(actions))
+        return predicted[0] if len(predicted) == 1 else np.concatenate(predicted, axis=1)
 
     def predict_outcomes(self, beliefs: np.ndarray) -> None:
         """None: :meth:`score` predicts the outcomes through the POMDP."""
@@ -75,4 +100,17 @@ class POMDPPlanningModel:
 
     def score(self, beliefs: np.ndarray, outcomes=None) -> np.ndarray:
         """``neg_efe`` of one step for each belief, ``(N,)``."""
-        return self.pomdp.score_beliefs([beliefs], **self.flags)
+        return self.pomdp.score_beliefs(self._split(beliefs), **self.flags)
+
+    def _split(self, beliefs: np.ndarray) -> list[np.ndarray]:
+        return [beliefs[:, a:b] for a, b in zip(self._offsets[:-1], self._offsets[1:])]
+
+
+def _identity_actions(B: np.ndarray, deps: list[int], f: int) -> list[int]:
+    """The actions under which ``B[f]`` leaves factor ``f``'s state as it is, whatever its other parents."""
+    if f not in deps:
+        return []
+    n = B.shape[0]
+    own = np.moveaxis(B, 1 + deps.index(f), 1)  # (next, own previous, other parents..., action)
+    identity = np.eye(n).reshape((n, n) + (1,) * (own.ndim - 3))
+    return [a for a in range(B.shape[-1]) if np.array_equal(own[..., a], np.broadcast_to(identity, own.shape[:-1]))]

@@ -174,11 +174,20 @@ def test_bad_options_are_refused_by_name():
     model = random_pomdp(22)
     with pytest.raises(ValueError, match="rng"):
         Agent(model, action_selection="stochastic")
-    with pytest.raises(ValueError, match="1 state factor"):
-        Agent(model, planner=PolicySetPlanner(np.zeros((1, 1), dtype=int)), rng=0)
     with pytest.raises(ValueError, match="inference_algo"):
         Agent(model, inference_algo="vmp")
     with pytest.raises(ValueError, match="sampling_mode"):
         Agent(model, sampling_mode="joint")
     with pytest.raises(ValueError, match="infer_states"):
         Agent(model).infer_policies()
+
+
+def test_a_planner_plans_on_two_factors_with_pymdp_policies():
+    model = random_pomdp(23)  # two factors, factor 1's transition reads factor 0
+    policies = construct_policies(model.num_controls, 2)
+    agent = Agent(model, planner=PolicySetPlanner(policies, gamma=4.0, alpha=4.0), rng=24)
+    for obs in observations(model, 25, 3):
+        action = agent.step(obs)
+        assert action.shape == (2,)
+        scored = agent.planner.neg_efe(POMDPPlanningModel(model), np.concatenate(agent.qs))
+        np.testing.assert_allclose(scored, model.neg_efe(agent.qs, policies), atol=1e-12, rtol=0)

@@ -89,7 +89,6 @@ def test_pymdp_shaped_policies_of_one_factor_score_as_their_sequences():
 
 
 @pytest.mark.parametrize("policies, error, match", [
-    (np.zeros((4, 2, 2), dtype=int), ValueError, "F = 2"),
     (np.zeros((4,), dtype=int), ValueError, "shape"),
     (np.zeros((0, 3), dtype=int), ValueError, "shape"),
     (np.full((2, 3), -1), ValueError, ">= 0"),
@@ -98,3 +97,10 @@ def test_pymdp_shaped_policies_of_one_factor_score_as_their_sequences():
 def test_bad_policy_sets_are_refused_where_they_enter(policies, error, match):
     with pytest.raises(error, match=match):
         PolicySetPlanner(policies)
+
+
+def test_policies_of_several_factors_need_a_model_of_as_many_factors():
+    model, rng = random_model(5)
+    planner = PolicySetPlanner(np.zeros((4, 2, 2), dtype=int))
+    with pytest.raises(ValueError, match="2 factors per step"):
+        planner.plan(model, rng.dirichlet(np.ones(6)), np.ones(5, dtype=bool), np.random.default_rng(0))

@@ -1,11 +1,12 @@
-"""The planners on any POMDP through the protocol adapter: the same numbers as the POMDP's own ``neg_efe``."""
+"""The planners on any POMDP through the protocol adapter: the same numbers as the POMDP's own ``neg_efe``,
+with one factor or several (side by side, never flattened into joint states)."""
 
 import numpy as np
 import pytest
 
-from models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP
+from models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, construct_policies
 from models.pomdp.planning_model import POMDPPlanningModel
-from planners import PlanningModel, PolicySetPlanner, TreeSearchPlanner, corner_policies
+from planners import PlanningModel, PolicySetPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
 
 STAY = 4
 
@@ -74,13 +75,62 @@ def test_a_plan_on_the_pomdp_chooses_an_allowed_action():
     assert allowed[plan.action]
 
 
-def two_factor_pomdp():
-    B = [np.stack([np.eye(2)] * 2, axis=-1), np.stack([np.eye(3)] * 2, axis=-1)]
-    return POMDP([np.full((2, 2, 3), 0.5)], B)
+def coupled_pomdp(seed):
+    """Two factors, the second's transition depending on the first (B_dependencies [[0], [1, 0]]), a
+    modality reading both; action 2 of factor 0 and action 1 of factor 1 are identities (the joint STAY)."""
+    rng = np.random.default_rng(seed)
+    conditional = lambda *shape: (lambda x: x / x.sum(axis=0))(rng.uniform(0.05, 1.0, size=shape))  # noqa: E731
+    B0 = conditional(3, 3, 3)
+    B0[:, :, 2] = np.eye(3)
+    B1 = conditional(2, 2, 3, 2)
+    B1[:, :, :, 1] = np.eye(2)[:, :, None]
+    A = [conditional(3, 3), conditional(4, 3, 2)]
+    return POMDP(A, [B0, B1], C=[rng.normal(size=3), rng.normal(size=4)], A_dependencies=[[0], [0, 1]],
+                 B_dependencies=[[0], [1, 0]]), rng
+
+
+def test_several_factors_are_seen_side_by_side_with_joint_actions():
+    pomdp, _ = coupled_pomdp(5)
+    model = POMDPPlanningModel(pomdp)
+    assert (model.factor_sizes, model.num_states, model.num_actions) == ((3, 2), 5, 6)
+    assert model.stay_action == model.action_index([2, 1]) == 5
+    np.testing.assert_array_equal(model.factor_actions(np.arange(6)), [[0, 0], [0, 1], [1, 0], [1, 1], [2, 0], [2, 1]])
+
+
+def test_the_policy_set_planner_scores_pymdp_policies_of_two_coupled_factors_as_the_pomdp():
+    pomdp, rng = coupled_pomdp(6)
+    belief = [rng.dirichlet(np.ones(3)), rng.dirichlet(np.ones(2))]
+    policies = construct_policies(pomdp.num_controls, 2)
+    ours = PolicySetPlanner(policies).neg_efe(POMDPPlanningModel(pomdp), np.concatenate(belief))
+    np.testing.assert_allclose(ours, pomdp.neg_efe(belief, policies), rtol=0, atol=1e-12)
+
+
+def test_the_tree_search_scores_two_coupled_factors_as_the_pomdp():
+    pomdp, rng = coupled_pomdp(7)
+    model = POMDPPlanningModel(pomdp)
+    belief = [rng.dirichlet(np.ones(3)), rng.dirichlet(np.ones(2))]
+    neg_efe, _, sequences, _ = TreeSearchPlanner(depth=3, node_budget=10_000, prune_margin=1e9,
+                                                 blocked_tolerance=0.0).search(model, np.concatenate(belief),
+                                                                               np.ones(6, bool))
+    assert sequences.shape[0] > 1 + 5 * 5  # every move sequence (no reverses stated), STAY-padded
+    np.testing.assert_allclose(neg_efe, pomdp.neg_efe(belief, model.factor_actions(sequences)), rtol=0, atol=1e-12)
+
+
+def test_the_max_product_planner_refuses_several_factors_by_name():
+    pomdp, _ = coupled_pomdp(8)
+    with pytest.raises(ValueError, match="2 factors"):
+        ViterbiPlanner(targets=[0]).plan(POMDPPlanningModel(pomdp), np.array([1.0, 0, 0, 1.0, 0]), np.ones(6, bool),
+                                         np.random.default_rng(0))
+
+
+def test_a_belief_of_several_factors_must_have_each_block_normalised():
+    pomdp, _ = coupled_pomdp(9)
+    with pytest.raises(ValueError, match="each factor's block"):
+        PolicySetPlanner(construct_policies(pomdp.num_controls, 1)).plan(
+            POMDPPlanningModel(pomdp), np.full(5, 0.2), np.ones(6, bool), np.random.default_rng(0))
 
 
 @pytest.mark.parametrize("make, flags, match", [
-    (two_factor_pomdp, {}, "1 state factor"),
     (lambda: POMDP([np.eye(2)], [np.stack([np.eye(2)] * 2, -1)], C=[np.zeros((3, 2))]), {}, "varies"),
     (lambda: POMDP([np.eye(2)], [np.stack([np.eye(2)] * 2, -1)], pB=[np.ones((2, 2, 2))]),
      {"use_param_info_gain": True}, "pB novelty"),
