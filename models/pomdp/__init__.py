@@ -10,7 +10,8 @@
 - :mod:`models.pomdp.policies`: policy construction, policy posterior, action selection.
 - :mod:`models.pomdp.conventions`: pymdp JAX's and legacy pymdp's numerical conventions.
 - :mod:`models.pomdp.pymdp_convert`: reading pymdp agents.
-- :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a one-factor POMDP as the planners see it.
+- :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a POMDP as the planners see it (several
+  factors side by side, never flattened).
 """
 
 from .agent import Agent

@@ -10,8 +10,9 @@ window of observations and actions. One :meth:`Agent.step` is pymdp JAX's ``infe
 2. :meth:`Agent.infer_states`: fixed-point iteration at this step, or MMP over the window;
 3. :meth:`Agent.infer_policies`: ``neg_efe`` of every policy and ``q(pi) = softmax(gamma neg_efe + ln E)``,
    or, with a ``planner``, the planner's :class:`~planners.protocol.Plan`;
-4. online learning, as pymdp JAX: ``pA`` from this step's outcome and belief, ``pB`` from the previous
-   and this step's beliefs under the action between them (not at a trial's first step);
+4. online learning, as pymdp JAX with fixed-point iteration: ``pA`` from this step's outcome and belief,
+   ``pB`` from the previous and this step's beliefs under the action between them (not at a trial's first
+   step); with MMP too (pymdp JAX then learns from the whole window, which is not reproduced);
 5. :meth:`Agent.sample_action`: the action of each factor, ``(num_factors,)`` int64.
 
 ``pD`` is learnt at :meth:`Agent.reset`, from the belief about the trial's first step (legacy pymdp's
@@ -68,7 +69,8 @@ class Agent:
             from the marginal over first actions).
         inference_algo: ``"fpi"`` (one step) or ``"mmp"`` (marginal message passing over a window).
         num_iter: iterations of either; tau, tolerance: MMP's step size and stopping tolerance.
-        inference_horizon: MMP's window, in observations (None: the whole trial).
+        inference_horizon: MMP's window, in observations (None: the whole trial; pymdp JAX's ``rollout``
+            caps a missing horizon at 32 steps).
         use_utility, use_states_info_gain, use_param_info_gain: the terms of ``neg_efe``.
         learn_A: learn ``pA``: False, True (every modality) or the list of modalities to learn.
         learn_B, learn_D: learn ``pB`` / ``pD``: False, True (every factor) or the list of factors.
@@ -334,7 +336,7 @@ def _learnt(value, count: int, name: str, counts, counts_name: str) -> list[int]
         return None
     if value is True:
         chosen = list(range(count))
-    elif isinstance(value, Sequence) and not isinstance(value, str):
+    elif isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
         chosen = [int(i) for i in value]
         bad = [i for i in chosen if not 0 <= i < count]
         if bad or len(set(chosen)) != len(chosen) or not chosen:
