@@ -45,6 +45,8 @@ def tmaze_rollout(pymdp_jax):
     return kwargs, observations, np.asarray(info["action"])
 
 
+# pymdp's TMaze emits float observations that its own Agent one-hot encodes (its warning, not ours)
+@pytest.mark.filterwarnings("ignore:jax.nn.one_hot input should be integer-typed:DeprecationWarning")
 def test_like_pymdp_jax_takes_the_jax_agents_action_on_every_step_of_the_tmaze(tmaze_rollout):
     kwargs, observations, actions = tmaze_rollout
     agent = Agent.like_pymdp_jax(**kwargs, policy_len=POLICY_LEN)
