@@ -230,7 +230,8 @@ class Agent:
         self._pending_obs: list[int] | None = None
 
     def step(self, observation) -> np.ndarray:
-        """One perception-action step: infer the states, score the policies, learn, choose.
+        """One perception-action step: infer the states, score the policies, learn, choose (learning
+        happens here, not in the three methods called on their own).
 
         Args:
             observation: one outcome index per modality.
@@ -247,8 +248,8 @@ class Agent:
     def infer_states(self, observation) -> list[np.ndarray]:
         """The posterior over the current state, one ``(num_states[f],)`` array per factor (:attr:`qs`).
 
-        Fixed-point iteration from :attr:`prior` (the prior of this step); MMP over the window from
-        :attr:`prior`, then the prior of the window's first step (the window's marginals are in
+        Fixed-point iteration from :attr:`prior`, the prior of this step; or MMP over the window, where
+        :attr:`prior` is the prior of the window's first step (the window's marginals are in
         :attr:`window_qs`).
         """
         obs = self.model._outcome_indices(observation)
