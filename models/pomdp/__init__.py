@@ -2,15 +2,19 @@
 
 - :class:`POMDP` (:mod:`models.pomdp.model`): the matrices as engine factors, growth, and every
   computation as a method.
+- :class:`Agent` (:mod:`models.pomdp.agent`): the perception-action loop around a POMDP (beliefs,
+  history, MMP window, learning, a planner), with pymdp JAX's and legacy pymdp's defaults as presets.
 - :mod:`models.pomdp.inference`: fixed-point iteration, marginal message passing, free energy.
 - :mod:`models.pomdp.prediction`: next states under actions, outcomes of states.
 - :mod:`models.pomdp.efe`: utility, state information gain, novelty, one step at a time.
 - :mod:`models.pomdp.policies`: policy construction, policy posterior, action selection.
 - :mod:`models.pomdp.conventions`: pymdp JAX's and legacy pymdp's numerical conventions.
 - :mod:`models.pomdp.pymdp_convert`: reading pymdp agents.
-- :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a one-factor POMDP as the planners see it.
+- :class:`POMDPPlanningModel` (:mod:`models.pomdp.planning_model`): a POMDP as the planners see it (several
+  factors side by side, never flattened).
 """
 
+from .agent import Agent
 from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions, LogFloor
 from .efe import EFETerms
 from .model import POMDP
@@ -18,6 +22,7 @@ from .planning_model import POMDPPlanningModel
 from .policies import construct_policies
 
 __all__ = [
+    "Agent",
     "Conventions",
     "EFETerms",
     "LogFloor",
