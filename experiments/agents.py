@@ -25,7 +25,8 @@ agent of a sweep starts in the same rooms, and the starts are those of ``benchma
 agent's own generator and the environment's (its noise, `envs.uncertainty`) are seeded with ``seed`` too.
 
 Options (:class:`AgentOptions`) also carry the world's uncertainty (``slip``, ``colour_noise``,
-``door_noise``, ``kidnap_rate``; every agent takes them): they are part of a run's label and key.
+``door_noise``, ``kidnap_rate``, and ``changes``, doors that close or open at given steps; every agent takes
+them): they are part of a run's label and key.
 
 A run gives a :class:`RunOutcome`: its summary (the fields of ``summary.json`` and of a ``runs.jsonl``
 record), one JSON-able row per step (``trace.jsonl``), and what the figures of one episode need.
@@ -83,7 +84,7 @@ ENVS = ("rooms", "minigrid")
 SMALL_WORLD_SHAPE = (3, 3)
 STEP_LIMITS = (400, 600)
 """The paper's step limits: for the 3x3 worlds, and for the others."""
-CSCG_OPTIONS = ("env", *NOISE_OPTIONS)
+CSCG_OPTIONS = ("env", *NOISE_OPTIONS, "changes")
 """The options a CSCG baseline takes (the world's, not the agent's)."""
 GOAL_STEP_LIMIT = 200
 """Step limit of a goal-directed run."""
@@ -108,6 +109,7 @@ class AgentOptions:
     colour_noise: float = 0.0
     door_noise: float = 0.0
     kidnap_rate: float = 0.0
+    changes: tuple = ()
 
     def __post_init__(self) -> None:
         for name, allowed in (("inference", tuple(INFERENCE)), ("planner", PLANNERS), ("env", ENVS)):
@@ -116,6 +118,15 @@ class AgentOptions:
         if not isinstance(self.door_sense, bool):
             raise TypeError(f"door_sense must be a bool, got {self.door_sense!r}")
         Uncertainty(**self.noise())  # checks the probabilities
+        for change in self.changes:
+            if (not isinstance(change, tuple) or len(change) != 3 or change[1] not in ("close", "open")
+                    or isinstance(change[0], bool) or not isinstance(change[0], int)):
+                raise ValueError(f"changes: each change is (step, 'close' or 'open', ((row, col), (row, col))), "
+                                 f"got {change!r}")
+
+    def door_changes(self) -> list[dict]:
+        """``changes`` as `envs.uncertainty` takes them: ``[{"step": t, "close": wall}, ...]``."""
+        return [{"step": step, kind: wall} for step, kind, wall in self.changes]
 
     def noise(self) -> dict[str, float]:
         """The world's uncertainty options (`envs.uncertainty`), by name."""
@@ -141,6 +152,8 @@ def check_agent(agent: str, options: AgentOptions = AgentOptions()) -> None:
 def label(agent: str, options: AgentOptions = AgentOptions()) -> str:
     """The row name of a run in the summaries (module docstring)."""
     noise = [f"{name.replace('_', ' ')} {value:g}" for name, value in options.noise().items() if value]
+    noise += [f"{kind} {wall[0][0]},{wall[0][1]}-{wall[1][0]},{wall[1][1]} at {step}"
+              for step, kind, wall in options.changes]
     if agent in CSCG_CONFIGS:
         parts = ([] if options.env == "rooms" else [options.env]) + noise
         return agent if not parts else f"{agent} ({', '.join(parts)})"
@@ -202,7 +215,8 @@ def start_room(world: World, seed: int) -> Cell:
 def make_env(world: World, options: AgentOptions = AgentOptions()):
     """The room-level environment ``options.env`` of ``world``."""
     kind = RoomsEnv if options.env == "rooms" else MiniGridRooms
-    return kind(world, door_sense=options.door_sense, uncertainty=Uncertainty(**options.noise()))
+    return kind(world, door_sense=options.door_sense,
+                uncertainty=Uncertainty(**options.noise(), changes=options.door_changes()))
 
 
 @dataclass(frozen=True)

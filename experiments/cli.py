@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle
 from envs.palette import COLOUR_NAMES
+from envs.uncertainty import change_schedule
 from experiments import agents, files
 from experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
 from experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
@@ -71,6 +72,22 @@ def _cell(text: str) -> tuple[int, int]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected ROW,COL (two ints), got {text!r}") from None
     return row, col
+
+
+def _door_change(kind: str):
+    """An argparse type: ``STEP:R,C:R,C`` -> ``(step, kind, ((r, c), (r, c)))``."""
+
+    def parse(text: str):
+        try:
+            step, first, second = text.split(":")
+            wall = tuple(tuple(int(v) for v in cell.split(",")) for cell in (first, second))
+            if int(step) < 1 or any(len(cell) != 2 for cell in wall):
+                raise ValueError
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected STEP:ROW,COL:ROW,COL with STEP >= 1, got {text!r}") from None
+        return int(step), kind, wall
+
+    return parse
 
 
 def _probability(text: str) -> float:
@@ -280,11 +297,27 @@ def _add_noise_arguments(parser: argparse.ArgumentParser) -> None:
              "kidnap_rate": "probability, each step, of being carried to a random room (0)"}
     for name in NOISE_OPTIONS:
         parser.add_argument(f"--{name.replace('_', '-')}", type=_probability, metavar="P", help=helps[name])
+    for kind in ("close", "open"):
+        parser.add_argument(f"--{kind}", type=_door_change(kind), action="append", metavar="STEP:R,C:R,C",
+                            help=f"the door between rooms (R, C) and (R, C) {'closes' if kind == 'close' else 'opens'} "
+                                 f"at step STEP (1 = after the first move); repeatable")
 
 
-def _noise(args) -> dict[str, float]:
+def _noise(args) -> dict:
     """The uncertainty options given on the command line (`_add_noise_arguments`), by name."""
-    return {name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None}
+    given = {name: getattr(args, name) for name in NOISE_OPTIONS if getattr(args, name) is not None}
+    changes = sorted((args.close or []) + (args.open or []))
+    return {**given, "changes": tuple(changes)} if changes else given
+
+
+def _check_changes(args, *worlds: World) -> None:
+    """UsageError unless every ``--close`` / ``--open`` is possible in each of ``worlds``."""
+    changes = [{"step": step, kind: wall} for step, kind, wall in _noise(args).get("changes", ())]
+    for world in worlds:
+        try:
+            change_schedule(changes, world)
+        except ValueError as error:
+            raise UsageError(f"--close/--open in {world.name or 'the world'}: {error}") from None
 
 
 def _options(args) -> AgentOptions:
@@ -403,6 +436,7 @@ def _episode_summary_lines(summary: dict) -> list[str]:
 
 def cmd_explore(args) -> int:
     world = _world(args)
+    _check_changes(args, world)
     options = _options(args)
     try:
         agents.check_agent(args.agent, options)
@@ -504,6 +538,7 @@ def cmd_reproduce(args) -> int:
         worlds = {name: agents.load_world(name) for name in args.worlds}
     except ValueError as error:
         raise UsageError(f"--worlds: {error}") from None
+    _check_changes(args, *worlds.values())
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
     specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
@@ -598,6 +633,7 @@ def summary_markdown(records: list[dict], quick: bool = False) -> str:
 
 def cmd_goal(args) -> int:
     world = _world(args)
+    _check_changes(args, world)
     _check_start(world, args.start)
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")

@@ -84,6 +84,26 @@ def test_a_noise_that_is_not_a_probability_is_a_usage_error(capsys, square, tmp_
     assert "probability" in capsys.readouterr().err
 
 
+def test_a_door_change_reaches_the_world_and_is_recorded(capsys, tmp_path):
+    """``--close`` shuts a door of the 3x3 world at step 30: the run goes on until the map is right again
+    (``steps_relearned``), and the change is in the options and the label."""
+    code = run_cli("explore", "--world", "grid_3x3", "--agent", "ours_robust", "--close", "30:1,1:1,2",
+                   "--out", tmp_path, "--no-progress", "--no-figures", "--start", "0,0")
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["options"] == {"changes": [[30, "close", [[1, 1], [1, 2]]]]}
+    assert summary["label"] == "ours_robust (fixed-point, close 1,1-1,2 at 30)"
+    assert summary["steps_relearned"] is not None and summary["steps_run"] >= 30
+
+
+@pytest.mark.parametrize("change, message", [("30:1,1:2,2", "not adjacent"), ("0:1,1:1,2", "STEP >= 1"),
+                                             ("x", "STEP:ROW,COL:ROW,COL")])
+def test_an_impossible_door_change_is_a_usage_error(capsys, tmp_path, change, message):
+    assert run_cli("explore", "--world", "grid_3x3", "--close", change, "--out", tmp_path) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
 def test_explore_of_our_agent_learns_the_square_no_faster_than_the_oracle(capsys, square, tmp_path):
     explore(capsys, square, tmp_path, "--no-figures", "--start", "0,0")
     summary = json.loads((tmp_path / "summary.json").read_text())
