@@ -23,11 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from envs import RoomsEnv, named_world, oracle
-from experiments.agents import start_room, step_limit
-from experiments.summary import PAPER_WORLDS
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED, PAPER, SWITCHES
+from aifgraph.envs import RoomsEnv, named_world, oracle
+from aifgraph.experiments.agents import start_room, step_limit
+from aifgraph.experiments.summary import PAPER_WORLDS
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED, PAPER, SWITCHES
 
 AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 16.3)))
 """Mean steps until the structure is learned of the authors' agent, measured on their code unchanged
@@ -75,7 +75,7 @@ def run(rung: str, world_name: str, seed: int) -> dict:
         return action
 
     agent.step = timed
-    from experiments.episode import run_episode
+    from aifgraph.experiments.episode import run_episode
     trace = run_episode(RoomsEnv(world), agent, max_steps=step_limit(world), start=start)
     return {"rung": rung, "world": world_name, "seed": seed, "start": list(start),
             "oracle": oracle(world, start).value, "steps_structure": trace.steps_structure,

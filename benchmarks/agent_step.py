@@ -34,12 +34,12 @@ import numpy as np
 from pymdp.legacy import control, utils
 from scipy.special import entr
 
-from envs import RoomsEnv, named_world, random_world
-from experiments.agents import start_room
-from experiments.episode import run_episode
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, PAPER
-from planners import corner_policies
+from aifgraph.envs import RoomsEnv, named_world, random_world
+from aifgraph.experiments.agents import start_room
+from aifgraph.experiments.episode import run_episode
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import EXPLORER, PAPER
+from aifgraph.planners import corner_policies
 from results_file import write_results
 
 

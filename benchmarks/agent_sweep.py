@@ -12,12 +12,13 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict, replace
 
-from envs import RoomsEnv, named_world, oracle
-from experiments.episode import run_episode
-from experiments.agents import start_room, step_limit
-from experiments.summary import PAPER_WORLDS, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, markdown_table, summarise
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, IMPROVED, PAPER
+from aifgraph.envs import RoomsEnv, named_world, oracle
+from aifgraph.experiments.episode import run_episode
+from aifgraph.experiments.agents import start_room, step_limit
+from aifgraph.experiments.summary import (PAPER_WORLDS, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, markdown_table,
+                                          summarise)
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import EXPLORER, IMPROVED, PAPER
 from results_file import write_results
 
 WORLDS = PAPER_WORLDS

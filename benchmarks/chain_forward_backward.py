@@ -36,7 +36,7 @@ import time
 
 import numpy as np
 
-from factorgraph.chain import backward, expected_transition_counts, forward, smooth
+from aifgraph.factorgraph.chain import backward, expected_transition_counts, forward, smooth
 from results_file import write_results
 
 
@@ -52,7 +52,7 @@ FRESH_PROCESS = """
 import time
 start = time.perf_counter()
 import numpy as np
-from factorgraph.chain import smooth, expected_transition_counts, viterbi
+from aifgraph.factorgraph.chain import smooth, expected_transition_counts, viterbi
 rng = np.random.default_rng(0)
 transitions = rng.random((2, 6, 6)); transitions /= transitions.sum(axis=2, keepdims=True)
 actions = rng.integers(0, 2, 20); initial = np.full(6, 1 / 6); likelihoods = rng.random((20, 6))

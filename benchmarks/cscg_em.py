@@ -46,9 +46,9 @@ from pathlib import Path
 import numpy as np
 
 from cscg_reference import ReferenceCSCG, forward_sum
-from envs.world import World
-from models.cscg import CSCG, learning
-from models.cscg.walks import ROOM_6X8, random_walk
+from aifgraph.envs.world import World
+from aifgraph.models.cscg import CSCG, learning
+from aifgraph.models.cscg.walks import ROOM_6X8, random_walk
 from results_file import write_results
 
 LENGTH, CLONES, ACTIONS, PSEUDOCOUNT = 50_000, 70, 4, 2e-3
@@ -63,9 +63,9 @@ FRESH_PROCESS = """
 import time
 start = time.perf_counter()
 import numpy as np
-from envs.world import World
-from models.cscg import CSCG, learning
-from models.cscg.walks import ROOM_6X8, random_walk
+from aifgraph.envs.world import World
+from aifgraph.models.cscg import CSCG, learning
+from aifgraph.models.cscg.walks import ROOM_6X8, random_walk
 w = random_walk(World(ROOM_6X8), 500, np.random.default_rng(0))
 m = CSCG(np.full(4, 10), 4, pseudocount=2e-3, rng=np.random.default_rng(1))
 m.learn_em(w.x, w.a, n_iter=1)

@@ -38,7 +38,7 @@ def main(path: str, side: str, dtype: str, iterations: int) -> None:
     start_rss = peak_rss_mib()
     rng = np.random.default_rng(seed)
     if side == "ours":
-        from models.cscg import CSCG
+        from aifgraph.models.cscg import CSCG
 
         if init is None:
             model = CSCG(n_clones, a.max() + 1, pseudocount=pseudocount, rng=rng, init_x=x, dtype=kind)

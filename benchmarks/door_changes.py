@@ -29,15 +29,15 @@ from pathlib import Path
 
 import numpy as np
 
-from envs import RoomsEnv, Uncertainty, true_transitions
-from envs.uncertainty import change_schedule
-from experiments.agents import load_world, start_room
-from experiments.episode import cell_to_state
-from experiments.scoring import ScoringConfig, true_transition_probabilities
-from experiments.summary import PAPER_WORLDS
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED, ROBUST
-from models.navigation.model import DOWN, LEFT, RIGHT, UP
+from aifgraph.envs import RoomsEnv, Uncertainty, true_transitions
+from aifgraph.envs.uncertainty import change_schedule
+from aifgraph.experiments.agents import load_world, start_room
+from aifgraph.experiments.episode import cell_to_state
+from aifgraph.experiments.scoring import ScoringConfig, true_transition_probabilities
+from aifgraph.experiments.summary import PAPER_WORLDS
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED, ROBUST
+from aifgraph.models.navigation.model import DOWN, LEFT, RIGHT, UP
 
 AGENTS = {"ours": IMPROVED, "ours_robust": ROBUST,
           "ours_robust_no_forgetting": replace(ROBUST, door_forgetting=1.0)}

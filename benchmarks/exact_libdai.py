@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from factorgraph import io
-from factorgraph.elimination import clique_tree
-from factorgraph.exact import MAX_CLIQUE_ENTRIES
+from aifgraph.factorgraph import io
+from aifgraph.factorgraph.elimination import clique_tree
+from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES
 from results_file import write_results
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "factorgraph" / "data" / "libdai"

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 from results_file import write_results
 
 

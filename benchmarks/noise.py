@@ -29,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.agents import AGENTS, OURS_CONFIGS, AgentOptions, load_world, make_env, run, start_room, step_limit
-from experiments.episode import run_episode
-from experiments.summary import PAPER_WORLDS
-from models.navigation.agent import NavigationAgent
+from aifgraph.experiments.agents import (AGENTS, OURS_CONFIGS, AgentOptions, load_world, make_env, run, start_room,
+                                         step_limit)
+from aifgraph.experiments.episode import run_episode
+from aifgraph.experiments.summary import PAPER_WORLDS
+from aifgraph.models.navigation.agent import NavigationAgent
 
 
 def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int) -> dict:

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies  # noqa: E402
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies  # noqa: E402
 from results_file import write_results  # noqa: E402
 
 

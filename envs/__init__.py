@@ -11,17 +11,17 @@ Conventions (cells, actions, room indices) are in `envs.world`; the environments
 
 from gymnasium.envs.registration import register, registry
 
-from envs.generate import random_world
-from envs.layout import LayoutError, format_layout, parse_layout
-from envs.minigrid_rooms import MiniGridRooms
-from envs.minigrid_world import RoomFloor, RoomWorldMiniGrid
-from envs.named_worlds import WORLD_NAMES, named_world, resolve_world
-from envs.oracle import EXACT_ROOM_LIMIT, OracleResult, oracle
-from envs.palette import COLOUR_NAMES, colour_name, colour_rgb, palette
-from envs.rooms_env import RoomsEnv
-from envs.truth import room_graph, true_transitions
-from envs.uncertainty import NOISE_OPTIONS, Uncertainty
-from envs.world import ACTION_NAMES, DOWN, LEFT, MOVES, N_ACTIONS, RIGHT, STAY, UP, VOID, World
+from aifgraph.envs.generate import random_world
+from aifgraph.envs.layout import LayoutError, format_layout, parse_layout
+from aifgraph.envs.minigrid_rooms import MiniGridRooms
+from aifgraph.envs.minigrid_world import RoomFloor, RoomWorldMiniGrid
+from aifgraph.envs.named_worlds import WORLD_NAMES, named_world, resolve_world
+from aifgraph.envs.oracle import EXACT_ROOM_LIMIT, OracleResult, oracle
+from aifgraph.envs.palette import COLOUR_NAMES, colour_name, colour_rgb, palette
+from aifgraph.envs.rooms_env import RoomsEnv
+from aifgraph.envs.truth import room_graph, true_transitions
+from aifgraph.envs.uncertainty import NOISE_OPTIONS, Uncertainty
+from aifgraph.envs.world import ACTION_NAMES, DOWN, LEFT, MOVES, N_ACTIONS, RIGHT, STAY, UP, VOID, World
 
 ROOMS_ENV_ID = "aifgraph/Rooms-v0"
 MINIGRID_ROOMS_ENV_ID = "aifgraph/MiniGridRooms-v0"
@@ -30,8 +30,8 @@ MINIGRID_ROOMS_ENV_ID = "aifgraph/MiniGridRooms-v0"
 
 def _register_environments() -> None:
     for env_id, entry_point in (
-        (ROOMS_ENV_ID, "envs.rooms_env:RoomsEnv"),
-        (MINIGRID_ROOMS_ENV_ID, "envs.minigrid_rooms:MiniGridRooms"),
+        (ROOMS_ENV_ID, "aifgraph.envs.rooms_env:RoomsEnv"),
+        (MINIGRID_ROOMS_ENV_ID, "aifgraph.envs.minigrid_rooms:MiniGridRooms"),
     ):
         if env_id not in registry:  # importlib.reload must not register twice
             register(id=env_id, entry_point=entry_point)

@@ -6,7 +6,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from envs.world import VOID, World
+from aifgraph.envs.world import VOID, World
 
 
 def random_world(

@@ -21,8 +21,8 @@ import re
 
 import numpy as np
 
-from envs.palette import MAX_COLOURS
-from envs.world import VOID, Cell, World, unreachable_room, wall_problem
+from aifgraph.envs.palette import MAX_COLOURS
+from aifgraph.envs.world import VOID, Cell, World, unreachable_room, wall_problem
 
 VOID_TOKEN = "#"
 COMMENT = ";"

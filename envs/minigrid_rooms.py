@@ -17,11 +17,11 @@ import numpy as np
 from minigrid.core.actions import Actions
 from minigrid.core.constants import OBJECT_TO_IDX, STATE_TO_IDX, TILE_PIXELS
 
-from envs.minigrid_world import RoomWorldMiniGrid
-from envs.named_worlds import resolve_world
-from envs.room_level import RoomLevelEnv
-from envs.uncertainty import Uncertainty
-from envs.world import DOWN, LEFT, MOVES, RIGHT, STAY, UP, Cell, World
+from aifgraph.envs.minigrid_world import RoomWorldMiniGrid
+from aifgraph.envs.named_worlds import resolve_world
+from aifgraph.envs.room_level import RoomLevelEnv
+from aifgraph.envs.uncertainty import Uncertainty
+from aifgraph.envs.world import DOWN, LEFT, MOVES, RIGHT, STAY, UP, Cell, World
 
 MINIGRID_DIRECTION = {RIGHT: 0, DOWN: 1, LEFT: 2, UP: 3}
 """MiniGrid's ``agent_dir`` (0 = +x, 1 = +y, 2 = -x, 3 = -y) for each room-level move."""

@@ -26,9 +26,9 @@ from minigrid.core.world_object import Door, Floor, Wall
 from minigrid.minigrid_env import MiniGridEnv
 from minigrid.utils.rendering import fill_coords, point_in_rect
 
-from envs.named_worlds import resolve_world
-from envs.palette import MAX_COLOURS, colour_name, colour_rgb
-from envs.world import Cell, World
+from aifgraph.envs.named_worlds import resolve_world
+from aifgraph.envs.palette import MAX_COLOURS, colour_name, colour_rgb
+from aifgraph.envs.world import Cell, World
 
 DOOR_COLOUR = "grey"
 """MiniGrid colour of the open doors."""

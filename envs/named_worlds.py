@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from envs.layout import parse_layout
-from envs.world import World
+from aifgraph.envs.layout import parse_layout
+from aifgraph.envs.world import World
 
 _LAYOUTS = {
     "grid_3x3": """

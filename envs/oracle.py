@@ -31,7 +31,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from envs.world import MOVES, Cell, World
+from aifgraph.envs.world import MOVES, Cell, World
 
 EXACT_ROOM_LIMIT = 24
 """Largest world (in rooms) searched exactly by default; such searches take well under a second."""

@@ -29,8 +29,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.uncertainty import Uncertainty, change_schedule, scheduled_step
-from envs.world import ACTION_NAMES, MOVES, N_ACTIONS, STAY, Cell, World
+from aifgraph.envs.uncertainty import Uncertainty, change_schedule, scheduled_step
+from aifgraph.envs.world import ACTION_NAMES, MOVES, N_ACTIONS, STAY, Cell, World
 
 
 class RoomLevelEnv(gym.Env, ABC):

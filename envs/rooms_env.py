@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.named_worlds import resolve_world
-from envs.room_level import RoomLevelEnv
-from envs.uncertainty import Uncertainty
-from envs.world import Cell, World
+from aifgraph.envs.named_worlds import resolve_world
+from aifgraph.envs.room_level import RoomLevelEnv
+from aifgraph.envs.uncertainty import Uncertainty
+from aifgraph.envs.world import Cell, World
 
 
 class RoomsEnv(RoomLevelEnv):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 
-from envs.world import N_ACTIONS, Cell, World
+from aifgraph.envs.world import N_ACTIONS, Cell, World
 
 
 def true_transitions(world: World) -> tuple[np.ndarray, list[Cell]]:

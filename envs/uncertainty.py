@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from envs.world import World, _normalised_wall, wall_problem
+from aifgraph.envs.world import World, _normalised_wall, wall_problem
 
 NOISE_OPTIONS = ("slip", "colour_noise", "door_noise", "kidnap_rate")
 """The probabilities of :class:`Uncertainty`, in the order the CLI and the summaries list them."""

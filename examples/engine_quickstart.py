@@ -8,7 +8,7 @@ Run: python examples/engine_quickstart.py
 
 import numpy as np
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 np.set_printoptions(precision=3, suppress=True)
 

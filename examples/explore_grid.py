@@ -7,9 +7,9 @@ moves that visit every room from that corner.
 Run: python examples/explore_grid.py
 """
 
-from envs import ACTION_NAMES, RoomsEnv, colour_name, format_layout, named_world, oracle
-from experiments.episode import run_episode
-from models.navigation import EXPLORER, NavigationAgent
+from aifgraph.envs import ACTION_NAMES, RoomsEnv, colour_name, format_layout, named_world, oracle
+from aifgraph.experiments.episode import run_episode
+from aifgraph.models.navigation import EXPLORER, NavigationAgent
 
 world = named_world("grid_3x3")
 start = (0, 0)

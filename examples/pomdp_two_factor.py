@@ -18,7 +18,7 @@ os.environ.setdefault("JAX_ENABLE_X64", "1")
 
 import numpy as np  # noqa: E402
 
-from models.pomdp import POMDP, Agent, construct_policies  # noqa: E402
+from aifgraph.models.pomdp import POMDP, Agent, construct_policies  # noqa: E402
 
 LEFT, STAY, RIGHT = 0, 1, 2
 WAIT, TOGGLE = 0, 1

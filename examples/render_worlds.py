@@ -14,8 +14,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interactive backend)
 
-from envs import WORLD_NAMES, MiniGridRooms, colour_name, named_world, oracle  # noqa: E402
-from envs.layout import format_layout  # noqa: E402
+from aifgraph.envs import WORLD_NAMES, MiniGridRooms, colour_name, named_world, oracle  # noqa: E402
+from aifgraph.envs.layout import format_layout  # noqa: E402
 
 
 def main() -> None:

@@ -16,7 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from factorgraph import io
+from aifgraph.factorgraph import io
 
 TASKS = ("MAR", "PR", "MAP")
 

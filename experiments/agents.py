@@ -44,18 +44,18 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World, format_layout,
-                  named_world, oracle, parse_layout, room_graph)
-from envs.world import Cell
-from experiments.episode import run_episode
-from experiments.scoring import UNMAPPED
-from experiments.cscg_baseline import BaselineConfig, CSCGBaseline
-from experiments.cscg_baseline import run_episode as run_cscg_episode
-from experiments.sweep import fingerprint_of
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
-from models.navigation.planning import local_view
-from planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
+from aifgraph.envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World, format_layout,
+                           named_world, oracle, parse_layout, room_graph)
+from aifgraph.envs.world import Cell
+from aifgraph.experiments.episode import run_episode
+from aifgraph.experiments.scoring import UNMAPPED
+from aifgraph.experiments.cscg_baseline import BaselineConfig, CSCGBaseline
+from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
+from aifgraph.experiments.sweep import fingerprint_of
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
+from aifgraph.models.navigation.planning import local_view
+from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
 OURS_CONFIGS: dict[str, NavigationConfig] = {"ours": IMPROVED, "ours_paper": PAPER, "ours_robust": ROBUST}
 """The configurations of our agent, by agent name."""

@@ -1,4 +1,4 @@
-"""``aifgraph``: the command line (also ``python -m experiments``).
+"""``aifgraph``: the command line (also ``python -m aifgraph.experiments``).
 
 Commands: ``worlds`` (the named worlds), ``explore`` (one episode, its summary, trace and figures),
 ``reproduce`` (the paper's experiment as a resumable sweep: tables and bar charts) and ``goal``
@@ -23,14 +23,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle
-from envs.palette import COLOUR_NAMES
-from envs.uncertainty import change_schedule
-from experiments import agents, files
-from experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
-from experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
-                                 write_csv)
-from experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, run_sweep
+from aifgraph.envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle
+from aifgraph.envs.palette import COLOUR_NAMES
+from aifgraph.envs.uncertainty import change_schedule
+from aifgraph.experiments import agents, files
+from aifgraph.experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
+from aifgraph.experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
+                                          write_csv)
+from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, run_sweep
 
 PROG = "aifgraph"
 USAGE_ERROR = 2
@@ -372,7 +372,7 @@ def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> l
     removed first and the new one written last, each file replaced whole (`experiments.files`), and the old
     episode files this run does not write are removed. ``write_rest()`` writes the others (the saved map, the
     figures) and returns their paths."""
-    from experiments.figures import EPISODE_FIGURES
+    from aifgraph.experiments.figures import EPISODE_FIGURES
 
     for name in (*EPISODE_FILES, *EPISODE_FIGURES.values()):
         (out / name).unlink(missing_ok=True)
@@ -461,11 +461,11 @@ def cmd_explore(args) -> int:
             written = [] if args.save_map is None else [_save_map(outcome.agent, args.save_map)]
             if args.no_figures:
                 return written
-            from experiments.figures import EPISODE_FIGURES, episode_figures
+            from aifgraph.experiments.figures import EPISODE_FIGURES, episode_figures
 
             written += episode_figures(world, outcome, out)
             if outcome.cscg is not None:
-                from experiments.figures.transitions import transitions_figure
+                from aifgraph.experiments.figures.transitions import transitions_figure
 
                 written.append(transitions_figure(
                     outcome.cscg, world, outcome.start, out / EPISODE_FIGURES["transitions"],
@@ -487,7 +487,7 @@ def _config_of(agent: str, options: AgentOptions) -> dict:
 
 def _save_map(agent, path: Path) -> Path:
     """``agent``'s map saved to ``path``, replacing an old map only once the new one is whole."""
-    from models.navigation.persistence import save_map
+    from aifgraph.models.navigation.persistence import save_map
 
     with files.atomic_path(path) as temporary:
         save_map(temporary, agent.model)
@@ -496,7 +496,7 @@ def _save_map(agent, path: Path) -> Path:
 
 def _load_map(path: Path):
     """The model of a map file (the goal run gives it its own configuration)."""
-    from models.navigation.persistence import load_map
+    from aifgraph.models.navigation.persistence import load_map
 
     if path.is_file() and not zipfile.is_zipfile(path):
         raise UsageError(f"--map {path} is not a map file (an .npz archive written by 'explore --save-map')")
@@ -577,7 +577,7 @@ def write_reports(records: list[dict], out: Path, *, figures: bool = True, quick
     files.write_text(out / "summary.md", summary_markdown(records, quick))
     paths = [out / "summary.csv", out / "summary.md"]
     if figures:
-        from experiments.figures import sweep_figures
+        from aifgraph.experiments.figures import sweep_figures
 
         paths += sweep_figures(cells, oracle, out)
     return paths
@@ -654,8 +654,8 @@ def cmd_goal(args) -> int:
         def write_rest() -> list[Path]:
             if args.no_figures:
                 return []
-            from experiments.figures import EPISODE_FIGURES
-            from experiments.figures.path import path_figure
+            from aifgraph.experiments.figures import EPISODE_FIGURES
+            from aifgraph.experiments.figures.path import path_figure
 
             return [path_figure(world, outcome.poses, out / EPISODE_FIGURES["path"],
                                 title=f"{world.name}: to {colour_name(args.goal)}, {len(outcome.poses) - 1} steps")]

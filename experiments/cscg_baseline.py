@@ -42,9 +42,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from envs import RoomsEnv, true_transitions
-from envs.world import MOVES, OFFSETS, STAY, World
-from experiments.scoring import (
+from aifgraph.envs import RoomsEnv, true_transitions
+from aifgraph.envs.world import MOVES, OFFSETS, STAY, World
+from aifgraph.experiments.scoring import (
     ScoringConfig,
     first_step_all_visited,
     most_frequent_state,
@@ -52,7 +52,7 @@ from experiments.scoring import (
     true_transition_probabilities,
 )
 
-from models.cscg import CSCG
+from aifgraph.models.cscg import CSCG
 
 OBSERVATIONS = ("colour", "pose")
 POLICIES = ("random", "navigate")

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from envs.truth import true_transitions
-from experiments.scoring import UNMAPPED, first_step_all_visited, map_errors, structure_learned
+from aifgraph.envs.truth import true_transitions
+from aifgraph.experiments.scoring import UNMAPPED, first_step_all_visited, map_errors, structure_learned
 
 
 @dataclass

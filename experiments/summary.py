@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.files import atomic_path
+from aifgraph.experiments.files import atomic_path
 
 PAPER_WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias",
                 "grid_donut")

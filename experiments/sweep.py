@@ -30,7 +30,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from experiments.files import DirectoryLock, write_text
+from aifgraph.experiments.files import DirectoryLock, write_text
 
 RUNS_FILE = "runs.jsonl"
 EXECUTORS = ("local", "dask")

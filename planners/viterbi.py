@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from factorgraph.kernel import contract
-from factorgraph.semiring import MAX
+from aifgraph.factorgraph.kernel import contract
+from aifgraph.factorgraph.semiring import MAX
 
 from .protocol import Path, Plan, TransitionGraph, check_plan_inputs
 

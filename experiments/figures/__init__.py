@@ -15,9 +15,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from envs import World
-from experiments.agents import RunOutcome
-from experiments.summary import CellSummary, OracleSummary
+from aifgraph.envs import World
+from aifgraph.experiments.agents import RunOutcome
+from aifgraph.experiments.summary import CellSummary, OracleSummary
 
 from .bars import bar_chart
 from .efe import chosen_steps, efe_figure

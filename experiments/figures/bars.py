@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib import colormaps
 
-from experiments.summary import (PUBLISHED_COUNTERPART, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, CellSummary,
-                                 OracleSummary)
+from aifgraph.experiments.summary import (PUBLISHED_COUNTERPART, PUBLISHED_DISCOVERY, PUBLISHED_STRUCTURE, CellSummary,
+                                          OracleSummary)
 
 from .canvas import new_figure, save
 

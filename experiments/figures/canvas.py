@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from envs import MiniGridRooms, World
-from envs.world import Cell
-from experiments.files import atomic_path
+from aifgraph.envs import MiniGridRooms, World
+from aifgraph.envs.world import Cell
+from aifgraph.experiments.files import atomic_path
 
 TILE_PIXELS = 24
 """Pixels per MiniGrid tile in the pictures."""

@@ -12,9 +12,9 @@ from matplotlib import patheffects
 from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
 
-from envs import World
-from envs.world import Cell
-from experiments.agents import PlanSnapshot
+from aifgraph.envs import World
+from aifgraph.envs.world import Cell
+from aifgraph.experiments.agents import PlanSnapshot
 
 from .canvas import new_figure, save, world_picture
 

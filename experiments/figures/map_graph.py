@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import FancyArrowPatch, Rectangle
 
-from envs import World, colour_rgb
-from envs.world import Cell
-from models.navigation.agent import NavigationAgent
-from models.navigation.model import MOVES
+from aifgraph.envs import World, colour_rgb
+from aifgraph.envs.world import Cell
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.model import MOVES
 
 from .canvas import new_figure, save
 

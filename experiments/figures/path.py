@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.collections import LineCollection
 
-from envs import World
-from envs.world import Cell
+from aifgraph.envs import World
+from aifgraph.envs.world import Cell
 
 from .canvas import new_figure, save, world_picture
 

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from envs import ACTION_NAMES, World, true_transitions
-from envs.world import Cell
-from experiments.episode import cell_to_state
-from experiments.scoring import UNMAPPED
-from models.navigation.agent import NavigationAgent
+from aifgraph.envs import ACTION_NAMES, World, true_transitions
+from aifgraph.envs.world import Cell
+from aifgraph.experiments.episode import cell_to_state
+from aifgraph.experiments.scoring import UNMAPPED
+from aifgraph.models.navigation.agent import NavigationAgent
 
 from .canvas import new_figure, save
 

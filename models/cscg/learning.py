@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from factorgraph import chain
-from factorgraph.semiring import SUM
-from factorgraph.transition_blocks import TransitionBlocks
+from aifgraph.factorgraph import chain
+from aifgraph.factorgraph.semiring import SUM
+from aifgraph.factorgraph.transition_blocks import TransitionBlocks
 
 LOG2 = np.log(2.0)
 

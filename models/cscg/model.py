@@ -37,8 +37,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from factorgraph.chain_kernels import block_row_sums
-from factorgraph.transition_blocks import FLOAT_TYPES, TransitionBlocks
+from aifgraph.factorgraph.chain_kernels import block_row_sums
+from aifgraph.factorgraph.transition_blocks import FLOAT_TYPES, TransitionBlocks
 
 from . import learning, planning
 

@@ -16,8 +16,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from planners.protocol import Path
-from planners.viterbi import ViterbiPlanner
+from aifgraph.planners.protocol import Path
+from aifgraph.planners.viterbi import ViterbiPlanner
 
 
 class CSCGGraph:

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from envs.world import MOVES, World
+from aifgraph.envs.world import MOVES, World
 
 ROOM_6X8 = np.array(
     [

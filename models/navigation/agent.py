@@ -55,9 +55,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from models.pomdp.inference import fixed_point_iteration, marginal_message_passing, sequential_message_passing
-from planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
-from planners.protocol import Path, Plan
+from aifgraph.models.pomdp.inference import fixed_point_iteration, marginal_message_passing, sequential_message_passing
+from aifgraph.planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
+from aifgraph.planners.protocol import Path, Plan
 
 from .config import MAP_SWITCHES, NavigationConfig
 from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,

@@ -42,8 +42,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.pomdp.conventions import PYMDP_LEGACY
-from models.pomdp.inference import fixed_point_iteration
+from aifgraph.models.pomdp.conventions import PYMDP_LEGACY
+from aifgraph.models.pomdp.inference import fixed_point_iteration
 
 from .config import NavigationConfig
 from .model import PoseStateModel, Pose

@@ -43,11 +43,11 @@ import functools
 
 import numpy as np
 
-from factorgraph.graph import FactorGraph
-from factorgraph.sparse import EMPTY, SparseConditionalFactor
-from factorgraph.storage import GrowableArray
+from aifgraph.factorgraph.graph import FactorGraph
+from aifgraph.factorgraph.sparse import EMPTY, SparseConditionalFactor
+from aifgraph.factorgraph.storage import GrowableArray
 
-from models.pomdp.conventions import PYMDP_LEGACY
+from aifgraph.models.pomdp.conventions import PYMDP_LEGACY
 
 from .config import NavigationConfig
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import entr
 
-from factorgraph.sparse import EMPTY
+from aifgraph.factorgraph.sparse import EMPTY
 
 from .model import MOVES, NUM_ACTIONS, REVERSE, STAY, PoseStateModel
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import digamma
 
-from factorgraph.kernel import contract
+from aifgraph.factorgraph.kernel import contract
 
 from .conventions import Conventions, LogFloor
 from .prediction import expand

@@ -46,7 +46,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from factorgraph.kernel import contract
+from aifgraph.factorgraph.kernel import contract
 
 from .conventions import EPS, MMP_LIKELIHOODS, PYMDP_LEGACY, LogFloor
 from .maths import softmax

@@ -38,8 +38,8 @@ import operator
 
 import numpy as np
 
-from factorgraph import FactorGraph, normalise_columns
-from planners.prefix_tree import PrefixTree
+from aifgraph.factorgraph import FactorGraph, normalise_columns
+from aifgraph.planners.prefix_tree import PrefixTree
 
 from . import efe, inference, policies as policy_lib, prediction
 from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions

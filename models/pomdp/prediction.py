@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from factorgraph.kernel import contract
+from aifgraph.factorgraph.kernel import contract
 
 
 

@@ -6,7 +6,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from envs import random_world, room_graph
+from aifgraph.envs import random_world, room_graph
 
 
 @pytest.mark.parametrize("seed", range(10))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from envs import (
+from aifgraph.envs import (
     DOWN,
     LEFT,
     RIGHT,

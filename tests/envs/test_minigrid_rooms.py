@@ -6,7 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from minigrid.core.world_object import Wall
 
-from envs import (
+from aifgraph.envs import (
     DOWN,
     LEFT,
     MINIGRID_ROOMS_ENV_ID,

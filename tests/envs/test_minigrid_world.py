@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from minigrid.core.world_object import Door, Wall
 
-from envs import RoomFloor, RoomWorldMiniGrid, World, named_world, parse_layout
+from aifgraph.envs import RoomFloor, RoomWorldMiniGrid, World, named_world, parse_layout
 
 WALLED = "0 1 #\n2 3 4\nwalls\n1,0 1,1"
 

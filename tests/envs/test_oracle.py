@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from envs import EXACT_ROOM_LIMIT, OracleResult, World, named_world, oracle, parse_layout, random_world
+from aifgraph.envs import EXACT_ROOM_LIMIT, OracleResult, World, named_world, oracle, parse_layout, random_world
 
 
 @pytest.mark.parametrize(

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from envs import MOVES, World, named_world, oracle, random_world
-from envs.world import unreachable_room, wall_problem
+from aifgraph.envs import MOVES, World, named_world, oracle, random_world
+from aifgraph.envs.world import unreachable_room, wall_problem
 
 
 def brute_force_cover_length(world: World, start) -> int:

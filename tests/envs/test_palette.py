@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from minigrid.core.world_object import Floor
 
-from envs import COLOUR_NAMES, MiniGridRooms, RoomFloor, colour_name, colour_rgb, palette
+from aifgraph.envs import COLOUR_NAMES, MiniGridRooms, RoomFloor, colour_name, colour_rgb, palette
 
 PAPER_NAMES = (
     "red green blue purple yellow grey brown magenta khaki lilac turquoise orange "

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from envs import DOWN, LEFT, RIGHT, ROOMS_ENV_ID, STAY, UP, RoomsEnv, named_world
+from aifgraph.envs import DOWN, LEFT, RIGHT, ROOMS_ENV_ID, STAY, UP, RoomsEnv, named_world
 
 CORRIDOR = "3 4 5"
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from envs import LEFT, N_ACTIONS, STAY, UP, WORLD_NAMES, named_world, parse_layout, room_graph, true_transitions
+from aifgraph.envs import (LEFT, N_ACTIONS, STAY, UP, WORLD_NAMES, named_world, parse_layout, room_graph,
+                           true_transitions)
 
 WALLED = parse_layout("0 1 #\n2 3 4\nwalls\n1,0 1,1")
 

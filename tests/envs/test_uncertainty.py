@@ -4,8 +4,8 @@ and with none of them the environment is the plain one, draw for draw."""
 import numpy as np
 import pytest
 
-from envs import MiniGridRooms, RoomsEnv, Uncertainty, named_world
-from envs.world import LEFT, MOVES, RIGHT, STAY, UP
+from aifgraph.envs import MiniGridRooms, RoomsEnv, Uncertainty, named_world
+from aifgraph.envs.world import LEFT, MOVES, RIGHT, STAY, UP
 
 WORLD = named_world("grid_3x3")
 STEPS = 4000

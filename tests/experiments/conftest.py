@@ -14,7 +14,7 @@ def hold():
 
     def start(directory) -> subprocess.Popen:
         process = subprocess.Popen([sys.executable, "-c", (
-            "import time; from experiments.files import DirectoryLock\n"
+            "import time; from aifgraph.experiments.files import DirectoryLock\n"
             f"with DirectoryLock({str(directory)!r}):\n"
             "    print('held', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
         processes.append(process)

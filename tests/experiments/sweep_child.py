@@ -6,8 +6,8 @@ import hashlib
 import sys
 import time
 
-from experiments.files import Locked
-from experiments.sweep import RunSpec, run_sweep
+from aifgraph.experiments.files import Locked
+from aifgraph.experiments.sweep import RunSpec, run_sweep
 
 HELD = 3
 """Exit code when another sweep holds the directory."""

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from envs import WORLD_NAMES
-from experiments import agents, files
-from experiments.cli import main
-from experiments.sweep import RUNS_FILE, read_runs
+from aifgraph.envs import WORLD_NAMES
+from aifgraph.experiments import agents, files
+from aifgraph.experiments.cli import main
+from aifgraph.experiments.sweep import RUNS_FILE, read_runs
 
 SUMMARY_FIELDS = {"world": str, "agent": str, "seed": int, "start": list, "success": bool, "oracle": int,
                   "oracle_exact": bool, "n_states": int, "steps_run": int, "cpu_seconds": float}
@@ -221,7 +221,7 @@ def test_a_bad_layout_file_names_its_line(capsys, tmp_path):
 
 
 def test_python_dash_m_experiments_is_the_same_command_line():
-    result = subprocess.run([sys.executable, "-m", "experiments", "explore", "--help"], capture_output=True,
+    result = subprocess.run([sys.executable, "-m", "aifgraph.experiments", "explore", "--help"], capture_output=True,
                             text=True, check=True)
     assert "--no-door-sense" in result.stdout and "ours_paper" in result.stdout
 
@@ -334,7 +334,7 @@ def test_running_out_of_memory_is_one_line_not_a_traceback(capsys, square, tmp_p
     def too_large(world):
         raise MemoryError("Unable to allocate 59.6 GiB for an array with shape (40000, 40000, 5)")
 
-    monkeypatch.setattr("experiments.episode.true_transitions", too_large)
+    monkeypatch.setattr("aifgraph.experiments.episode.true_transitions", too_large)
     err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress"))
     assert "not enough memory (Unable to allocate 59.6 GiB" in err and "smaller world" in err
 
@@ -367,7 +367,7 @@ def test_a_kill_while_explore_writes_never_leaves_the_old_summary_beside_the_new
     def killed(*args, **kwargs):
         raise Killed
 
-    monkeypatch.setattr("experiments.figures.episode_figures", killed)
+    monkeypatch.setattr("aifgraph.experiments.figures.episode_figures", killed)
     with pytest.raises(Killed):
         explore(capsys, square, tmp_path, "--seed", "3", "--max-steps", "2")
     assert not (tmp_path / "summary.json").exists()  # no summary: the directory holds no finished episode
@@ -382,7 +382,7 @@ def test_explore_removes_the_figures_of_an_older_episode_it_does_not_draw(capsys
 
 
 def test_a_kill_while_a_map_is_saved_leaves_the_old_map_whole(capsys, square, tmp_path, monkeypatch):
-    from models.navigation import persistence
+    from aifgraph.models.navigation import persistence
 
     map_file = tmp_path / "map.npz"
     explore(capsys, square, tmp_path / "a", "--no-figures", "--save-map", map_file)

@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from envs import named_world, parse_layout
-from experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions, check_agent, goal_distance, label,
-                                navigation_config, run, run_goal, run_spec, snapshot_plan, start_room, step_limit)
-from experiments.sweep import RunSpec
-from models.navigation.config import IMPROVED, PAPER
+from aifgraph.envs import named_world, parse_layout
+from aifgraph.experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions, check_agent, goal_distance,
+                                         label, navigation_config, run, run_goal, run_spec, snapshot_plan, start_room,
+                                         step_limit)
+from aifgraph.experiments.sweep import RunSpec
+from aifgraph.models.navigation.config import IMPROVED, PAPER
 
 SQUARE = parse_layout("0 1\n2 3\n", name="square")
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from envs.named_worlds import named_world
-from models.cscg import CSCG
-from experiments.cscg_baseline import BaselineConfig, CSCGBaseline, run_episode
+from aifgraph.envs.named_worlds import named_world
+from aifgraph.models.cscg import CSCG
+from aifgraph.experiments.cscg_baseline import BaselineConfig, CSCGBaseline, run_episode
 
 
 @pytest.mark.parametrize("observation", ["colour", "pose"])

@@ -8,12 +8,12 @@ training; the thresholds below leave room for a different seed, not for a differ
 import numpy as np
 import pytest
 
-from envs.world import World
-from experiments.scoring import most_frequent_state, structure_learned
-from models.cscg import CSCG
-from envs import true_transitions
-from experiments.cscg_baseline import CSCGBaseline
-from models.cscg.walks import ROOM_6X8, random_walk
+from aifgraph.envs.world import World
+from aifgraph.experiments.scoring import most_frequent_state, structure_learned
+from aifgraph.models.cscg import CSCG
+from aifgraph.envs import true_transitions
+from aifgraph.experiments.cscg_baseline import CSCGBaseline
+from aifgraph.models.cscg.walks import ROOM_6X8, random_walk
 
 
 @pytest.mark.slow

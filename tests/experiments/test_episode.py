@@ -5,12 +5,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, Uncertainty, named_world, true_transitions
-from experiments.episode import cell_to_state, run_episode
-from experiments.scoring import first_step_all_visited, structure_learned
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, IMPROVED, PAPER
-from models.navigation.model import STAY
+from aifgraph.envs import RoomsEnv, Uncertainty, named_world, true_transitions
+from aifgraph.experiments.episode import cell_to_state, run_episode
+from aifgraph.experiments.scoring import first_step_all_visited, structure_learned
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import EXPLORER, IMPROVED, PAPER
+from aifgraph.models.navigation.model import STAY
 
 
 class Recorder(NavigationAgent):

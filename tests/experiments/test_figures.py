@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from envs import colour_rgb, parse_layout, true_transitions
-from experiments.agents import run
-from experiments.figures import BAR_CHARTS, episode_figures, sweep_figures
-from experiments.figures.bars import bar_chart
-from experiments.figures.canvas import world_picture
-from experiments.figures.efe import chosen_steps, efe_figure
-from experiments.figures.transitions import reordered_transitions
-from experiments.summary import oracle_by_world, summarise
+from aifgraph.envs import colour_rgb, parse_layout, true_transitions
+from aifgraph.experiments.agents import run
+from aifgraph.experiments.figures import BAR_CHARTS, episode_figures, sweep_figures
+from aifgraph.experiments.figures.bars import bar_chart
+from aifgraph.experiments.figures.canvas import world_picture
+from aifgraph.experiments.figures.efe import chosen_steps, efe_figure
+from aifgraph.experiments.figures.transitions import reordered_transitions
+from aifgraph.experiments.summary import oracle_by_world, summarise
 
 PNG = b"\x89PNG\r\n\x1a\n"
 WORLD = parse_layout("0 1 2\n3 # 4\n", name="hook")

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from experiments.files import LOCK_FILE, DirectoryLock, Locked, atomic_path, check_writable, write_text
+from aifgraph.experiments.files import LOCK_FILE, DirectoryLock, Locked, atomic_path, check_writable, write_text
 
 
 class Killed(Exception):
@@ -74,7 +74,7 @@ def test_the_holder_may_take_its_directory_again_and_keeps_it_until_the_outer_bl
         with DirectoryLock(tmp_path / "."):
             pass
         probe = subprocess.run([sys.executable, "-c", (
-            "from experiments.files import DirectoryLock, Locked\n"
+            "from aifgraph.experiments.files import DirectoryLock, Locked\n"
             f"try:\n    DirectoryLock({str(tmp_path)!r}).__enter__()\nexcept Locked:\n    print('refused')")],
             capture_output=True, text=True, check=True)
         assert probe.stdout == "refused\n"

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from envs import parse_layout, true_transitions
-from experiments.scoring import (
+from aifgraph.envs import parse_layout, true_transitions
+from aifgraph.experiments.scoring import (
     ScoringConfig,
     first_step_all_visited,
     map_errors,

@@ -5,8 +5,8 @@ reproduce``; ``PAPER`` does not, on the 4x4 worlds (so the bound separates the t
 import numpy as np
 import pytest
 
-from experiments.agents import load_world, run
-from experiments.summary import PAPER_WORLDS
+from aifgraph.experiments.agents import load_world, run
+from aifgraph.experiments.summary import PAPER_WORLDS
 
 SEEDS = range(10)
 

@@ -4,9 +4,9 @@ import csv
 
 import pytest
 
-from experiments.agents import AgentOptions, label
-from experiments.summary import (PUBLISHED_COUNTERPART, PUBLISHED_STRUCTURE, markdown_table, oracle_by_world,
-                                 published_markdown, summarise, write_csv)
+from aifgraph.experiments.agents import AgentOptions, label
+from aifgraph.experiments.summary import (PUBLISHED_COUNTERPART, PUBLISHED_STRUCTURE, markdown_table, oracle_by_world,
+                                          published_markdown, summarise, write_csv)
 
 
 def record(agent, seed, structure, discovery, oracle=8, world="w"):

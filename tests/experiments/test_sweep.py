@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from experiments.agents import run_spec
-from experiments.files import LOCK_FILE, Locked
-from experiments.sweep import RUNS_FILE, RunSpec, read_runs, run_sweep, spec_fingerprint
+from aifgraph.experiments.agents import run_spec
+from aifgraph.experiments.files import LOCK_FILE, Locked
+from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, read_runs, run_sweep, spec_fingerprint
 
 SPECS = [RunSpec("w", agent, seed, 10) for agent in ("a", "b") for seed in range(3)]
 TINY = "0 1 2\n"

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.sweep import RUNS_FILE, read_runs, run_sweep, spec_fingerprint
+from aifgraph.experiments.sweep import RUNS_FILE, read_runs, run_sweep, spec_fingerprint
 
 CHILD = Path(__file__).with_name("sweep_child.py")
 sys.path.insert(0, str(CHILD.parent))

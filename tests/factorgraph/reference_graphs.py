@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import strategies as st
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 _LETTERS = "abcdefghijklmnopqrstuvwxyz"
 SPINS = np.array([-1.0, 1.0])

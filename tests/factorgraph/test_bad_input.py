@@ -8,7 +8,7 @@ message.
 import numpy as np
 import pytest
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 
 def small_graph() -> FactorGraph:

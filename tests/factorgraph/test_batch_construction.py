@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 
 def chain(n: int = 5) -> FactorGraph:

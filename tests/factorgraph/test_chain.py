@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy.special import logsumexp
 
-from factorgraph import chain_kernels
-from factorgraph.chain import (
+from aifgraph.factorgraph import chain_kernels
+from aifgraph.factorgraph.chain import (
     backward,
     expected_transition_counts,
     forward,
@@ -19,8 +19,8 @@ from factorgraph.chain import (
     smooth,
     viterbi,
 )
-from factorgraph.kernel import contract
-from factorgraph.semiring import MAX, SUM
+from aifgraph.factorgraph.kernel import contract
+from aifgraph.factorgraph.semiring import MAX, SUM
 
 EXACT = 1e-12  # float64 rounding of a few dozen products and sums of numbers in [0, 1]
 

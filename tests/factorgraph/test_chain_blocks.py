@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from factorgraph.chain import expected_transition_counts, forward, pairwise_marginals, smooth, viterbi
-from factorgraph.semiring import MAX, SUM
-from factorgraph.transition_blocks import TransitionBlocks
+from aifgraph.factorgraph.chain import expected_transition_counts, forward, pairwise_marginals, smooth, viterbi
+from aifgraph.factorgraph.semiring import MAX, SUM
+from aifgraph.factorgraph.transition_blocks import TransitionBlocks
 
 EXACT = 1e-12
 

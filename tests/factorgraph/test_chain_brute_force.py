@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from factorgraph.chain import (
+from aifgraph.factorgraph.chain import (
     backward,
     expected_transition_counts,
     forward,
@@ -24,7 +24,7 @@ from factorgraph.chain import (
     smooth,
     viterbi,
 )
-from factorgraph.semiring import MAX, SUM
+from aifgraph.factorgraph.semiring import MAX, SUM
 
 TOLERANCE = 1e-9
 EXAMPLES = settings(max_examples=60, deadline=None)

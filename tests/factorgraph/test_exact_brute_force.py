@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from reference_graphs import joint, marginal, loopy_graphs
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 TOLERANCE = 1e-9
 SETTINGS = settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])

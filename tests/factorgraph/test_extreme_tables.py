@@ -8,7 +8,7 @@ worked by hand: ``Z = 1e308 * 1e308 * 1e-310 * 1e308 * (1 + 1 + 1 + 1.5)``, and 
 import numpy as np
 import pytest
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 LOG_Z = 3 * np.log(1e308) + np.log(1e-310) + np.log(4.5)
 LOG_MAX = 3 * np.log(1e308) + np.log(1e-310) + np.log(1.5)

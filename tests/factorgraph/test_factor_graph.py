@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from reference_graphs import joint, marginal
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 
 @pytest.fixture

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from factorgraph import ConditionalFactor, Factor, Variable
+from aifgraph.factorgraph import ConditionalFactor, Factor, Variable
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 
 def mixed_graph():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from factorgraph import GrowableArray
+from aifgraph.factorgraph import GrowableArray
 
 
 def test_growth_keeps_the_existing_entries_and_fills_the_new_ones():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from reference_graphs import joint
 
-from factorgraph import AxisFills, FactorGraph
+from aifgraph.factorgraph import AxisFills, FactorGraph
 
 SEED = 0
 

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from reference_graphs import random_table
 
-from factorgraph import FactorGraph, io
+from aifgraph.factorgraph import FactorGraph, io
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 

@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 
-from factorgraph import MAX, SUM, contract
+from aifgraph.factorgraph import MAX, SUM, contract
 
 
 def reference(table, messages, keep, semiring):

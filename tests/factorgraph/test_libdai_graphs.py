@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from factorgraph import io
+from aifgraph.factorgraph import io
 
 DATA = Path(__file__).parent / "data" / "libdai"
 GRAPHS = sorted(p.name for p in DATA.glob("*.fg"))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from reference_graphs import SPINS, ising_grid, joint, random_table
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 TOLERANCE = 1e-8
 CONVERGED = dict(tol=1e-12, max_iters=2000)

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from reference_graphs import joint, loopy_graphs
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 METHODS = ("exact", "bp", "meanfield")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from reference_graphs import ising_grid, joint, random_table
 
-from factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph
 
 CONVERGED = dict(tol=1e-13, max_iters=5000)
 LETTERS = "abcdefghijklmnopqrstuvwxyz"

@@ -3,8 +3,8 @@
 import numpy as np
 from reference_graphs import ising_grid
 
-from factorgraph import FactorGraph
-from factorgraph.schedule import bp_sweep, forest, meanfield_sweep, tree_sweep
+from aifgraph.factorgraph import FactorGraph
+from aifgraph.factorgraph.schedule import bp_sweep, forest, meanfield_sweep, tree_sweep
 
 
 def step_factors(layout, edges):

@@ -103,7 +103,7 @@ def test_max_marginals_equal_enumerated_max_marginals(graph):
 
 def test_map_backtracking_is_consistent_under_ties():
     """x != y with all-tied max-marginals: per-variable argmax would give (0, 0), of value 0."""
-    from factorgraph import FactorGraph
+    from aifgraph.factorgraph import FactorGraph
 
     graph = FactorGraph()
     x, y = graph.add_variable("x", 2), graph.add_variable("y", 2)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from factorgraph.factor import ConditionalFactor
-from factorgraph.sparse import EMPTY, SparseConditionalFactor
-from factorgraph.variable import Variable
+from aifgraph.factorgraph.factor import ConditionalFactor
+from aifgraph.factorgraph.sparse import EMPTY, SparseConditionalFactor
+from aifgraph.factorgraph.variable import Variable
 
 
 def transition_pair(n=4, actions=3):
@@ -160,7 +160,7 @@ def test_slots_that_no_learning_could_leave_are_refused(rows, counts, match):
 
 
 def test_a_sparse_factor_added_to_a_graph_grows_with_its_variables_and_blocks_message_passing():
-    from factorgraph import FactorGraph
+    from aifgraph.factorgraph import FactorGraph
 
     graph = FactorGraph()
     s = graph.add_variable("s", 2)
@@ -173,7 +173,7 @@ def test_a_sparse_factor_added_to_a_graph_grows_with_its_variables_and_blocks_me
 
 
 def test_adding_a_factor_over_another_graphs_variable_is_refused():
-    from factorgraph import FactorGraph
+    from aifgraph.factorgraph import FactorGraph
 
     mine, other = FactorGraph(), FactorGraph()
     mine.add_variable("s", 2)

@@ -8,7 +8,7 @@ import itertools
 
 import numpy as np
 
-from models.pomdp import POMDP
+from aifgraph.models.pomdp import POMDP
 
 
 def conditional(rng: np.random.Generator, shape) -> np.ndarray:

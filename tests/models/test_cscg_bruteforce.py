@@ -10,7 +10,7 @@ import itertools
 import numpy as np
 import pytest
 
-from models.cscg import CSCG
+from aifgraph.models.cscg import CSCG
 
 N_CLONES = np.array([2, 1, 3])
 N_ACTIONS = 2

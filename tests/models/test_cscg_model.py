@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.cscg import CSCG
+from aifgraph.models.cscg import CSCG
 
 N_CLONES = np.array([3, 2, 4])
 N_ACTIONS = 2

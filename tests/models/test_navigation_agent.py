@@ -5,10 +5,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, named_world, parse_layout
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, PAPER
-from models.navigation.model import STAY
+from aifgraph.envs import RoomsEnv, named_world, parse_layout
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import EXPLORER, PAPER
+from aifgraph.models.navigation.model import STAY
 
 
 def record_run(world, config, seed, start, steps):

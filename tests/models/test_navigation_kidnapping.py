@@ -14,11 +14,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, named_world
-from experiments.episode import cell_to_state, run_episode
-from models.navigation.agent import LOST, RELOCALISED, TRACKING, NavigationAgent
-from models.navigation.config import EXPLORER as EXPLORER_DEFAULT
-from models.navigation.config import IMPROVED as IMPROVED_BASE
+from aifgraph.envs import RoomsEnv, named_world
+from aifgraph.experiments.episode import cell_to_state, run_episode
+from aifgraph.models.navigation.agent import LOST, RELOCALISED, TRACKING, NavigationAgent
+from aifgraph.models.navigation.config import EXPLORER as EXPLORER_DEFAULT
+from aifgraph.models.navigation.config import IMPROVED as IMPROVED_BASE
 
 IMPROVED = replace(IMPROVED_BASE, unlearnt_moves="self-loop")
 EXPLORER = replace(EXPLORER_DEFAULT, unlearnt_moves="self-loop")

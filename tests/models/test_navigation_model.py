@@ -6,12 +6,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from envs.layout import parse_layout
-from envs.named_worlds import named_world
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import EXPLORER, IMPROVED
-from models.navigation.localisation import evidence, posterior
-from models.navigation.model import DOWN, LEFT, RIGHT, STAY, UP
+from aifgraph.envs.layout import parse_layout
+from aifgraph.envs.named_worlds import named_world
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import EXPLORER, IMPROVED
+from aifgraph.models.navigation.localisation import evidence, posterior
+from aifgraph.models.navigation.model import DOWN, LEFT, RIGHT, STAY, UP
 
 
 def observe(world, cell):

@@ -33,10 +33,10 @@ Steps 2 and 3 follow the same rules; they are checked against :class:`DenseRules
 
 import numpy as np
 
-from envs import named_world
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import PAPER
-from models.navigation.model import DOWN, LEFT, MOVES, REVERSE, RIGHT, STAY, UP, moved
+from aifgraph.envs import named_world
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import PAPER
+from aifgraph.models.navigation.model import DOWN, LEFT, MOVES, REVERSE, RIGHT, STAY, UP, moved
 
 FLOOR = 1e-16
 

@@ -6,13 +6,13 @@ from dataclasses import asdict, replace
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, named_world
-from experiments.episode import run_episode
-from models.navigation.agent import NavigationAgent
-from experiments.agents import run_goal
-from models.navigation.config import EXPLORER, MAP_SWITCHES
-from models.navigation.model import STAY
-from models.navigation.persistence import FORMAT, VERSION, load_map, save_map
+from aifgraph.envs import RoomsEnv, named_world
+from aifgraph.experiments.episode import run_episode
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.experiments.agents import run_goal
+from aifgraph.models.navigation.config import EXPLORER, MAP_SWITCHES
+from aifgraph.models.navigation.model import STAY
+from aifgraph.models.navigation.persistence import FORMAT, VERSION, load_map, save_map
 
 
 @pytest.fixture(scope="module")

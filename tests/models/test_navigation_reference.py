@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from pymdp.legacy import control, inference, utils
 
-from envs.named_worlds import named_world
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED
-from models.navigation.model import MOVES
-from models.navigation.planning import ScoreTerms, local_view
-from models.pomdp import PYMDP_LEGACY, POMDP
-from planners import corner_policies, policy_neg_efe, PrefixTree
+from aifgraph.envs.named_worlds import named_world
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED
+from aifgraph.models.navigation.model import MOVES
+from aifgraph.models.navigation.planning import ScoreTerms, local_view
+from aifgraph.models.pomdp import PYMDP_LEGACY, POMDP
+from aifgraph.planners import corner_policies, policy_neg_efe, PrefixTree
 
 PYMDP_LOG_TOLERANCE = 1e-5
 

@@ -9,10 +9,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from envs import named_world
-from models.navigation.agent import LOST, TRACKING, NavigationAgent
-from models.navigation.config import IMPROVED, PAPER, SWITCHES
-from models.navigation.model import DOWN, LEFT, MOVES, RIGHT, UP
+from aifgraph.envs import named_world
+from aifgraph.models.navigation.agent import LOST, TRACKING, NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED, PAPER, SWITCHES
+from aifgraph.models.navigation.model import DOWN, LEFT, MOVES, RIGHT, UP
 
 WORLD = named_world("grid_3x3")
 

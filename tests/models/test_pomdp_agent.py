@@ -8,8 +8,8 @@ share the model's arithmetic, so equality is exact.
 import numpy as np
 import pytest
 
-from models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, Agent, POMDPPlanningModel, construct_policies
-from planners import PolicySetPlanner
+from aifgraph.models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, Agent, POMDPPlanningModel, construct_policies
+from aifgraph.planners import PolicySetPlanner
 
 from pomdp_test_models import random_pomdp
 

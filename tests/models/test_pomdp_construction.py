@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
 
 from pomdp_test_models import conditional, random_pomdp
 

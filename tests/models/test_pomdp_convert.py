@@ -5,7 +5,7 @@ import types
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
 
 from pomdp_test_models import random_pomdp
 

@@ -7,7 +7,7 @@ Dirichlet weight says its own tolerance.
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, PYMDP_LEGACY, Conventions, construct_policies
+from aifgraph.models.pomdp import POMDP, PYMDP_LEGACY, Conventions, construct_policies
 
 from pomdp_test_models import brute_mutual_information, brute_outcomes, brute_predict_states, random_beliefs, random_pomdp
 

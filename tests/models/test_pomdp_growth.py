@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, construct_policies
+from aifgraph.models.pomdp import POMDP, construct_policies
 
 from pomdp_test_models import random_beliefs, random_pomdp
 

@@ -10,7 +10,7 @@ import itertools
 import numpy as np
 import pytest
 
-from models.pomdp import PYMDP_JAX
+from aifgraph.models.pomdp import PYMDP_JAX
 
 from pomdp_test_models import joint_states, outcome_likelihood, product_belief, random_beliefs, random_pomdp
 

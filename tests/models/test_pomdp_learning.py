@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, PYMDP_LEGACY, construct_policies
+from aifgraph.models.pomdp import POMDP, PYMDP_LEGACY, construct_policies
 
 from pomdp_test_models import random_beliefs, random_pomdp
 

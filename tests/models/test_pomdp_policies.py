@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, construct_policies
-from planners import PrefixTree
+from aifgraph.models.pomdp import POMDP, construct_policies
+from aifgraph.planners import PrefixTree
 
 from pomdp_test_models import random_pomdp
 

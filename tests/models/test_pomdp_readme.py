@@ -7,7 +7,7 @@ import re
 
 import numpy as np
 
-from models.pomdp import Agent
+from aifgraph.models.pomdp import Agent
 
 README = pathlib.Path(__file__).resolve().parents[2] / "README.md"
 

@@ -13,13 +13,13 @@ import itertools
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, Uncertainty, World
-from experiments.agents import AgentOptions, load_world, run
-from experiments.summary import PAPER_WORLDS
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED, ROBUST
-from models.navigation.model import MOVES, STAY, moved
-from models.navigation.pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, edge
+from aifgraph.envs import RoomsEnv, Uncertainty, World
+from aifgraph.experiments.agents import AgentOptions, load_world, run
+from aifgraph.experiments.summary import PAPER_WORLDS
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED, ROBUST
+from aifgraph.models.navigation.model import MOVES, STAY, moved
+from aifgraph.models.navigation.pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, edge
 
 CORRIDOR = World(np.array([[0, 1, 0]]), name="corridor")
 """Three rooms in a row, the two ends of one colour."""

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
+from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 from toy_planning_models import REVERSE, STAY, loop_neg_efe, random_model
 
 def test_the_paper_set_has_4_L_squared_plus_one_distinct_policies():

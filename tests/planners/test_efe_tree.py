@@ -4,7 +4,7 @@ import itertools
 
 import numpy as np
 
-from planners import TreeSearchPlanner
+from aifgraph.planners import TreeSearchPlanner
 
 from toy_planning_models import REVERSE, STAY, loop_neg_efe, random_model
 

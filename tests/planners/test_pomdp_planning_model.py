@@ -4,9 +4,9 @@ with one factor or several (side by side, never flattened into joint states)."""
 import numpy as np
 import pytest
 
-from models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, construct_policies
-from models.pomdp.planning_model import POMDPPlanningModel
-from planners import PlanningModel, PolicySetPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
+from aifgraph.models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, construct_policies
+from aifgraph.models.pomdp.planning_model import POMDPPlanningModel
+from aifgraph.planners import PlanningModel, PolicySetPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
 
 STAY = 4
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP
-from models.pomdp.planning_model import POMDPPlanningModel
-from planners import TransitionGraph, ViterbiPlanner
+from aifgraph.models.pomdp import POMDP
+from aifgraph.models.pomdp.planning_model import POMDPPlanningModel
+from aifgraph.planners import TransitionGraph, ViterbiPlanner
 
 from viterbi_graphs import GraphModel
 

@@ -6,15 +6,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from envs import RoomsEnv, named_world
-from experiments.agents import goal_distance
-from experiments.episode import run_episode
-from experiments.cscg_baseline import BaselineConfig
-from experiments.cscg_baseline import run_episode as run_cscg_episode
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import IMPROVED as PAPER
-from models.navigation.model import MOVES, PoseStateModel, STAY
-from models.navigation.planning import graph_view
+from aifgraph.envs import RoomsEnv, named_world
+from aifgraph.experiments.agents import goal_distance
+from aifgraph.experiments.episode import run_episode
+from aifgraph.experiments.cscg_baseline import BaselineConfig
+from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import IMPROVED as PAPER
+from aifgraph.models.navigation.model import MOVES, PoseStateModel, STAY
+from aifgraph.models.navigation.planning import graph_view
 
 WORLD = named_world("grid_3x3")
 COLOURS = sorted(set(WORLD.colours[WORLD.colours >= 0].tolist()))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planners import ViterbiPlanner
+from aifgraph.planners import ViterbiPlanner
 
 from viterbi_graphs import GraphModel, brute_force_paths, dyadic_belief_and_targets, dyadic_graph, path_score
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from models.navigation.planning import DensePlanningModel, ScoreTerms
+from aifgraph.models.navigation.planning import DensePlanningModel, ScoreTerms
 
 LEFT, RIGHT, UP, DOWN, STAY = range(5)
 REVERSE = {LEFT: RIGHT, RIGHT: LEFT, UP: DOWN, DOWN: UP}

@@ -18,14 +18,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from envs import named_world
-from experiments.episode import cell_to_state
-from experiments.scoring import structure_learned
-from envs.truth import true_transitions
-from models.navigation.agent import NavigationAgent
-from models.navigation.config import PAPER
-from models.navigation.planning import local_view
-from planners import PrefixTree, corner_policies, policy_neg_efe
+from aifgraph.envs import named_world
+from aifgraph.experiments.episode import cell_to_state
+from aifgraph.experiments.scoring import structure_learned
+from aifgraph.envs.truth import true_transitions
+from aifgraph.models.navigation.agent import NavigationAgent
+from aifgraph.models.navigation.config import PAPER
+from aifgraph.models.navigation.planning import local_view
+from aifgraph.planners import PrefixTree, corner_policies, policy_neg_efe
 
 FIXTURES = Path(__file__).parent / "authors"
 CASES = {("grid_3x3", "fpi"): "grid_3x3_seed0.npz", ("grid_4x4_alias", "fpi"): "grid_4x4_alias_seed0.npz",

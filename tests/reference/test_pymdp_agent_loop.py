@@ -13,7 +13,7 @@ each trial's observations and must choose pymdp's action at every step. Both cho
 import numpy as np
 import pytest
 
-from models.pomdp import POMDP, PYMDP_LEGACY, Agent
+from aifgraph.models.pomdp import POMDP, PYMDP_LEGACY, Agent
 
 from reference_models import random_model
 

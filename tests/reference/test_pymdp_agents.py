@@ -12,7 +12,7 @@ import pytest
 from pymdp.legacy import control as legacy_control
 from pymdp.legacy.agent import Agent as LegacyAgent
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies
 
 from reference_models import random_model
 

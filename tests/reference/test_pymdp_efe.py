@@ -13,7 +13,7 @@ import pytest
 from pymdp.legacy import control as legacy_control
 from pymdp.legacy import utils as legacy_utils
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies
 
 from reference_models import random_beliefs, random_model
 

@@ -22,8 +22,8 @@ from pymdp.legacy import algos as legacy_algos
 from pymdp.legacy import maths as legacy_maths
 from pymdp.legacy import utils as legacy_utils
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
-from models.pomdp.inference import sequential_message_passing
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
+from aifgraph.models.pomdp.inference import sequential_message_passing
 
 from reference_models import conditional, random_beliefs, random_model
 

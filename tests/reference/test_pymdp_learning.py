@@ -11,7 +11,7 @@ import pytest
 from pymdp.legacy import learning as legacy_learning
 from pymdp.legacy import utils as legacy_utils
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY
 
 from reference_models import random_beliefs, random_model
 

@@ -10,7 +10,7 @@ from pymdp.legacy import algos as legacy_algos
 from pymdp.legacy import control as legacy_control
 from pymdp.legacy import utils as legacy_utils
 
-from models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies
+from aifgraph.models.pomdp import POMDP, PYMDP_JAX, PYMDP_LEGACY, construct_policies
 
 from reference_models import CASES, random_beliefs, random_model
 
