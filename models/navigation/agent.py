@@ -204,7 +204,7 @@ class NavigationAgent:
         if self.model is None:
             self._begin(colour, open_moves)
             return self._act(colour, open_moves)
-        model, config = self.model, self.config
+        config = self.config
         action = self.last_action
         did_move = action != STAY and (moved_flag if moved_flag is not None else True)
         previous = self._padded(self.belief)

@@ -8,8 +8,6 @@ reading. Nothing of the tracker's incremental scoring is used.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
