@@ -106,7 +106,9 @@ def markdown(records: list[dict], load, seeds: int, cpu: dict | None = None) -> 
     levels = sorted({(r["slip"], r["colour_noise"]) for r in records})
     lines = ["# Exploring under uncertainty", "",
              f"`python benchmarks/noise.py`: {seeds} seeded starts per world (the starts of `aifgraph reproduce`), "
-             f"the paper's step limits. Load average when run: {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}.", "",
+             f"the paper's step limits; agents measured on different grids of levels are merged with `--add`, and "
+             f"a level an agent was not run at has no row. Load average when run (the highest seen): "
+             f"{load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}.", "",
              "Each cell: share of runs that learned the structure, mean steps of those (in brackets), and the mean "
              "rooms mapped twice / false edges of the final maps.", ""]
     for agent in agents:
@@ -168,28 +170,35 @@ def acceptance(records: list[dict], worlds: list[str]) -> list[str]:
 
 
 def figure(records: list[dict], path: Path) -> None:
-    """Success rate (over the worlds) against slip, one line per agent and colour-noise level."""
+    """Success rate and mean steps (over the worlds) against slip: a colour per agent, a line style per
+    colour-noise level."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for agent in sorted({r["agent"] for r in records}):
-        for colour in sorted({r["colour_noise"] for r in records}):
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    agents = sorted({r["agent"] for r in records})
+    colours = plt.get_cmap("tab10").colors
+    styles = {noise: style for noise, style in zip(sorted({r["colour_noise"] for r in records}), ("-", "--", ":"))}
+    for index, agent in enumerate(agents):
+        for colour, style in styles.items():
             slips = sorted({r["slip"] for r in records if r["agent"] == agent and r["colour_noise"] == colour})
+            if not slips:
+                continue
             rate, steps = [], []
             for slip in slips:
                 mine = [r for r in records if (r["agent"], r["colour_noise"], r["slip"]) == (agent, colour, slip)]
                 done = [r["steps_structure"] for r in mine if r["success"]]
                 rate.append(100 * len(done) / len(mine))
                 steps.append(np.mean(done) if done else np.nan)
-            axes[0].plot(slips, rate, marker="o", label=f"{agent}, colour noise {colour:g}")
-            axes[1].plot(slips, steps, marker="o", label=f"{agent}, colour noise {colour:g}")
+            kwargs = {"color": colours[index % len(colours)], "linestyle": style, "marker": "o"}
+            axes[0].plot(slips, rate, label=f"{agent}, colour noise {colour:g}", **kwargs)
+            axes[1].plot(slips, steps, **kwargs)
     axes[0].set(xlabel="slip", ylabel="runs that learned the structure (%)", ylim=(-5, 105))
-    axes[1].set(xlabel="slip", ylabel="mean steps of those runs")
-    axes[0].legend(fontsize=7)
+    axes[1].set(xlabel="slip", ylabel="mean steps of those runs", yscale="log")
+    fig.legend(loc="center right", fontsize=7)
     fig.suptitle("Exploring under uncertainty (all seven worlds together)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 0.8, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
