@@ -15,7 +15,10 @@ confident, moved by dead reckoning, and the step is always learnt from (:meth:`N
 the posterior, the experienced move, the posterior again, colour and pose, walls and imagination). With it
 (``IMPROVED``):
 
-1. dead reckoning: the pose moves by the last action if the agent moved;
+1. dead reckoning: the pose moves by the last action if the agent moved. With ``config.pose_tracking``
+   (``ROBUST``) the pose is instead the most probable pose of a window of recent steps given what they saw
+   (`models.navigation.pose_tracking`, moves may slip); when that revises an earlier step, the model is set
+   back to before it and the steps since are learnt again (:meth:`NavigationAgent._step_on_window`);
 2. where am I (`models.navigation.localisation`): the posterior over states from the colour and door
    evidence and a prior that is the dead-reckoned prediction at the pose, mixed with a small
    displacement prior over the visited states (without a pose: the prediction by ``B`` alone);
@@ -128,6 +131,12 @@ class NavigationAgent:
         policy_free_energy: with the authors' per-policy MMP (``inference="mmp"`` without
             ``mmp_shared_window``), ``(P,)`` each policy's free energy at the last step (the order of
             ``corner_policies(config.lookahead)``); else None.
+        believed_states: the most probable state at every step so far, as the agent now believes it (with
+            ``pose_tracking`` the window's past steps are revised with their poses).
+        pose_belief: with ``pose_tracking``, ``{pose: probability}`` at the current step (the window's
+            marginal, `models.navigation.pose_tracking`); else None.
+        revisions: with ``pose_tracking``, how many times an earlier step's pose was revised (and the model
+            set back and relearnt).
     """
 
     def __init__(self, config: NavigationConfig = NavigationConfig(), seed=None, *,
