@@ -61,7 +61,10 @@ def load_map(path) -> tuple[PoseStateModel, NavigationConfig]:
     if not path.is_file():
         raise FileNotFoundError(f"no map file at {path}")
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            raise ValueError(f"{path} holds one array (a .npy file?), not the .npz archive of a map")
+        with loaded as archive:
             contents = {name: archive[name] for name in archive.files}
     except _UNREADABLE as error:
         raise ValueError(f"{path} is not a readable map file (corrupt or truncated?): {error}") from None

@@ -115,6 +115,14 @@ def test_a_corrupt_file_is_refused(tmp_path):
         load_map(path)
 
 
+def test_a_npy_file_named_npz_is_refused_with_a_value_error(tmp_path):
+    path = tmp_path / "map.npz"
+    with open(path, "wb") as file:
+        np.save(file, np.arange(4))
+    with pytest.raises(ValueError, match="one array"):
+        load_map(path)
+
+
 def test_a_truncated_file_is_refused(saved):
     data = saved.read_bytes()
     saved.write_bytes(data[: len(data) // 2])
