@@ -1,7 +1,7 @@
-"""Compiled (numba) loops of the chain algorithms in :mod:`factorgraph.chain`.
+"""Compiled (numba) loops of the chain algorithms in :mod:`aifgraph.factorgraph.chain`.
 
-These functions trust their inputs: :mod:`factorgraph.chain` validates everything before calling
-them. Conventions (shared with :mod:`factorgraph.chain`):
+These functions trust their inputs: :mod:`aifgraph.factorgraph.chain` validates everything before calling
+them. Conventions (shared with :mod:`aifgraph.factorgraph.chain`):
 
 - Linear space. Tables, messages and counts share one floating type, float64 or float32 (numba
   compiles each function once per type); normalisers are float64.
@@ -11,17 +11,17 @@ them. Conventions (shared with :mod:`factorgraph.chain`):
 - The transitions of step ``t`` to ``t + 1`` restricted to those blocks are a row-major table in the
   flat array ``values``: entry ``(r, k)`` (row ``r`` of block ``t``, column ``k`` of block ``t + 1``)
   is ``values[bases[t] + r * strides[t] + k]``. A dense ``(A, N, N)`` array and the block storage of
-  :class:`factorgraph.transition_blocks.TransitionBlocks` are both this layout, with different
+  :class:`aifgraph.factorgraph.transition_blocks.TransitionBlocks` are both this layout, with different
   ``bases`` and ``strides``: one code path for both.
 - ``likelihoods`` is ``(T, N)``, or ``(0, N)`` meaning "1 on every allowed state".
-- ``semiring_code`` is :attr:`factorgraph.semiring.Semiring.code`: 0 sums, 1 maximises.
+- ``semiring_code`` is :attr:`aifgraph.factorgraph.semiring.Semiring.code`: 0 sums, 1 maximises.
 
 :func:`contract_step` is the one contraction of the chain: the forward recursion (message on the rows,
 columns kept), the backward recursion (message on the columns, rows kept) and the max-product (Viterbi)
 pass all go through it; :func:`backward_pass` also adds the outer products of the two messages of each
 step (the case that keeps both axes: pairwise marginals, expected transition counts).
 
-Why not :func:`factorgraph.kernel.contract`'s loop: that routine takes a batch of separate ``(B, d0,
+Why not :func:`aifgraph.factorgraph.kernel.contract`'s loop: that routine takes a batch of separate ``(B, d0,
 d1)`` tables and allocates its result, and has no notion of a table inside a flat array at an offset
 with a row stride, nor of an output accumulated in place. Sharing its inner loop would mean changing its
 signature (``kernel.py`` belongs to the loopy-BP engine, being changed under another issue); the chain's
@@ -59,7 +59,7 @@ def _max(a, b):
 def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep, out):
     """Contract the table ``values[base + r * stride + k]`` (``r < rows``, ``k < cols``) with ``vector``.
 
-    The chain specialisation of :func:`factorgraph.kernel.contract` for one pairwise table and one
+    The chain specialisation of :func:`aifgraph.factorgraph.kernel.contract` for one pairwise table and one
     message, ``(+)`` being ``+`` (``semiring_code`` 0) or ``max`` (1):
 
     - ``keep == 1`` (forward): ``out[k] (+)= (+)_r vector[r] * table[r, k]``, ``out`` of length ``cols``;

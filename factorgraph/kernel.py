@@ -1,6 +1,6 @@
 """The one contraction kernel: a batch of factor tables times incoming messages, eliminated by a semiring.
 
-Every inference algorithm in :mod:`factorgraph` computes its factor-to-variable messages, factor
+Every inference algorithm in :mod:`aifgraph.factorgraph` computes its factor-to-variable messages, factor
 beliefs and expectations through :func:`contract`; none has a contraction of its own.
 
 Conventions: linear space (non-negative tables and messages); a leading batch axis so that many
@@ -38,7 +38,7 @@ def contract(
             shape ``(B, d_i)`` multiplied along axis ``i``.
         keep: the factor axis (or tuple of axes, in the order wanted) left in the result; ``None``
             eliminates all of them.
-        semiring: how axes are eliminated (:data:`~factorgraph.semiring.SUM` or ``MAX``).
+        semiring: how axes are eliminated (:data:`~aifgraph.factorgraph.semiring.SUM` or ``MAX``).
 
     Returns:
         Shape ``(B, d_keep...)``, or ``(B,)`` when ``keep`` is ``None``. Not normalised. Always a new

@@ -5,17 +5,17 @@ The fixed-point equation of each variable, evidence ``e_i`` included::
     q_i(x_i)  propto  e_i(x_i) exp( sum_{a ni i} E_{q_{-i}}[ln f_a](x_i) )
 
 ``E_{q_{-i}}[ln f_a]`` is a contraction of the log table with the other variables' ``q``
-(:func:`~factorgraph.messages.factor_to_variable` with ``normalise=False``). A zero table entry has
+(:func:`~aifgraph.factorgraph.messages.factor_to_variable` with ``normalise=False``). A zero table entry has
 no finite log: it is floored at ``ln(log_floor)`` (:class:`MeanFieldConfig`), so a state that a
 zero forbids is pushed to (nearly) zero mass and nothing is ever NaN. Zero evidence is exact
 (``q_i = 0`` there).
 
-A sweep updates the variables one colour class at a time (:mod:`factorgraph.schedule`), which is
+A sweep updates the variables one colour class at a time (:mod:`aifgraph.factorgraph.schedule`), which is
 coordinate ascent: the free energy never increases. ``q`` starts at the normalised evidence
 (uniform where nothing is observed). The result's ``free_energy`` is the variational free energy
 and ``log_z = -free_energy``, a lower bound on ``ln Z`` (with strictly positive tables; with zeros
 the floor makes it a finite surrogate). ``possible`` comes from zero propagation
-(:mod:`factorgraph.support`), as in belief propagation.
+(:mod:`aifgraph.factorgraph.support`), as in belief propagation.
 """
 
 from __future__ import annotations

@@ -1,11 +1,11 @@
-"""The two message updates of belief propagation on a :class:`~factorgraph.layout.FlatLayout`.
+"""The two message updates of belief propagation on a :class:`~aifgraph.factorgraph.layout.FlatLayout`.
 
 Messages live in flat vectors (layout module docstring), linear space, each message normalised to
 sum 1 over its variable's states (an all-zero message, which says "impossible", stays all zero).
 
 - :func:`factor_to_variable`: ``m_{a->i}(x_i) = (+)_{x_a \\ x_i} f_a(x_a) prod_{j != i} n_{j->a}(x_j)``,
   the semiring's elimination ``(+)`` (sum or max), computed block by block with
-  :func:`~factorgraph.kernel.contract`. With ``normalise=False`` and log tables it gives the
+  :func:`~aifgraph.factorgraph.kernel.contract`. With ``normalise=False`` and log tables it gives the
   expectations mean field needs, ``E_{q_{-i}}[ln f_a](x_i)``.
 - :func:`variable_to_factor`: ``n_{i->a}(x_i) = e_i(x_i) prod_{b != a} m_{b->i}(x_i)`` with ``e_i``
   the evidence, and the belief ``b_i = e_i prod_b m_{b->i}`` normalised. The product of "all
@@ -14,7 +14,7 @@ sum 1 over its variable's states (an all-zero message, which says "impossible", 
   a scalar when they get small; a scalar cancels when the message is normalised. Normalising
   divides by the total (never multiplies by its reciprocal, which overflows for a subnormal total).
 
-Besides :func:`~factorgraph.kernel.contract`, the per-sweep work (the variable-side products, the
+Besides :func:`~aifgraph.factorgraph.kernel.contract`, the per-sweep work (the variable-side products, the
 normalisation, the damped update :func:`accept_messages`) runs as compiled loops (numba, cached on
 disk): one pass over the flat vectors each, instead of a dozen numpy passes over tiny rows.
 """
