@@ -73,10 +73,13 @@ def one(agent: str, world_name: str, seed: int, at: int, steps: int) -> dict:
     sides = ((world.index(door[0]), move), (world.index(door[1]), LEFT if move == RIGHT else UP))
     seen, dropped, relearned = {}, {}, None
     threshold = ScoringConfig().threshold
+    scored, truth = None, None
     for t in range(steps + 1):
         action = navigator.step({**observation, "moved": info["moved"]})
         if t >= at:
-            truth, _ = true_transitions(env.unwrapped.world)
+            if env.unwrapped.world is not scored:  # the world as it stands, once per change
+                scored = env.unwrapped.world
+                truth, _ = true_transitions(scored)
             mapping = cell_to_state(navigator, env.unwrapped.world, start)
             p = true_transition_probabilities(navigator.model.transition_tensor(), mapping, truth)
             here = world.index(tuple(info["pose"]))

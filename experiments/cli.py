@@ -312,7 +312,7 @@ def _noise(args) -> dict:
 
 def _check_changes(args, *worlds: World) -> None:
     """UsageError unless every ``--close`` / ``--open`` is possible in each of ``worlds``."""
-    changes = [{"step": step, kind: wall} for step, kind, wall in _noise(args).get("changes", ())]
+    changes = AgentOptions(changes=_noise(args).get("changes", ())).door_changes()
     for world in worlds:
         try:
             change_schedule(changes, world)

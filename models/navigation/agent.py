@@ -215,19 +215,17 @@ class NavigationAgent:
             return self._act(colour, open_moves)
         config = self.config
         action = self.last_action
-        did_move = action != STAY and (moved_flag if moved_flag is not None else True)
-        previous = self._padded(self.belief)
         if not config.kidnap_detection:
-            self._step_as_authors(previous, colour, open_moves, action, did_move)
+            did_move = action != STAY and (moved_flag if moved_flag is not None else True)
+            self._step_as_authors(self._padded(self.belief), colour, open_moves, action, did_move)
             return self._act(colour, open_moves)
+        step = self._window_step(action, moved_flag, colour, open_moves)
         if config.pose_tracking and self.pose is not None:
-            self._step_on_window(colour, open_moves, action, moved_flag)
+            self._step_on_window(step)
             return self._act(colour, open_moves)
-        if self.pose is not None and did_move:
-            self.pose = moved(self.pose, action)
-        self._localise(previous, colour, open_moves, action, did_move)
+        self._dead_reckoned_step(step)
         if config.pose_tracking and self.pose is not None:  # re-localised after being lost
-            self._restart_window(self._window_step(action, moved_flag, colour, open_moves))
+            self._restart_window(step)
         return self._act(colour, open_moves)
 
     def _localise(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
@@ -255,14 +253,13 @@ class NavigationAgent:
 
     # --- the pose as a hidden variable (config.pose_tracking) ---------------------------------------------
 
-    def _step_on_window(self, colour: int, open_moves, action: int, moved_flag) -> None:
+    def _step_on_window(self, step: WindowStep) -> None:
         """One step with ``pose_tracking``: the step joins the window (`models.navigation.pose_tracking`);
         if the window's most probable trajectory now puts an earlier step elsewhere, the model is set back
         to before that step and the steps since are learnt again at their revised poses; then this step is
         localised at its pose, reached by the action that joins the two poses (STAY when the move slipped
         into staying: nothing is learnt of the move). Steps on whose pose every trajectory agrees leave
         the window."""
-        step = self._window_step(action, moved_flag, colour, open_moves)
         self._window.append(_WindowEntry(step, None, self._snapshot(), len(self.believed_states)))
         tracker = self._tracker
         tracker.add(step, max(2, self.model.num_colours))
@@ -306,7 +303,8 @@ class NavigationAgent:
             self._tracker = PoseTracker(self.pose, step.doors, self._noise, self._record, self.config.pose_window)
 
     def _dead_reckoned_step(self, step: WindowStep) -> None:
-        """A step without the window: the pose moved by the action if felt, then :meth:`_localise`."""
+        """Steps 1-3 of the module docstring without the window: the pose moved by the action if felt,
+        then :meth:`_localise`."""
         did_move = step.action != STAY and step.moved
         if self.pose is not None and did_move:
             self.pose = moved(self.pose, step.action)

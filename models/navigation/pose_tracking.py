@@ -88,15 +88,6 @@ class PoseRecord:
         if previous is not None and previous != pose:
             self.traversed.add(_between(previous, pose))
 
-    def copy(self) -> "PoseRecord":
-        out = PoseRecord()
-        for pose, counts in self.colours.items():
-            out.colours[pose] = dict(counts)
-        for key, readings in self.doors.items():
-            out.doors[key] = list(readings)
-        out.traversed = set(self.traversed)
-        return out
-
 
 @dataclass(frozen=True)
 class NoiseBeliefs:
