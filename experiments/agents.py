@@ -54,6 +54,7 @@ from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
 from aifgraph.experiments.sweep import fingerprint_of
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
+from aifgraph.models.navigation.model import MOVES
 from aifgraph.models.navigation.planning import local_view
 from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
@@ -268,6 +269,34 @@ def snapshot_plan(agent: NavigationAgent, step: int) -> PlanSnapshot | None:
                         int(agent.last_action))
 
 
+@dataclass(frozen=True)
+class MapSnapshot:
+    """Our agent's map right after one step, as the map figures draw it (`experiments.figures.map_graph`).
+
+    Attributes:
+        poses: ``(num_states, 2)`` the pose of each state (agent frame, the start at ``(0, 0)``).
+        colours: ``(num_states,)`` the colour value each state most probably has (``argmax A_o``).
+        colour_probability: ``(num_states,)`` that colour's probability.
+        transitions: ``(num_states, num_states)`` ``[next, prev]``: the largest ``B[next, prev, a]`` over the
+            four moves, 0 on the diagonal.
+    """
+
+    poses: np.ndarray
+    colours: np.ndarray
+    colour_probability: np.ndarray
+    transitions: np.ndarray
+
+
+def snapshot_map(agent: NavigationAgent) -> MapSnapshot:
+    """The :class:`MapSnapshot` of ``agent``'s map as it stands."""
+    model = agent.model
+    strength = model.transition_tensor()[:, :, list(MOVES)].max(axis=2)
+    np.fill_diagonal(strength, 0.0)
+    A_o = model.A_o.table
+    return MapSnapshot(np.array(model.poses).reshape(-1, 2)[model.state_pose],
+                       np.asarray(model.colours)[A_o.argmax(axis=0)], A_o.max(axis=0), strength)
+
+
 class _WatchedAgent:
     """An agent whose every step is reported to ``on_step(agent, step, action)`` after it acted; everything
     else is the agent's own."""
@@ -335,6 +364,7 @@ class RunOutcome:
         agent: our agent at the end of the run (its map), or None for a CSCG baseline.
         start: the true start room (the origin of our agent's frame).
         plans: our agent's :class:`PlanSnapshot` per step, when asked for.
+        maps: our agent's :class:`MapSnapshot` after each step (``maps[t]`` after step ``t``), when asked for.
         cscg: a CSCG baseline's learnt transitions and room -> clone map at the end (:class:`CSCGMap`), or
             None (ours, or a CSCG that never retrained).
     """
@@ -346,6 +376,7 @@ class RunOutcome:
     start: Cell
     plans: list[PlanSnapshot] = field(default_factory=list)
     cscg: CSCGMap | None = None
+    maps: list[MapSnapshot] = field(default_factory=list)
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -353,7 +384,7 @@ def _finite_or_none(value: float) -> float | None:
 
 
 def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_steps: int | None = None,
-        options: AgentOptions = AgentOptions(), record_plans: bool = False,
+        options: AgentOptions = AgentOptions(), record_plans: bool = False, record_maps: bool = False,
         on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
     """One exploration episode of ``agent`` in ``world``, scored (docs/paper_agent.md section 5).
 
@@ -366,6 +397,7 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
         options: how an ``ours`` agent runs.
         record_plans: keep a :class:`PlanSnapshot` of every step (ours only; costs one more scoring of the
             policies per step).
+        record_maps: keep a :class:`MapSnapshot` after every step (ours only).
         on_step: called as ``on_step(step, max_steps)`` after each step.
 
     The summary has: ``world``, ``agent``, ``label``, ``options``, ``seed``, ``start``, ``max_steps``,
@@ -380,7 +412,7 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
     max_steps = step_limit(world) if max_steps is None else max_steps
     began = time.process_time()
     if agent in OURS_CONFIGS:
-        outcome = _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_step)
+        outcome = _run_ours(world, agent, seed, start, max_steps, options, record_plans, record_maps, on_step)
     else:
         outcome = _run_cscg(world, agent, seed, start, max_steps, options, on_step)
     best = oracle(world, start)
@@ -392,15 +424,18 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
     return outcome
 
 
-def _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_step) -> RunOutcome:
+def _run_ours(world, agent, seed, start, max_steps, options, record_plans, record_maps, on_step) -> RunOutcome:
     navigator = NavigationAgent(navigation_config(agent, options), seed=seed)
     plans: list[PlanSnapshot] = []
+    maps: list[MapSnapshot] = []
 
     def watch(inner, step, _action):
         if record_plans:
             snapshot = snapshot_plan(inner, step)
             if snapshot is not None:
                 plans.append(snapshot)
+        if record_maps:
+            maps.append(snapshot_map(inner))
         if on_step is not None:
             on_step(step, max_steps)
 
@@ -419,7 +454,7 @@ def _run_ours(world, agent, seed, start, max_steps, options, record_plans, on_st
                "steps_run": len(trace.poses) - 1,
                **{name: scores.get(name) for name in ("steps_lost", "steps_relearned", "rooms_mapped_twice",
                                                       "false_edges")}}
-    return RunOutcome(summary, steps, list(trace.poses), navigator, start, plans)
+    return RunOutcome(summary, steps, list(trace.poses), navigator, start, plans, maps=maps)
 
 
 def _run_cscg(world, agent, seed, start, max_steps, options, on_step) -> RunOutcome:

@@ -37,6 +37,10 @@ USAGE_ERROR = 2
 """Exit code of bad input (as argparse's own)."""
 FULL_RUNS = 10
 """Runs per world and agent of the full ``reproduce`` (the paper's protocol: at least 10)."""
+ANIMATION_DEFAULT = "episode.gif"
+"""The file ``explore --animate`` writes into the output directory when it is given no file."""
+_ANIMATION_IN_OUT = Path(ANIMATION_DEFAULT)
+"""``--animate`` given without a file (argparse passes a ``const`` as it is, so it is told apart by identity)."""
 
 
 @dataclass(frozen=True)
@@ -199,6 +203,12 @@ def build_parser() -> argparse.ArgumentParser:
     explore.add_argument("--out", type=Path, metavar="DIR",
                          help="output directory (default: results/explore/WORLD-AGENT-sSEED)")
     explore.add_argument("--no-figures", action="store_true", help="write no figures")
+    explore.add_argument("--animate", type=Path, nargs="?", const=_ANIMATION_IN_OUT, metavar="FILE",
+                         help=f"our agent only: write the episode as an animation, a frame per step (its path on the "
+                              f"MiniGrid world, its map, the EFE of its policies): FILE.gif, or FILE.mp4 when ffmpeg "
+                              f"is on PATH (default: DIR/{ANIMATION_DEFAULT})")
+    explore.add_argument("--fps", type=_count, metavar="N",
+                         help="frames (steps) per second of --animate (2)")
     explore.add_argument("--save-map", type=Path, metavar="FILE", help="save our agent's learnt map to FILE (.npz)")
     explore.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -374,7 +384,7 @@ def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> l
     figures) and returns their paths."""
     from aifgraph.experiments.figures import EPISODE_FIGURES
 
-    for name in (*EPISODE_FILES, *EPISODE_FIGURES.values()):
+    for name in (*EPISODE_FILES, *EPISODE_FIGURES.values(), ANIMATION_DEFAULT):
         (out / name).unlink(missing_ok=True)
     files.write_text(out / "trace.jsonl", "".join(json.dumps(row) + "\n" for row in steps))
     written = [out / "trace.jsonl", *write_rest()]
@@ -445,20 +455,32 @@ def cmd_explore(args) -> int:
     _check_start(world, args.start)
     if args.save_map is not None and args.agent not in OURS_CONFIGS:
         raise UsageError(f"--save-map: agent {args.agent!r} has no map to save (only {', '.join(OURS_CONFIGS)})")
+    if args.animate is not None and args.agent not in OURS_CONFIGS:
+        raise UsageError(f"--animate: agent {args.agent!r} has no map or plans to draw (only {', '.join(OURS_CONFIGS)})")
+    if args.fps is not None and args.animate is None:
+        raise UsageError("--fps is the frame rate of --animate: give --animate too")
     out = _output_dir(args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}"), "--out")
     if args.save_map is not None:
         _output_file(args.save_map, "--save-map")
+    animation = None if args.animate is None else _animation_file(out, args.animate)
     with files.DirectoryLock(out):
         bar = _StepBar(f"{world.name} {args.agent}", args.no_progress)
         try:
             outcome = agents.run(world, args.agent, seed=args.seed, start=args.start, max_steps=args.max_steps,
-                                 options=options, record_plans=not args.no_figures, on_step=bar)
+                                 options=options, record_plans=not args.no_figures or animation is not None,
+                                 record_maps=animation is not None, on_step=bar)
         finally:
             bar.close()
         summary = {**outcome.summary, "description": AGENTS[args.agent], "config": _config_of(args.agent, options)}
 
         def write_rest() -> list[Path]:
             written = [] if args.save_map is None else [_save_map(outcome.agent, args.save_map)]
+            if animation is not None:
+                from aifgraph.experiments.figures.animation import DEFAULT_FPS, episode_animation
+
+                written.append(episode_animation(
+                    world, outcome.start, outcome.poses, outcome.maps, outcome.plans, animation,
+                    fps=args.fps or DEFAULT_FPS, title=f"{world.name}, {outcome.summary['label']}, seed {args.seed}"))
             if args.no_figures:
                 return written
             from aifgraph.experiments.figures import EPISODE_FIGURES, episode_figures
@@ -477,6 +499,19 @@ def cmd_explore(args) -> int:
     print("\n".join(_episode_summary_lines(outcome.summary)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def _animation_file(out: Path, given: Path) -> Path:
+    """The file of ``explore --animate`` (``given``, or :data:`ANIMATION_DEFAULT` in ``out``), checked before any
+    episode runs: a ``.gif`` or, with ffmpeg on PATH, ``.mp4``, in a directory that can be written."""
+    from aifgraph.experiments.figures.animation import check_animation_path
+
+    path = out / ANIMATION_DEFAULT if given is _ANIMATION_IN_OUT else given
+    try:
+        check_animation_path(path)
+    except ValueError as error:
+        raise UsageError(f"--animate: {error}") from None
+    return _output_file(path, "--animate")
 
 
 def _config_of(agent: str, options: AgentOptions) -> dict:

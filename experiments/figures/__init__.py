@@ -4,7 +4,8 @@
   numbers;
 - for one episode: `path` (the path over the MiniGrid picture of the world), `map_graph` (our agent's learnt
   topological map), `transitions` (its transition matrices in true room order) and `efe` (the expected free
-  energy of imagined trajectories at chosen steps).
+  energy of imagined trajectories at chosen steps);
+- `animation`: one episode of our agent as a GIF or MP4, a frame per step (``aifgraph explore --animate``).
 
 :func:`sweep_figures` and :func:`episode_figures` draw the set that ``aifgraph reproduce`` and ``aifgraph
 explore`` write.
