@@ -11,8 +11,12 @@ mkdocstrings that folder as its ``paths``).
 from __future__ import annotations
 
 import shutil
-import tomllib
 from pathlib import Path
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10 (the docs extra installs tomli there)
+    import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[2]
 TREE = ROOT / "build" / "docs-namespace"
