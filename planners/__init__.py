@@ -1,4 +1,5 @@
-"""Planners: choose actions by expected free energy (a fixed policy set, or a tree search), by max-product
+"""Planners: choose actions by expected free energy (a fixed policy set, a tree search, or sophisticated
+inference over predicted observations), by max-product
 (the shortest most probable path to target states), or at random.
 
 Planners see a model only through :class:`~planners.protocol.PlanningModel` (the max-product planner through
@@ -11,9 +12,11 @@ from .efe_tree import TreeSearchPlanner
 from .protocol import Path, Plan, Planner, PlanningModel, TransitionGraph
 from .random import RandomPlanner
 from .selection import policy_posterior
+from .sophisticated import ObservationModel, SearchTree, SophisticatedPlanner
 from .viterbi import ViterbiPlanner
 
 __all__ = [
+    "ObservationModel",
     "Path",
     "Plan",
     "Planner",
@@ -21,6 +24,8 @@ __all__ = [
     "PolicySetPlanner",
     "PrefixTree",
     "RandomPlanner",
+    "SearchTree",
+    "SophisticatedPlanner",
     "TransitionGraph",
     "TreeSearchPlanner",
     "ViterbiPlanner",

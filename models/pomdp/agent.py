@@ -139,7 +139,7 @@ class Agent:
         self.rng = rng
         self.planner = planner
         if planner is not None:
-            POMDPPlanningModel(model, **self.terms)  # refuses a model the planners cannot see
+            POMDPPlanningModel(model, **self.terms, num_iter=self.num_iter)  # refuses a model the planners cannot see
         self.reset()
 
     # ------------------------------------------------------------------ presets
@@ -280,7 +280,7 @@ class Agent:
         if self.qs is None:
             raise ValueError("infer_policies needs beliefs: call infer_states (or step) first")
         if self.planner is not None:
-            view = POMDPPlanningModel(self.model, **self.terms)  # built per plan: the model may have learnt
+            view = POMDPPlanningModel(self.model, **self.terms, num_iter=self.num_iter)  # built per plan: the model may have learnt
             allowed = np.ones(view.num_actions, dtype=bool)
             self.plan = self.planner.plan(view, np.concatenate(self.qs), allowed, self.rng)
             self._planned_action = view.factor_actions(self.plan.action)

@@ -13,6 +13,12 @@ is one of the POMDP's own:
 - ``score(beliefs, None)``: :meth:`POMDP.score_beliefs` with the adapter's flags, so that a policy's
   ``neg_efe`` summed by a planner is :meth:`POMDP.neg_efe`'s.
 
+For the sophisticated-inference planner (:class:`planners.sophisticated.ObservationModel`), also:
+
+- ``predict_observations(beliefs)``: :meth:`POMDP.predict_obs`, ``q(o_m)`` per modality;
+- ``infer_states(beliefs, observations)``: :meth:`POMDP.infer_states` by fixed-point iteration
+  (``num_iter`` iterations) with each row as the prior, one posterior per row.
+
 The protocol scores a step from its predicted beliefs alone, at no particular step of the policy, so two
 things :meth:`POMDP.neg_efe` can score are refused: a ``C`` that varies over the policy's steps, and the
 ``pB`` novelty (it needs the beliefs before the step too).
@@ -31,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import POMDP
+from .model import POMDP, _positive_int
 
 
 class POMDPPlanningModel:
@@ -41,15 +47,17 @@ class POMDPPlanningModel:
         pomdp: a :class:`~models.pomdp.model.POMDP`.
         use_utility, use_states_info_gain, use_param_info_gain, states_info_gain: as
             :meth:`POMDP.neg_efe`.
+        num_iter: fixed-point iterations of :meth:`infer_states`.
 
     Attributes:
         factor_sizes: ``num_states`` of each factor, the blocks of a belief row.
         num_states: the length of a belief row, ``sum(factor_sizes)``.
         num_actions: ``prod(num_controls)``, the joint actions.
+        num_obs: outcomes per modality.
     """
 
     def __init__(self, pomdp: POMDP, *, use_utility: bool = True, use_states_info_gain: bool = True,
-                 use_param_info_gain: bool = False, states_info_gain: str = "per_modality"):
+                 use_param_info_gain: bool = False, states_info_gain: str = "per_modality", num_iter: int = 16):
         if not isinstance(pomdp, POMDP):
             raise TypeError(f"pomdp must be a POMDP, got {type(pomdp).__name__}")
         if use_utility and any(np.ndim(c) != 1 for c in pomdp.C):
@@ -59,6 +67,8 @@ class POMDPPlanningModel:
             raise ValueError("the pB novelty needs the belief before each step, which the planners' protocol "
                              "does not pass; score with use_param_info_gain=False or a POMDP without pB")
         self.pomdp = pomdp
+        self.num_iter = _positive_int(num_iter, "num_iter")
+        self.num_obs = tuple(pomdp.num_obs)
         self.flags = {"use_utility": use_utility, "use_states_info_gain": use_states_info_gain,
                       "use_param_info_gain": use_param_info_gain, "states_info_gain": states_info_gain}
         self.factor_sizes = tuple(pomdp.num_states)
@@ -101,6 +111,22 @@ class POMDPPlanningModel:
     def score(self, beliefs: np.ndarray, outcomes=None) -> np.ndarray:
         """``neg_efe`` of one step for each belief, ``(N,)``."""
         return self.pomdp.score_beliefs(self._split(beliefs), **self.flags)
+
+    def predict_observations(self, beliefs: np.ndarray) -> list[np.ndarray]:
+        """``q(o_m)`` of ``(N, num_states)`` beliefs, one ``(N, num_obs[m])`` array per modality."""
+        return self.pomdp.predict_obs(self._split(beliefs))
+
+    def infer_states(self, beliefs: np.ndarray, observations: np.ndarray) -> np.ndarray:
+        """Posteriors ``(N, num_states)``: row ``i`` from prior ``beliefs[i]`` and outcomes ``observations[i]``
+        ``(num_modalities,)``."""
+        observations = np.asarray(observations)
+        if observations.shape != (beliefs.shape[0], len(self.num_obs)):
+            raise ValueError(f"observations must have shape ({beliefs.shape[0]}, {len(self.num_obs)}), "
+                             f"got {observations.shape}")
+        priors = self._split(beliefs)
+        rows = [np.concatenate(self.pomdp.infer_states(list(o), prior=[p[i] for p in priors], num_iter=self.num_iter))
+                for i, o in enumerate(observations)]
+        return np.stack(rows) if rows else np.zeros((0, self.num_states))
 
     def _split(self, beliefs: np.ndarray) -> list[np.ndarray]:
         return [beliefs[:, a:b] for a, b in zip(self._offsets[:-1], self._offsets[1:])]
