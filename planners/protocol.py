@@ -26,7 +26,9 @@ model as a graph instead, :class:`TransitionGraph`:
   num_states)``, linear space, each row ``T[a, prev, :]`` normalised over ``next`` or all zero (note the axis
   order: the transpose of pymdp's ``B[next, prev, action]``). With ``pseudocount_free`` only the mass the
   model has actually learnt (or imagined) counts: prior / pseudocount mass is left out before normalising, so
-  a transition never learnt has probability 0 rather than a small one;
+  a transition never learnt has probability 0 rather than a small one. A model of several factors (one
+  stating ``factor_sizes``) gives the graph over its joint states, ``prod(factor_sizes)`` of them, instead of
+  ``num_states`` (:mod:`planners.viterbi`);
 - ``goal_states()`` (optional): the state indices the model itself proposes as targets (e.g. the rooms of a
   goal colour), used when the planner is given no targets by its caller.
 

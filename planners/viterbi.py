@@ -23,6 +23,12 @@ is the first in the order of the key ``(s_K, a_{K-1}, s_{K-1}, ..., a_0, s_0)``.
 tie is broken uniformly with the caller's generator (which is drawn from only where there is a tie; the CSCG
 baselines' rule).
 
+A model of several state factors (one that states ``factor_sizes``, as
+:class:`~models.pomdp.planning_model.POMDPPlanningModel` does) gives its graph over the joint states, the
+``prod(factor_sizes)`` combinations of the factors' states (the last factor fastest, ``numpy.ravel_multi_index``
+order) under its joint actions; the planner takes the belief row (the factors' blocks side by side) as the
+product of its blocks, the mean-field joint belief, and targets and the path's states are joint indices.
+
 As a :class:`~planners.protocol.Planner`, the plan's action is the path's first; when there is no move to
 make (a target already carries belief, or none is reachable within ``max_steps``) it is the model's STAY if
 it has one and it is allowed, else a uniformly random allowed action.
@@ -112,8 +118,9 @@ class ViterbiPlanner:
 
     def _search(self, model: TransitionGraph, belief, allowed, rng) -> tuple[Path | None, int]:
         """``(path or None, number of forward messages computed)``."""
-        n, num_actions = model.num_states, model.num_actions
-        belief = _checked_belief(belief, n)
+        num_actions = model.num_actions
+        n = _graph_size(model)
+        belief = _checked_belief(_graph_belief(model, belief), n)
         graph = _checked_graph(model.transition_graph(pseudocount_free=self.pseudocount_free), num_actions, n)
         targets = self._targets(model, n)
         usable = np.ones(num_actions, dtype=bool) if self.action_mask is None else self.action_mask
@@ -169,6 +176,26 @@ class ViterbiPlanner:
         if best.size == 1 or self.ties == "first":
             return int(best[0])
         return int(rng.choice(best))
+
+
+def _graph_size(model) -> int:
+    """The graph's number of states: ``num_states``, or with several factors ``prod(factor_sizes)``."""
+    sizes = tuple(getattr(model, "factor_sizes", ()))
+    return int(np.prod(sizes)) if len(sizes) > 1 else model.num_states
+
+
+def _graph_belief(model, belief):
+    """The belief over the graph's states: the row itself, or with several factors the product of its blocks."""
+    sizes = tuple(getattr(model, "factor_sizes", ()))
+    if len(sizes) <= 1:
+        return belief
+    belief = np.asarray(belief, dtype=np.float64)
+    if belief.shape != (sum(sizes),):
+        raise ValueError(f"belief must have shape ({sum(sizes)},) (factors {sizes} side by side), got {belief.shape}")
+    joint = np.ones(())
+    for block in np.split(belief, np.cumsum(sizes)[:-1]):
+        joint = np.multiply.outer(joint, block)
+    return joint.ravel()
 
 
 def _checked_belief(belief, n: int) -> np.ndarray:

@@ -78,7 +78,7 @@ class Agent:
         planner: a planner of :mod:`planners` (``plan(model, belief, allowed, rng) -> Plan``) that
             chooses the action instead of the policy set; it sees the model through
             :class:`~models.pomdp.planning_model.POMDPPlanningModel` (several factors: their beliefs side
-            by side and joint actions; the max-product planner needs one factor).
+            by side and joint actions; the max-product planner searches their joint states).
         rng: a ``numpy.random.Generator`` or a seed; needed for stochastic selection and planners.
     """
 

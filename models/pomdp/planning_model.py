@@ -23,10 +23,13 @@ The protocol scores a step from its predicted beliefs alone, at no particular st
 things :meth:`POMDP.neg_efe` can score are refused: a ``C`` that varies over the policy's steps, and the
 ``pB`` novelty (it needs the beliefs before the step too).
 
-With one factor it is also a :class:`planners.protocol.TransitionGraph` for the max-product planner:
-``transition_graph()`` is ``B`` as ``T[a, prev, next]``, the same with or without ``pseudocount_free`` (a
-POMDP's ``B`` carries no prior mass that could be told apart from what was learnt). With several factors
-there is no one graph of states to search, and ``transition_graph`` refuses.
+It is also a :class:`planners.protocol.TransitionGraph` for the max-product planner: with one factor
+``transition_graph()`` is ``B`` as ``T[a, prev, next]``; with several it is the graph over joint states
+(``prod(factor_sizes)``, the last factor fastest) under joint actions, ``T[a, s, s'] = prod_f
+B_f[s'_f, s_{B_dependencies[f]}, a_f]``, exact because each factor's next state depends on the previous
+joint state only through its parents (refused when it would hold more than :data:`MAX_GRAPH_ENTRIES`
+entries). It is the same with or without ``pseudocount_free`` (a POMDP's ``B`` carries no prior mass that
+could be told apart from what was learnt).
 
 ``stay_action`` is the first (joint) action under which every factor's ``B`` is the identity over its own
 state, whatever its other parents (None if there is none); ``reverse_actions`` are all -1 (a POMDP does
@@ -38,6 +41,9 @@ from __future__ import annotations
 import numpy as np
 
 from .model import POMDP, _positive_int
+
+MAX_GRAPH_ENTRIES = 2**24
+"""The largest joint transition graph (``num_actions * num_joint_states ** 2`` entries, 128 MiB in float64)."""
 
 
 class POMDPPlanningModel:
@@ -93,11 +99,24 @@ class POMDPPlanningModel:
         return np.stack(np.unravel_index(np.asarray(index, dtype=np.int64), self.num_controls), axis=-1)
 
     def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
-        """``T[a, prev, next]`` ``(num_actions, num_states, num_states)``: ``B[next, prev, a]`` transposed (one factor)."""
-        if len(self.factor_sizes) != 1:
-            raise ValueError(f"the max-product planner searches one factor's graph of states; this POMDP has "
-                             f"{len(self.factor_sizes)} factors (plan with the policy-set or tree planner)")
-        return np.transpose(self.pomdp.B[0], (2, 1, 0)).copy()
+        """``T[a, prev, next]`` ``(num_actions, S, S)`` over the joint states, ``S = prod(factor_sizes)``
+        (module docstring); with one factor ``B[next, prev, a]`` transposed."""
+        if len(self.factor_sizes) == 1:
+            return np.transpose(self.pomdp.B[0], (2, 1, 0)).copy()
+        joint = int(np.prod(self.factor_sizes))
+        if self.num_actions * joint**2 > MAX_GRAPH_ENTRIES:
+            raise ValueError(f"the joint transition graph would hold {self.num_actions} x {joint}^2 entries, over "
+                             f"MAX_GRAPH_ENTRIES = {MAX_GRAPH_ENTRIES}; plan with the policy-set, tree or "
+                             f"sophisticated planner")
+        F = len(self.factor_sizes)
+        actions, prev, nxt = list(range(F)), list(range(F, 2 * F)), list(range(2 * F, 3 * F))
+        operands = []
+        for f, (b, deps) in enumerate(zip(self.pomdp.B, self.pomdp.B_dependencies)):
+            operands += [b, [nxt[f]] + [prev[d] for d in deps] + [actions[f]]]
+        for f, n in enumerate(self.factor_sizes):  # every previous factor appears, read or not
+            operands += [np.ones(n), [prev[f]]]
+        graph = np.einsum(*operands, actions + prev + nxt)
+        return graph.reshape(self.num_actions, joint, joint)
 
     def predict_states(self, beliefs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """``(N, num_states)`` beliefs and ``(N,)`` joint actions -> ``(N, num_states)``."""

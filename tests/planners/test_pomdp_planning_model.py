@@ -6,7 +6,7 @@ import pytest
 
 from aifgraph.models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, construct_policies
 from aifgraph.models.pomdp.planning_model import POMDPPlanningModel
-from aifgraph.planners import PlanningModel, PolicySetPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
+from aifgraph.planners import PlanningModel, PolicySetPlanner, TreeSearchPlanner, corner_policies
 
 STAY = 4
 
@@ -114,13 +114,6 @@ def test_the_tree_search_scores_two_coupled_factors_as_the_pomdp():
                                                                                np.ones(6, bool))
     assert sequences.shape[0] > 1 + 5 * 5  # every move sequence (no reverses stated), STAY-padded
     np.testing.assert_allclose(neg_efe, pomdp.neg_efe(belief, model.factor_actions(sequences)), rtol=0, atol=1e-12)
-
-
-def test_the_max_product_planner_refuses_several_factors_by_name():
-    pomdp, _ = coupled_pomdp(8)
-    with pytest.raises(ValueError, match="2 factors"):
-        ViterbiPlanner(targets=[0]).plan(POMDPPlanningModel(pomdp), np.array([1.0, 0, 0, 1.0, 0]), np.ones(6, bool),
-                                         np.random.default_rng(0))
 
 
 def test_a_belief_of_several_factors_must_have_each_block_normalised():
