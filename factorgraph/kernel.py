@@ -9,6 +9,10 @@ factors of the same shape are contracted in one call (the flat layout message pa
 The call belief propagation makes most, a pairwise table times the message on one axis, keeping
 the other, runs in a compiled loop (:func:`_pairwise_message`); every other call is one ``einsum``
 (sum) or a broadcast product and reduction (max). Both compute the same thing.
+
+Precision: the result has numpy's dtype of the operands (float32 tables with float32 messages stay
+float32, so a caller can compute in float32); the compiled loop is float64, so a float32 pairwise call
+takes the ``einsum`` instead.
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ def contract(
         return _contract_shared(table[0], messages, kept, semiring, batch)
     if k == 2 and len(kept) == 1 and kept[0] in (0, 1) and messages[kept[0]] is None:
         other = 1 - int(kept[0])
-        if messages[other] is not None:
+        if messages[other] is not None and np.result_type(table, messages[other]) != np.float32:
             expected = (table.shape[0], table.shape[1 + other])
             if messages[other].shape != expected:
                 raise ValueError(f"message on axis {other} has shape {messages[other].shape}, expected {expected}")
@@ -105,7 +109,8 @@ def _contract_shared(table, messages, kept, semiring, batch):
     if semiring.code == 1:
         return _max_product(np.broadcast_to(table, (batch, *table.shape)), messages, kept)
     if k == 2 and len(given) == 1 and kept == (1 - given[0],):
-        message = np.asarray(messages[given[0]], dtype=np.float64)
+        message = np.asarray(messages[given[0]])
+        message = message if message.dtype.kind == "f" else message.astype(np.float64)
         return message @ table.T if given[0] == 1 else message @ table
     axes = _LETTERS[:k]
     operands = [table] + [messages[i] for i in given]

@@ -134,12 +134,15 @@ class Planner(Protocol):
 
 def check_plan_inputs(model: PlanningModel, belief, allowed) -> tuple[np.ndarray, np.ndarray]:
     """``belief`` as a normalised ``(num_states,)`` float array (each ``factor_sizes`` block normalised, when
-    the model states them) and ``allowed`` as ``(num_actions,)`` bools."""
-    belief = np.asarray(belief, dtype=np.float64)
+    the model states them, within float64's 1e-8 or the input's own rounding when it is narrower, e.g.
+    float32) and ``allowed`` as ``(num_actions,)`` bools."""
+    given = np.asarray(belief)
+    eps = float(np.finfo(given.dtype).eps) if given.dtype.kind == "f" else 0.0
+    belief = given.astype(np.float64)
     if belief.shape != (model.num_states,):
         raise ValueError(f"belief must have shape ({model.num_states},), got {belief.shape}")
     blocks = np.split(belief, np.cumsum(getattr(model, "factor_sizes", (model.num_states,)))[:-1])
-    if np.isnan(belief).any() or (belief < 0).any() or any(abs(b.sum() - 1.0) > 1e-8 for b in blocks):
+    if np.isnan(belief).any() or (belief < 0).any() or any(abs(b.sum() - 1.0) > max(1e-8, b.size * eps) for b in blocks):
         what = "each factor's block must sum to 1" if len(blocks) > 1 else "sum to 1"
         raise ValueError(f"belief must be non-negative and {what}")
     allowed = np.asarray(allowed)

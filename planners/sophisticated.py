@@ -42,7 +42,8 @@ max_nodes - 1``); the softmax runs over the model's actions (pymdp's over ``max_
 ones at ``-prune_penalty``, which weighs ``exp(-gamma (prune_penalty + Q))`` and vanishes for gamma of order
 1); ``max_branching`` bounds observation branches only (pymdp needs ``num_actions <= max_branching``);
 node reuse by KL divergence (pymdp's ``kl_threshold``, off by default) is not done. pymdp stores
-``p(o)`` (and ``q``) in float32; here they keep the model's precision.
+``p(o)`` (and ``q``) in float32; here the tree is kept in the model's ``dtype`` when it states one (a
+:class:`~models.pomdp.planning_model.POMDPPlanningModel` of a float32 POMDP: float32), else the belief's.
 
 The model is seen through :class:`ObservationModel` (a :class:`~planners.protocol.PlanningModel` that
 also predicts observations and infers states from them, e.g.
@@ -110,7 +111,7 @@ class ObservationNode:
     children: list["PolicyNode | None"] = field(default_factory=list)
     action_values: np.ndarray | None = None
     policy_posterior: np.ndarray | None = None
-    neg_efe: float = 0.0
+    neg_efe: float | np.floating = 0.0
 
 
 @dataclass(eq=False)
@@ -202,7 +203,9 @@ class SophisticatedPlanner:
         if not isinstance(model, ObservationModel):
             raise TypeError(f"{type(model).__name__} does not predict observations and infer states from them "
                             f"(planners.sophisticated.ObservationModel)")
-        root = ObservationNode(np.asarray(belief), None, 0)
+        belief = np.asarray(belief)
+        belief = belief.astype(getattr(model, "dtype", belief.dtype), copy=False)
+        root = ObservationNode(belief, None, 0, neg_efe=belief.dtype.type(0))
         frontier, num_nodes, depth = [root], 1, 0
         while depth < self.horizon and frontier:
             pending, new_nodes = self._expand(model, frontier)
@@ -233,8 +236,8 @@ class SophisticatedPlanner:
         parents = np.repeat(np.arange(len(frontier)), num_actions)
         actions = np.tile(np.arange(num_actions), len(frontier))
         predicted = model.predict_states(beliefs[parents], actions)
-        scores = np.asarray(model.score(predicted, model.predict_outcomes(predicted)), dtype=predicted.dtype)
-        q = _softmax(self.gamma * scores.reshape(len(frontier), num_actions))
+        scores = np.asarray(model.score(predicted, model.predict_outcomes(predicted)))
+        q = _softmax(scores.dtype.type(self.gamma) * scores.reshape(len(frontier), num_actions))
         kept = np.flatnonzero(q.ravel() > self.policy_prune_threshold)
         observations = model.predict_observations(predicted[kept]) if kept.size else []
         pending, new_nodes = [], kept.size
@@ -243,7 +246,7 @@ class SophisticatedPlanner:
             above = np.flatnonzero(probabilities > self.observation_prune_threshold)
             new_nodes += above.size
             above = above[: self.max_branching]
-            pending.append((parents[k], int(actions[k]), predicted[k], float(scores[k]), combos[above],
+            pending.append((parents[k], int(actions[k]), predicted[k], scores[k], combos[above],
                             probabilities[above]))
         return pending, int(new_nodes)
 
@@ -259,8 +262,8 @@ class SophisticatedPlanner:
         start = 0
         for parent, action, belief, score, combos, probabilities in pending:
             node = frontier[parent]
-            children = [ObservationNode(posteriors[start + i], tuple(int(x) for x in combos[i]), node.depth + 1)
-                        for i in range(len(combos))]
+            children = [ObservationNode(posteriors[start + i], tuple(int(x) for x in combos[i]), node.depth + 1,
+                                        neg_efe=posteriors.dtype.type(0)) for i in range(len(combos))]
             start += len(combos)
             node.children[action] = PolicyNode(action, belief, score, children, probabilities)
 
@@ -271,14 +274,15 @@ class SophisticatedPlanner:
             by_depth.setdefault(node.depth, []).append(node)
         for d in range(depth, -1, -1):
             for node in by_depth.get(d, []):
-                values = np.full(len(node.children), -self.prune_penalty)
+                dtype = node.belief.dtype
+                values = np.full(len(node.children), -self.prune_penalty, dtype=dtype)
                 for a, policy in enumerate(node.children):
                     if policy is not None and policy.children:
-                        child_values = np.array([c.neg_efe for c in policy.children])
-                        values[a] = policy.neg_efe + float(np.dot(policy.probabilities, child_values))
-                q = _softmax(self.gamma * values)
+                        child_values = np.array([c.neg_efe for c in policy.children], dtype=dtype)
+                        values[a] = policy.neg_efe + np.dot(policy.probabilities, child_values)
+                q = _softmax(dtype.type(self.gamma) * values)
                 node.action_values, node.policy_posterior = values, q
-                node.neg_efe = float(np.dot(q, values))
+                node.neg_efe = np.dot(q, values)
                 node.children = [None if q[a] < self.policy_prune_threshold else p for a, p in enumerate(node.children)]
         return _count(root)
 

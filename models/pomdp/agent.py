@@ -151,7 +151,8 @@ class Agent:
         Args:
             model: a POMDP with the JAX conventions; or None, and the model's arrays among ``kwargs``
                 as ``pymdp.agent.Agent`` takes them (``A, B, C, D, E, pA, pB, A_dependencies,
-                B_dependencies``; without ``C``, JAX's default ``C[m] = 1 / num_obs[m]``).
+                B_dependencies``; without ``C``, JAX's default ``C[m] = 1 / num_obs[m]``), and optionally
+                ``dtype`` (what the model computes in, :class:`~models.pomdp.model.POMDP`; float64 by default).
             kwargs: :class:`Agent`'s options, overriding the defaults.
         """
         return cls._preset(model, kwargs, JAX_DEFAULTS, JAX_MODEL_KEYS, PYMDP_JAX, "jax")
@@ -163,7 +164,7 @@ class Agent:
         Args:
             model: a POMDP with the legacy conventions; or None, and the model's arrays among ``kwargs``
                 as the legacy Agent takes them (``A, B, C, D, E, pA, pB, pD, A_factor_list,
-                B_factor_list``; ``C`` time-varying as ``(num_obs, T)``).
+                B_factor_list``; ``C`` time-varying as ``(num_obs, T)``), and optionally ``dtype``.
             kwargs: :class:`Agent`'s options; also the legacy names ``inference_algo="VANILLA"``,
                 ``modalities_to_learn`` and ``factors_to_learn`` (``"all"`` or a list: which modalities
                 ``learn_A=True`` learns, which factors ``learn_B=True`` and ``learn_D=True`` learn; as in
@@ -190,6 +191,9 @@ class Agent:
     @classmethod
     def _preset(cls, model, kwargs, defaults, model_keys, conventions: Conventions, api: str) -> "Agent":
         arrays = {key: kwargs.pop(key) for key in model_keys if key in kwargs}
+        dtype = kwargs.pop("dtype", None)
+        if dtype is not None and model is not None:
+            raise ValueError("dtype is the POMDP's: build the POMDP with dtype=, or give its arrays instead")
         if model is None:
             if "A" not in arrays or "B" not in arrays:
                 raise ValueError(f"give a POMDP or the pymdp {api} Agent's arrays (at least A and B)")
@@ -197,7 +201,7 @@ class Agent:
                 arrays.setdefault("A_factor_list", None)  # marks the arrays as legacy's for from_pymdp
             elif arrays.get("C") is None:
                 arrays["C"] = [np.full(np.shape(a)[0], 1.0 / np.shape(a)[0]) for a in arrays["A"]]
-            model = POMDP.from_pymdp(arrays, conventions=conventions)
+            model = POMDP.from_pymdp(arrays, conventions=conventions, dtype=np.float64 if dtype is None else dtype)
         elif arrays:
             raise ValueError(f"give either a POMDP or its arrays, not both (got {sorted(arrays)})")
         elif not isinstance(model, POMDP):

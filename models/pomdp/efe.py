@@ -126,7 +126,7 @@ def score_beliefs(tables, qs: list[np.ndarray], t: int, terms: EFETerms) -> np.n
     novelty = terms.use_param_info_gain and tables.has_counts
     per_modality = terms.use_states_info_gain and terms.states_info_gain == "per_modality"
     log = tables.conventions.log
-    total = np.zeros(batch)
+    total = np.zeros(batch, dtype=qs[0].dtype)
     if terms.use_utility or per_modality or novelty:
         for g, group in enumerate(tables.groups):
             table = tables.scoring(g, terms.use_utility, per_modality, novelty, t)

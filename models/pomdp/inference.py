@@ -100,7 +100,7 @@ def fixed_point_iteration(
     if num_factors == 1:
         # every modality reads factor 0 (or nothing): the log posterior is a sum, no expectation
         return [softmax(sum((ll[0] for ll in log_likelihood), log_prior[0]))]
-    qs = [np.full((1, p.size), 1.0 / p.size) for p in log_prior]
+    qs = [np.full((1, p.size), 1.0 / p.size, dtype=p.dtype) for p in log_prior]
     for _ in range(num_iter):
         qs = [
             softmax(log_prior[f] + expected_log_likelihood(log_likelihood, A_dependencies, qs, f))
@@ -133,7 +133,7 @@ def log_expected_joint_likelihood(
     """
     num_steps = qs[0].shape[0]
     num_factors = len(qs)
-    joint = np.zeros((num_steps, *[q.shape[1] for q in qs]))
+    joint = np.zeros((num_steps, *[q.shape[1] for q in qs]), dtype=qs[0].dtype)
     for ll, deps in zip(log_likelihood, A_dependencies):
         order = np.argsort(deps)
         shape = [num_steps] + [1] * num_factors
@@ -180,8 +180,9 @@ def marginal_message_passing(
     num_steps = log_likelihood[0].shape[0]
     num_factors = len(log_prior)
     children = [[i for i, deps in enumerate(B_dependencies) if f in deps] for f in range(num_factors)]
-    forward_weight = np.where(np.arange(num_steps) < num_steps - 1, MMP_HALF_WEIGHT, 1.0)[:, None]
-    qs = [np.full((num_steps, p.size), 1.0 / p.size) for p in log_prior]
+    dtype = log_prior[0].dtype
+    forward_weight = np.where(np.arange(num_steps) < num_steps - 1, MMP_HALF_WEIGHT, 1.0).astype(dtype)[:, None]
+    qs = [np.full((num_steps, p.size), 1.0 / p.size, dtype=dtype) for p in log_prior]
     for _ in range(num_iter):
         updated = []
         for f in range(num_factors):

@@ -57,6 +57,7 @@ from .validation import (
     check_preferences,
     check_priors,
     check_transitions,
+    sum_tolerance,
 )
 
 POLICY_TREE_CACHE_SIZE = 16
@@ -75,9 +76,13 @@ class POMDP:
         A_dependencies, B_dependencies: dependency lists (pymdp's; defaults as in pymdp).
         normalise: if False (default), ``A``, ``B``, ``D`` and ``E`` must be normalised (within
             :func:`~models.pomdp.validation.sum_tolerance` of their dtype: 1e-8 in float64, the
-            column's length times 1.2e-7 in float32); if True they are normalised. Everything is
-            stored and computed in float64; narrower input is renormalised in float64.
+            column's length times 1.2e-7 in float32); if True they are normalised. The matrices and
+            counts are stored (and learnt) in float64; narrower input is renormalised in float64.
         conventions: numerical conventions (:mod:`models.pomdp.conventions`); default pymdp JAX's.
+        dtype: what the model computes in, ``numpy.float64`` (default) or ``numpy.float32``: the tables
+            that inference, prediction and scoring multiply with are this dtype's copies of the stored
+            matrices, beliefs are taken and returned in it, and accepted within
+            :func:`~models.pomdp.validation.sum_tolerance` of it.
     """
 
     def __init__(
@@ -95,7 +100,9 @@ class POMDP:
         *,
         normalise: bool = False,
         conventions: Conventions = PYMDP_JAX,
+        dtype=np.float64,
     ):
+        self._dtype = _compute_dtype(dtype)
         if not isinstance(conventions, Conventions):
             raise TypeError(f"conventions must be a Conventions, got {type(conventions).__name__}")
         B = as_array_list(B, "B", "state factor", keep_precision=True)
@@ -231,6 +238,11 @@ class POMDP:
     @property
     def pD(self) -> list[np.ndarray] | None:
         return _counts_of(self._D)
+
+    @property
+    def dtype(self) -> np.dtype:
+        """What the model computes in (``float64`` or ``float32``)."""
+        return self._dtype
 
     @property
     def conventions(self) -> Conventions:
@@ -639,7 +651,8 @@ class POMDP:
         return kwargs
 
     @classmethod
-    def from_pymdp(cls, source, conventions: Conventions | None = None, *, normalise: bool = False) -> "POMDP":
+    def from_pymdp(cls, source, conventions: Conventions | None = None, *, normalise: bool = False,
+                   dtype=np.float64) -> "POMDP":
         """A model from a pymdp ``Agent`` (JAX with ``batch_size == 1``, or legacy) or from keyword arguments.
 
         Args:
@@ -648,25 +661,28 @@ class POMDP:
                 dtype until they are checked (float32, JAX's default, with float32's tolerance).
             conventions: default: :data:`PYMDP_LEGACY` for a legacy source, :data:`PYMDP_JAX` otherwise.
             normalise: normalise ``A``, ``B``, ``D`` and ``E`` instead of requiring them normalised.
+            dtype: what the model computes in (:class:`POMDP`), float64 by default whatever the source's.
         """
         arrays, legacy = arrays_from_pymdp(source)
         if conventions is None:
             conventions = PYMDP_LEGACY if legacy else PYMDP_JAX
-        return cls(**arrays, normalise=normalise, conventions=conventions)
+        return cls(**arrays, normalise=normalise, conventions=conventions, dtype=dtype)
 
     # ------------------------------------------------------------------ internals
 
     def _observations(self) -> ObservationTables:
         if self._observation_tables is None:
             self._observation_tables = ObservationTables(
-                [f.table for f in self._A], self._C, _counts_of(self._A), self._A_dependencies, self._conventions
+                self._computing([f.table for f in self._A]), self._computing(self._C),
+                self._computing(_counts_of(self._A)), self._A_dependencies, self._conventions
             )
         return self._observation_tables
 
     def _transitions(self) -> TransitionTables:
         if self._transition_tables is None:
             self._transition_tables = TransitionTables(
-                [f.table for f in self._B], _counts_of(self._B), self._B_dependencies, self._conventions
+                self._computing([f.table for f in self._B]), self._computing(_counts_of(self._B)),
+                self._B_dependencies, self._conventions
             )
         return self._transition_tables
 
@@ -681,9 +697,13 @@ class POMDP:
     def _log_prior(self, prior) -> list[np.ndarray]:
         if prior is None:
             if self._log_D is None:
-                self._log_D = [self._conventions.log.log(f.table) for f in self._D]
+                self._log_D = [self._conventions.log.log(d) for d in self._computing([f.table for f in self._D])]
             return self._log_D
         return [self._conventions.log.log(p) for p in self._check_beliefs(prior, "prior", batched=False)]
+
+    def _computing(self, arrays: list[np.ndarray] | None) -> list[np.ndarray] | None:
+        """``arrays`` in the dtype the model computes in (the arrays themselves in float64)."""
+        return None if arrays is None else [a.astype(self._dtype, copy=False) for a in arrays]
 
     def _log_likelihood(self, outcomes: np.ndarray) -> list[np.ndarray]:
         """``ln A[m][o_m,t]`` per modality, ``(T, *deps)``, for outcome indices ``(M, T)``."""
@@ -764,7 +784,7 @@ class POMDP:
             raise ValueError(f"{name} must be a list of {self.num_factors} arrays (one per state factor)")
         out = []
         for f, (q, variable) in enumerate(zip(qs, self._states)):
-            q = np.asarray(q, dtype=np.float64)
+            q = np.asarray(q, dtype=self._dtype)
             n = variable.num_states
             rows_differ = batched and bool(out) and q.shape[0] != out[0].shape[0]
             if q.ndim != (2 if batched else 1) or q.shape[-1] != n or rows_differ:
@@ -773,7 +793,7 @@ class POMDP:
             if not q.min() >= 0.0:
                 raise ValueError(f"{name}[{f}] must be non-negative and not NaN")
             error = np.abs(q.sum(axis=1) - 1.0).max() if batched else abs(float(q.sum()) - 1.0)
-            if error > SUM_TOLERANCE:
+            if error > sum_tolerance(self._dtype, n):
                 raise ValueError(f"{name}[{f}] must sum to 1 over states (each row)")
             out.append(q)
         return out
@@ -838,6 +858,20 @@ class POMDP:
 def _efe_terms(use_utility: bool, use_states_info_gain: bool, use_param_info_gain: bool, states_info_gain) -> EFETerms:
     """The (immutable) :class:`EFETerms` of a flag combination, built once."""
     return EFETerms(use_utility, use_states_info_gain, use_param_info_gain, states_info_gain)
+
+
+COMPUTE_DTYPES = (np.dtype(np.float64), np.dtype(np.float32))
+"""The dtypes a POMDP computes in."""
+
+
+def _compute_dtype(dtype) -> np.dtype:
+    try:
+        value = np.dtype(dtype)
+    except TypeError:
+        raise TypeError(f"dtype must be numpy.float64 or numpy.float32, got {dtype!r}") from None
+    if value not in COMPUTE_DTYPES:
+        raise ValueError(f"dtype must be numpy.float64 or numpy.float32, got {value}")
+    return value
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

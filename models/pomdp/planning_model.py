@@ -60,6 +60,7 @@ class POMDPPlanningModel:
         num_states: the length of a belief row, ``sum(factor_sizes)``.
         num_actions: ``prod(num_controls)``, the joint actions.
         num_obs: outcomes per modality.
+        dtype: what the POMDP computes in (beliefs come back in it).
     """
 
     def __init__(self, pomdp: POMDP, *, use_utility: bool = True, use_states_info_gain: bool = True,
@@ -75,6 +76,7 @@ class POMDPPlanningModel:
         self.pomdp = pomdp
         self.num_iter = _positive_int(num_iter, "num_iter")
         self.num_obs = tuple(pomdp.num_obs)
+        self.dtype = pomdp.dtype
         self.flags = {"use_utility": use_utility, "use_states_info_gain": use_states_info_gain,
                       "use_param_info_gain": use_param_info_gain, "states_info_gain": states_info_gain}
         self.factor_sizes = tuple(pomdp.num_states)
@@ -145,7 +147,7 @@ class POMDPPlanningModel:
         priors = self._split(beliefs)
         rows = [np.concatenate(self.pomdp.infer_states(list(o), prior=[p[i] for p in priors], num_iter=self.num_iter))
                 for i, o in enumerate(observations)]
-        return np.stack(rows) if rows else np.zeros((0, self.num_states))
+        return np.stack(rows) if rows else np.zeros((0, self.num_states), dtype=self.pomdp.dtype)
 
     def _split(self, beliefs: np.ndarray) -> list[np.ndarray]:
         return [beliefs[:, a:b] for a, b in zip(self._offsets[:-1], self._offsets[1:])]

@@ -141,7 +141,8 @@ class ObservationTables:
         key = (g, utility, ambiguity, novelty, t if utility and time_varying else 0)
         table = self._scoring.get(key)
         if table is None:
-            linear = np.zeros(self.A[group.modalities[0]].shape[1:])
+            first = self.A[group.modalities[0]]
+            linear = np.zeros(first.shape[1:], dtype=first.dtype)
             for m in group.modalities:
                 if utility:
                     linear = linear + np.tensordot(self.preferences(m, t), self.A[m], axes=(0, 0))

@@ -5,9 +5,10 @@ next states of factor 0, ...) and what was expected. Probabilities must be finit
 conditional distributions must have columns (axis 0) summing to 1 within :func:`sum_tolerance` of their
 dtype, or be normalised when the caller asks for it.
 
-Precision: every matrix is stored and computed in float64. A conditional distribution given in a
-narrower float type (pymdp JAX's default float32) is checked with that type's tolerance and then
-renormalised in float64, a change below its own rounding.
+Precision: every matrix is stored in float64 (a POMDP computes in float64, or in float32 when built
+with ``dtype=np.float32``, from copies of them). A conditional distribution given in a narrower float
+type (pymdp JAX's default float32) is checked with that type's tolerance and then renormalised in
+float64, a change below its own rounding.
 """
 
 from __future__ import annotations
