@@ -85,28 +85,33 @@ def fixed_point_iteration(
     log_prior: Sequence[np.ndarray],
     num_iter: int,
 ) -> list[np.ndarray]:
-    """Mean-field posterior over the state factors at one time step (pymdp's ``run_factorized_fpi``).
+    """Mean-field posterior over the state factors at one time step (pymdp's ``run_factorized_fpi``), for
+    one outcome or a batch of ``N`` independent ones.
 
     Args:
-        log_likelihood: ``ln A[m][o_m]`` per modality, ``(1, *deps of m)``.
+        log_likelihood: ``ln A[m][o_m]`` per modality, ``(1, *deps of m)``; a batch: ``(N, *deps of m)``.
         A_dependencies: the state factors of each modality.
-        log_prior: ``ln`` prior per factor, ``(num_states[f],)``.
+        log_prior: ``ln`` prior per factor, ``(num_states[f],)``; a batch: ``(N, num_states[f])``.
         num_iter: number of iterations with several factors (ignored with one: closed form).
 
     Returns:
-        One ``(num_states[f],)`` posterior per factor.
+        One ``(num_states[f],)`` posterior per factor; a batch: ``(N, num_states[f])``.
     """
     num_factors = len(log_prior)
+    batched = log_prior[0].ndim == 2
     if num_factors == 1:
         # every modality reads factor 0 (or nothing): the log posterior is a sum, no expectation
-        return [softmax(sum((ll[0] for ll in log_likelihood), log_prior[0]))]
-    qs = [np.full((1, p.size), 1.0 / p.size, dtype=p.dtype) for p in log_prior]
+        if not batched:
+            return [softmax(sum((ll[0] for ll in log_likelihood), log_prior[0]))]
+        return [softmax(sum((ll.reshape(ll.shape[0], -1) for ll in log_likelihood), log_prior[0]))]
+    rows = log_prior[0].shape[0] if batched else 1
+    qs = [np.full((rows, p.shape[-1]), 1.0 / p.shape[-1], dtype=p.dtype) for p in log_prior]
     for _ in range(num_iter):
         qs = [
             softmax(log_prior[f] + expected_log_likelihood(log_likelihood, A_dependencies, qs, f))
             for f in range(num_factors)
         ]
-    return [q[0] for q in qs]
+    return qs if batched else [q[0] for q in qs]
 
 
 def log_expected_joint_likelihood(

@@ -323,6 +323,29 @@ class POMDP:
             )
         raise ValueError(f"method must be 'fpi' or 'mmp', got {method!r}")
 
+    def infer_states_batch(self, obs, prior, num_iter: int = 16) -> list[np.ndarray]:
+        """Fixed-point iteration for ``N`` independent steps at once (as :meth:`infer_states` with ``"fpi"``).
+
+        Args:
+            obs: ``(N, num_modalities)`` outcome indices, row ``i`` the outcomes of step ``i``.
+            prior: one ``(N, num_states[f])`` array per factor, row ``i`` the prior of step ``i``.
+            num_iter: iterations (one factor is exact and ignores it).
+
+        Returns:
+            One ``(N, num_states[f])`` array of posteriors per factor.
+        """
+        num_iter = _positive_int(num_iter, "num_iter")
+        priors = self._check_beliefs(prior, "prior", batched=True)
+        outcomes = np.asarray(obs)
+        if outcomes.shape != (priors[0].shape[0], self.num_modalities) or outcomes.dtype.kind not in "iu":
+            raise ValueError(f"obs must be ({priors[0].shape[0]}, {self.num_modalities}) integer outcome indices, "
+                             f"got {outcomes.dtype} {outcomes.shape}")
+        if outcomes.size and ((outcomes < 0) | (outcomes >= np.array(self.num_obs))).any():
+            raise ValueError(f"obs has an outcome out of range (num_obs = {self.num_obs})")
+        log_prior = [self._conventions.log.log(p) for p in priors]
+        return inference.fixed_point_iteration(self._log_likelihood(outcomes.T), self._A_dependencies, log_prior,
+                                               num_iter)
+
     def vfe(self, qs, obs, prior=None, past_actions=None) -> float:
         """Variational free energy of beliefs given observations (pymdp's ``calc_vfe``).
 

@@ -16,7 +16,7 @@ is one of the POMDP's own:
 For the sophisticated-inference planner (:class:`planners.sophisticated.ObservationModel`), also:
 
 - ``predict_observations(beliefs)``: :meth:`POMDP.predict_obs`, ``q(o_m)`` per modality;
-- ``infer_states(beliefs, observations)``: :meth:`POMDP.infer_states` by fixed-point iteration
+- ``infer_states(beliefs, observations)``: :meth:`POMDP.infer_states_batch`, fixed-point iteration
   (``num_iter`` iterations) with each row as the prior, one posterior per row.
 
 The protocol scores a step from its predicted beliefs alone, at no particular step of the policy, so two
@@ -144,10 +144,10 @@ class POMDPPlanningModel:
         if observations.shape != (beliefs.shape[0], len(self.num_obs)):
             raise ValueError(f"observations must have shape ({beliefs.shape[0]}, {len(self.num_obs)}), "
                              f"got {observations.shape}")
-        priors = self._split(beliefs)
-        rows = [np.concatenate(self.pomdp.infer_states(list(o), prior=[p[i] for p in priors], num_iter=self.num_iter))
-                for i, o in enumerate(observations)]
-        return np.stack(rows) if rows else np.zeros((0, self.num_states), dtype=self.pomdp.dtype)
+        if observations.shape[0] == 0:
+            return np.zeros((0, self.num_states), dtype=self.pomdp.dtype)
+        posteriors = self.pomdp.infer_states_batch(observations, self._split(beliefs), num_iter=self.num_iter)
+        return np.concatenate(posteriors, axis=1)
 
     def _split(self, beliefs: np.ndarray) -> list[np.ndarray]:
         return [beliefs[:, a:b] for a, b in zip(self._offsets[:-1], self._offsets[1:])]

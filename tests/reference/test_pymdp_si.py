@@ -32,16 +32,22 @@ from reference_models import random_beliefs, random_model
 HERE = Path(__file__).parent
 
 # (case, seed, horizon, node_budget, entropy_stop_threshold): 1 and 2 factors, 1 to 3 modalities, horizon
-# 1 to 3; the entropy stop off (-1) except in one case; one budget that stops the tree at depth 1.
+# 1 to 3; the entropy stop off (-1) except in one case; one budget that stops the tree at depth 1. JAX
+# compiles pymdp's search anew for each case (10 to 30 s); two of them are marked slow.
 CASES = [
     ("one_factor", 3, 1, 2000, -1.0),
-    ("one_factor", 3, 3, 2000, -1.0),
+    pytest.param("one_factor", 3, 3, 2000, -1.0, marks=pytest.mark.slow),
     ("one_factor", 5, 3, 2000, 0.5),
     ("one_factor_two_modalities", 3, 2, 2000, -1.0),
     ("two_factors_coupled", 3, 2, 2000, -1.0),
     ("two_factors_coupled", 5, 3, 150, -1.0),
-    ("two_factors_full", 3, 2, 2000, -1.0),
+    pytest.param("two_factors_full", 3, 2, 2000, -1.0, marks=pytest.mark.slow),
 ]
+
+
+def _case_id(case) -> str:
+    values = case.values if hasattr(case, "values") else case
+    return f"{values[0]}-seed{values[1]}-h{values[2]}-n{values[3]}"
 
 
 class _Float64Numpy:
@@ -134,8 +140,7 @@ def test_pymdp_si_does_not_run_under_x64(pymdp_jax):
         _pymdp_tree(pymdp_jax.jax, pymdp_jax.jnp, si, model, qs, 1, 100, 10, -1.0)
 
 
-@pytest.mark.parametrize("case, seed, horizon, budget, entropy_stop", CASES,
-                         ids=[f"{c[0]}-seed{c[1]}-h{c[2]}-n{c[3]}" for c in CASES])
+@pytest.mark.parametrize("case, seed, horizon, budget, entropy_stop", CASES, ids=[_case_id(c) for c in CASES])
 def test_tree_equals_pymdp_si_to_1e8(pymdp_jax, si64, case, seed, horizon, budget, entropy_stop):
     model, qs = _model(case, seed)
     view = POMDPPlanningModel(model)
@@ -182,8 +187,8 @@ FLOAT32_SCRIPT = textwrap.dedent("""
 
 
 def test_float32_pymdp_si_is_within_float32_rounding(pymdp_jax):
-    """Unmodified pymdp (float32, its only working precision) against the float64 planner: the same tree,
-    and values within float32 rounding (measured: a few 1e-7 on these models)."""
+    """Unmodified pymdp (float32, its only working precision) against the planner in float64 and in float32
+    (a float32 POMDP): the same tree, and values within float32 rounding of each other."""
     pytest.importorskip("pymdp.planning.si")
     case, seed, horizon, budget = "two_factors_coupled", 3, 2, 2000
     env = {**os.environ, "JAX_ENABLE_X64": "0", "JAX_PLATFORMS": "cpu"}
@@ -193,11 +198,12 @@ def test_float32_pymdp_si_is_within_float32_rounding(pymdp_jax):
     result = json.loads(done.stdout.strip().splitlines()[-1])
     theirs = {eval(k): v for k, v in result["values"]}  # noqa: S307 (keys are our own tuples' reprs)
     model, qs = _model(case, seed)
-    view = POMDPPlanningModel(model)
-    ours = SophisticatedPlanner(horizon=horizon, node_budget=budget, entropy_stop_threshold=-1.0).search(
-        view, np.concatenate(qs))
-    values = walk_ours(ours.root)
-    assert set(values) == set(theirs) and ours.num_nodes == result["used"]
-    gap = max(abs(values[k] - theirs[k]) for k in theirs)
-    scale = max(abs(v) for v in values.values())
-    assert 0 < gap < 50 * np.finfo(np.float32).eps * max(scale, 1.0), gap
+    planner = SophisticatedPlanner(horizon=horizon, node_budget=budget, entropy_stop_threshold=-1.0)
+    for dtype in (np.float64, np.float32):
+        view = POMDPPlanningModel(POMDP(**random_model(case, seed), dtype=dtype))
+        ours = planner.search(view, np.concatenate(qs))
+        values = walk_ours(ours.root)
+        assert set(values) == set(theirs) and ours.num_nodes == result["used"]
+        gap = max(abs(float(values[k]) - theirs[k]) for k in theirs)
+        scale = max(abs(float(v)) for v in values.values())
+        assert 0 < gap < 50 * np.finfo(np.float32).eps * max(scale, 1.0), (dtype, gap)
