@@ -33,8 +33,11 @@ The tree grows one depth at a time, as pymdp's does:
 3. backward pass from that depth to the root: every observation node's ``Q``, ``q`` and ``V`` are
    recomputed, and every action whose ``q < policy_prune_threshold`` is pruned for good (its subtree
    goes, and from then on it counts ``-prune_penalty``);
-4. the search stops at ``horizon`` depths, or once the root's policy entropy is at most
-   ``entropy_stop_threshold``, or its value at least ``neg_efe_stop_threshold``.
+4. the search stops after ``horizon`` passes, or once the root's policy entropy is at most
+   ``entropy_stop_threshold``, or its value at least ``neg_efe_stop_threshold``. A pass with nothing to
+   expand (every branch pruned or a dead end) still runs its backward pass, as pymdp's does; since
+   pruning is for good, such a pass can change the values (what the last pass pruned counts
+   ``-prune_penalty`` from then on).
 
 Differences from pymdp 1.0.4's ``si_policy_search``, by design: the budget is counted in nodes
 (pymdp's ``max_nodes`` is ``node_budget + 2``: its arrays keep one slot spare and it stops at ``used <
@@ -139,7 +142,7 @@ class SearchTree:
 
     Attributes:
         root: the root :class:`ObservationNode`.
-        depth: how many depths were added.
+        depth: how many passes ran (the deepest node is at most this deep).
         num_nodes: the nodes the tree holds (root, policy and observation nodes).
     """
 
@@ -149,7 +152,10 @@ class SearchTree:
 
 
 class SophisticatedPlanner:
-    """Chooses an action by sophisticated inference (module docstring); defaults are pymdp's.
+    """Chooses an action by sophisticated inference (module docstring).
+
+    The defaults are pymdp 1.0.4's ``si_policy_search``'s (``node_budget`` 4998 is its ``max_nodes``
+    5000); ``alpha`` is the final draw's, as in this library's other planners.
 
     Args:
         horizon: the most depths (>= 1).
@@ -207,8 +213,8 @@ class SophisticatedPlanner:
         belief = belief.astype(getattr(model, "dtype", belief.dtype), copy=False)
         root = ObservationNode(belief, None, 0, neg_efe=belief.dtype.type(0))
         frontier, num_nodes, depth = [root], 1, 0
-        while depth < self.horizon and frontier:
-            pending, new_nodes = self._expand(model, frontier)
+        while depth < self.horizon:
+            pending, new_nodes = self._expand(model, frontier) if frontier else ([], 0)
             if num_nodes + new_nodes > self.node_budget:
                 break
             self._attach(model, frontier, pending)

@@ -135,3 +135,13 @@ def test_a_model_without_observations_is_refused():
 def test_bad_settings_are_refused(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         SophisticatedPlanner(**kwargs)
+
+
+def test_dead_ends_count_the_prune_penalty_and_the_passes_go_on():
+    """20 equally likely outcomes: every branch is below 1/16, so every action is a dead end."""
+    rng = np.random.default_rng(7)
+    model = POMDP([np.full((20, 4), 1.0 / 20)], [conditional(rng, (4, 4, 3))])
+    tree = SophisticatedPlanner(horizon=3).search(POMDPPlanningModel(model), np.full(4, 0.25))
+    assert tree.depth == 3 and tree.num_nodes == 1 + 3
+    np.testing.assert_array_equal(tree.root.action_values, -512.0)
+    assert all(p is not None and p.children == [] for p in tree.root.children)
