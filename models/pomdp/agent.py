@@ -170,6 +170,9 @@ class Agent:
                 ``learn_A=True`` learns, which factors ``learn_B=True`` and ``learn_D=True`` learn; as in
                 legacy pymdp, they turn no learning on by themselves).
 
+        As the legacy Agent does, given ``pA`` (``pB``) it starts from ``A`` (``B``) = the counts normalised
+        over their first axis, in place of the ``A`` (``B``) it was given.
+
         The legacy Agent's fixed-point iteration stops once the free energy changes by less than
         ``dF_tol``; this one runs ``num_iter`` iterations (equal with one factor, where one is exact).
         Its MMP (``run_mmp_factorized``, per policy) is not reproduced: ``"MMP"`` is refused.
@@ -199,6 +202,11 @@ class Agent:
                 raise ValueError(f"give a POMDP or the pymdp {api} Agent's arrays (at least A and B)")
             if api == "legacy":
                 arrays.setdefault("A_factor_list", None)  # marks the arrays as legacy's for from_pymdp
+                # the legacy Agent starts from A = pA and B = pB normalised over their first axis,
+                # whatever A and B it was given (its reset())
+                for table, counts in (("A", "pA"), ("B", "pB")):
+                    if arrays.get(counts) is not None:
+                        arrays[table] = [_normalised_counts(p, counts, i) for i, p in enumerate(arrays[counts])]
             elif arrays.get("C") is None:
                 arrays["C"] = [np.full(np.shape(a)[0], 1.0 / np.shape(a)[0]) for a in arrays["A"]]
             model = POMDP.from_pymdp(arrays, conventions=conventions, dtype=np.float64 if dtype is None else dtype)
@@ -364,3 +372,13 @@ def _finite(value, name: str) -> float:
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     return float(value)
 
+
+
+def _normalised_counts(counts, name: str, index: int) -> np.ndarray:
+    """``counts / counts.sum(axis=0)``: legacy pymdp's ``norm_dist`` of Dirichlet counts ``name[index]``."""
+    counts = np.asarray(counts, dtype=np.float64)
+    totals = counts.sum(axis=0, keepdims=True)
+    if not np.all(np.isfinite(counts)) or np.any(counts < 0) or np.any(totals <= 0):
+        raise ValueError(f"{name}[{index}] must be finite, non-negative counts with a positive sum over "
+                         f"its first axis")
+    return counts / totals

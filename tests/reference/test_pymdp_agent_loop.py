@@ -88,3 +88,35 @@ def test_like_pymdp_legacy_follows_the_legacy_agent_step_by_step_while_learning_
         np.testing.assert_allclose(ours.neg_efe, neg_efe, atol=1e-8, rtol=0)
         for m in range(model.num_modalities):
             np.testing.assert_allclose(ours.model.pA[m], theirs.pA[m], atol=1e-8, rtol=0)
+
+
+def test_like_pymdp_legacy_starts_from_the_normalised_counts_as_the_legacy_agent_does():
+    # Legacy's reset() replaces A and B by pA and pB normalised; counts not proportional to A and B
+    # make the difference visible in the first belief and the first neg_efe.
+    from pymdp.legacy.agent import Agent as LegacyAgent
+
+    model = POMDP(**random_model("one_factor_two_modalities", seed=32), conventions=PYMDP_LEGACY)
+    arrays = model.to_pymdp("legacy")
+    rng = np.random.default_rng(33)
+    arrays["pA"] = [4.0 * a + rng.uniform(0.1, 2.0, size=a.shape) for a in arrays["A"]]
+    arrays["pB"] = [4.0 * b + rng.uniform(0.1, 2.0, size=b.shape) for b in arrays["B"]]
+    theirs = LegacyAgent(**arrays, policy_len=2)
+    ours = Agent.like_pymdp_legacy(**arrays, policy_len=2)
+    for m in range(model.num_modalities):
+        assert np.abs(theirs.A[m] - arrays["A"][m]).max() > 1e-2  # the counts really differ from A
+        np.testing.assert_allclose(ours.model.A[m], theirs.A[m], atol=1e-12, rtol=0)
+    np.testing.assert_allclose(ours.model.B[0], theirs.B[0], atol=1e-12, rtol=0)
+    obs = [int(rng.integers(n)) for n in model.num_obs]
+    theirs.infer_states(obs)
+    _, neg_efe = theirs.infer_policies()
+    ours.step(obs)
+    np.testing.assert_allclose(ours.qs[0], theirs.qs[0], atol=1e-8, rtol=0)
+    np.testing.assert_allclose(ours.neg_efe, neg_efe, atol=1e-8, rtol=0)
+
+
+def test_like_pymdp_legacy_refuses_counts_with_a_zero_column():
+    model = POMDP(**random_model("one_factor_two_modalities", seed=34), conventions=PYMDP_LEGACY)
+    arrays = model.to_pymdp("legacy")
+    arrays["pA"] = [np.zeros_like(a) for a in arrays["A"]]
+    with pytest.raises(ValueError, match=r"pA\[0\]"):
+        Agent.like_pymdp_legacy(**arrays)
