@@ -3,8 +3,8 @@
 On a forest the two passes are the batched fast path to the exact answer (one contraction per
 shape group and depth level); :mod:`factorgraph.exact` gives the same answer on any graph.
 
-Both run the same two message updates (:mod:`factorgraph.messages`) in the order a schedule gives
-(:mod:`factorgraph.schedule`), from uniform factor-to-variable messages. Damping mixes each new
+Both run the same compiled sweep (:func:`factorgraph.messages.run_sweeps`) in the order a schedule
+gives (:mod:`factorgraph.schedule`), from uniform factor-to-variable messages. Damping mixes each new
 normalised message with the previous one in linear space, ``m <- (1 - damping) m_new + damping m_old``,
 which keeps every fixed point. After the last sweep the beliefs are read out:
 
@@ -31,11 +31,10 @@ import numpy as np
 
 from .decode import argmax_each, backtrack, log_joint
 from .free_energy import bethe_free_energy
-from .kernel import contract
 from .layout import Problem
-from .messages import accept_messages, factor_to_variable, normalise_messages, variable_to_factor
+from .messages import factor_beliefs, run_sweeps, variable_to_factor
 from .result import InferenceResult
-from .schedule import SCHEDULES, BPStep, bp_sweep, forest, tree_sweep
+from .schedule import SCHEDULES, bp_sweep, forest, tree_sweep
 from .semiring import SUM, Semiring, as_semiring
 
 
@@ -91,26 +90,14 @@ class _Messages:
         layout = problem.layout
         self.to_variable = layout.uniform_messages()
         self.to_factor = np.empty(layout.num_entries)
-        self.fresh = np.empty(layout.num_entries)
         self.beliefs = np.empty(layout.num_belief_entries)
-
-
-def _sweep(problem: Problem, steps: tuple[BPStep, ...], semiring: Semiring, damping: float, state: _Messages) -> float:
-    """Run one sweep; return the largest change of a factor-to-variable message."""
-    change = 0.0
-    for step in steps:
-        variable_to_factor(
-            problem.layout, state.to_variable, problem.evidence, step.refresh, state.to_factor, state.beliefs
-        )
-        factor_to_variable(problem.layout, problem.tables, state.to_factor, step.messages, semiring, state.fresh)
-        change = max(change, accept_messages(state.to_variable, state.fresh, step.messages.entries, damping))
-    return change
 
 
 def run_tree(problem: Problem, config: TreeConfig) -> InferenceResult:
     """Exact belief propagation on a forest; ValueError if the graph has a cycle."""
     state, work = _Messages(problem), problem.scaled()
-    _sweep(work, tree_sweep(problem.layout), config.semiring, 0.0, state)
+    sweep = tree_sweep(problem.layout)
+    run_sweeps(work.layout, work.table_data, work.evidence, sweep, config.semiring, 0.0, 1, 0.0, *_vectors(state))
     return _read_out(problem, work, "tree", config.semiring, state, converged=True, iterations=1, max_change=0.0)
 
 
@@ -131,14 +118,24 @@ def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
     )
 
 
+def _vectors(state: _Messages) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return state.to_variable, state.to_factor, state.beliefs
+
+
 def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages) -> tuple[float, int]:
     """Sweep ``state`` in place until converged or ``max_iters`` sweeps; return the last change and the sweeps."""
-    steps = bp_sweep(problem.layout, config.schedule)
-    change, iterations = np.inf, 0
-    while iterations < config.max_iters and change > config.tol:
-        change = _sweep(problem, steps, config.semiring, config.damping, state)
-        iterations += 1
-    return change, iterations
+    sweep = bp_sweep(problem.layout, config.schedule)
+    return run_sweeps(
+        problem.layout,
+        problem.table_data,
+        problem.evidence,
+        sweep,
+        config.semiring,
+        config.damping,
+        config.max_iters,
+        config.tol,
+        *_vectors(state),
+    )
 
 
 def _all_possible(layout, beliefs: np.ndarray) -> bool:
@@ -196,7 +193,7 @@ def _has_ties(layout, beliefs: np.ndarray, relative: float = 1e-9) -> bool:
 
 def _copy(state: _Messages) -> _Messages:
     fresh = object.__new__(_Messages)
-    for name in ("to_variable", "to_factor", "fresh", "beliefs"):
+    for name in ("to_variable", "to_factor", "beliefs"):
         setattr(fresh, name, getattr(state, name).copy())
     return fresh
 
@@ -218,26 +215,21 @@ def _read_out(
     ``problem``'s own tables."""
     layout = problem.layout
     variable_to_factor(layout, state.to_variable, work.evidence, layout.all_variables, state.to_factor, state.beliefs)
-    factor_beliefs = []
-    for group, table in zip(layout.groups, work.tables):
-        messages = [group.block(state.to_factor, axis) for axis in range(group.arity)]
-        belief = contract(table, messages, tuple(range(group.arity)), semiring)
-        factor_beliefs.append(normalise_messages(belief.reshape(group.size, -1)).reshape(belief.shape))
-    factor_beliefs = tuple(factor_beliefs)
-    possible = bool(np.all(np.add.reduceat(state.beliefs, layout.var_offset[:-1]) > 0))
+    beliefs_of_factors = factor_beliefs(layout, work.table_data, state.to_factor)
+    possible = _all_possible(layout, state.beliefs)
     common = dict(
         method=method,
         semiring=semiring,
         problem=problem,
         beliefs=state.beliefs,
-        factor_beliefs=factor_beliefs,
+        factor_beliefs=layout.batches(beliefs_of_factors),
         converged=converged,
         iterations=iterations,
         max_change=float(max_change),
         possible=possible,
     )
     if semiring is SUM:
-        energy = bethe_free_energy(problem, state.beliefs, factor_beliefs) if possible else np.inf
+        energy = bethe_free_energy(problem, state.beliefs, beliefs_of_factors) if possible else np.inf
         return InferenceResult(log_z=-energy, free_energy=energy, bethe_free_energy=energy, **common)
     tree = forest(layout)
     if tree is not None:

@@ -33,17 +33,16 @@ def _sum_x_log_y(x: np.ndarray, y: np.ndarray, weight: np.ndarray | float = 1.0)
     return float(np.sum(weight[positive] * x[positive] * np.log(y[positive])))
 
 
-def bethe_free_energy(problem: Problem, beliefs: np.ndarray, factor_beliefs: tuple[np.ndarray, ...]) -> float:
+def bethe_free_energy(problem: Problem, beliefs: np.ndarray, factor_beliefs: np.ndarray) -> float:
     """The Bethe free energy of normalised beliefs.
 
     Args:
         problem: the graph, its tables and evidence.
         beliefs: flat belief vector, each variable's belief normalised.
-        factor_beliefs: per shape group ``(B, *shape)``, each factor's belief normalised over its table.
+        factor_beliefs: flat table vector (:mod:`factorgraph.layout`), each factor's belief
+            normalised over its table.
     """
-    energy = 0.0
-    for belief, table in zip(factor_beliefs, problem.tables):
-        energy += _sum_x_log_y(belief, belief) - _sum_x_log_y(belief, table)
+    energy = _sum_x_log_y(factor_beliefs, factor_beliefs) - _sum_x_log_y(factor_beliefs, problem.table_data)
     layout = problem.layout
     counting_number = 1 - np.repeat(layout.degree, layout.num_states)
     energy += _sum_x_log_y(beliefs, beliefs, counting_number)

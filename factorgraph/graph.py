@@ -262,25 +262,26 @@ class FactorGraph:
         self._check_tables(layout, tables)
         problem = Problem(
             layout=layout,
-            tables=tables,
+            table_data=tables,
             evidence=self._flat_evidence,
             variables=tuple(self._variables),
             factors=tuple(self._factors),
         )
         return run(problem, config)
 
-    def _check_tables(self, layout: FlatLayout, tables: tuple[np.ndarray, ...]) -> None:
-        """ValueError naming the first factor whose table (edited in place) holds NaN, inf or a negative."""
-        for group, batch in zip(layout.groups, tables):
-            finite = np.isfinite(batch).reshape(group.size, -1).all(axis=1)
-            positive = (batch >= 0).reshape(group.size, -1).all(axis=1)
-            if finite.all() and positive.all():
-                continue
-            slot = int(np.argmin(finite & positive))
-            found = "NaN or infinite" if not finite[slot] else "negative"
-            name = self._factors[group.factors[slot]].name
-            raise ValueError(f"table of {name} holds {found} entries (changed in place?); "
-                             "tables must be finite and non-negative")
+    def _check_tables(self, layout: FlatLayout, tables: np.ndarray) -> None:
+        """ValueError naming the first factor whose table (edited in place) holds NaN, inf or a negative.
+
+        ``tables`` is the flat table vector; the common case (every entry fine) is two passes over it."""
+        if np.isfinite(tables).all() and (tables >= 0).all():
+            return
+        entry = int(np.argmax(~(np.isfinite(tables) & (tables >= 0))))
+        segment = int(np.searchsorted(layout.table_segments, entry, side="right")) - 1
+        factor = np.concatenate([group.factors for group in layout.groups])[segment]
+        found = "NaN or infinite" if not np.isfinite(tables[entry]) else "negative"
+        name = self._factors[factor].name
+        raise ValueError(f"table of {name} holds {found} entries (changed in place?); "
+                         "tables must be finite and non-negative")
 
     def _scopes(self, variables) -> list[tuple[Variable, ...]]:
         """The handles of each factor's variables: from a ``(B, k)`` index array, or from sequences."""

@@ -1,14 +1,16 @@
-"""The one contraction kernel: a batch of factor tables times incoming messages, eliminated by a semiring.
+"""The batched contraction: a batch of factor tables times incoming messages, eliminated by a semiring.
 
-Every inference algorithm in :mod:`aifgraph.factorgraph` computes its factor-to-variable messages, factor
-beliefs and expectations through :func:`contract`; none has a contraction of its own.
+:func:`contract` serves callers that hold tables as batches of one shape: the models' filtering and
+planning, MAP backtracking, mean field's read-outs. Belief propagation's messages and factor beliefs,
+over every shape of a graph at once, are the compiled loops of :mod:`factorgraph.messages` (the
+tests check both against each other).
 
 Conventions: linear space (non-negative tables and messages); a leading batch axis so that many
-factors of the same shape are contracted in one call (the flat layout message passing uses).
+factors of the same shape are contracted in one call.
 
-The call belief propagation makes most, a pairwise table times the message on one axis, keeping
-the other, runs in a compiled loop (:func:`_pairwise_message`); every other call is one ``einsum``
-(sum) or a broadcast product and reduction (max). Both compute the same thing.
+A pairwise table times the message on one axis, keeping the other, runs in a compiled loop
+(:func:`_pairwise_message`); every other call is one ``einsum`` (sum) or a broadcast product and
+reduction (max). Both compute the same thing.
 """
 
 from __future__ import annotations

@@ -18,8 +18,14 @@ over its distinct variables, in order of first appearance (``g(x, y) = f(x, x, y
 only visit entries where the repeated axes agree, so every algorithm treats such a factor exactly,
 as a factor over fewer variables. Shapes, groups and edges below are those of the compiled factors.
 
+**Table vectors**, float64: every compiled table, flattened in C order, one after another in storage
+order (group by group, slot by slot inside a group), so group ``g``'s batch is one contiguous block,
+seen without copying as ``(B, *shape)`` (:meth:`ShapeGroup.batch`). The compiled kernels
+(:mod:`factorgraph.messages`) reach a factor's table through ``factor_table_offset`` and its axes
+(in C order) through ``factor_edges``: one flat representation for every shape.
+
 A layout describes structure, plus a view of each factor's table (the storage the factor owns);
-the batches are copied from those views at every inference (:meth:`FlatLayout.load_tables`), so
+the table vector is copied from those views at every inference (:meth:`FlatLayout.load_tables`), so
 learning or any other in-place change of a table between two calls is always seen. A growth
 changes a factor's shape and may move its storage, so a layout is valid until the structure changes
 (the graph then compiles a new one). Schedules derived from the structure are built on first use and cached on
@@ -49,6 +55,7 @@ class ShapeGroup:
         variables: ``(B, k)`` the variable index on each axis of each factor.
         edge_start: ``(k,)`` the edge of (slot ``b``, axis ``i``) is ``edge_start[i] + b``.
         entry_start: ``(k,)`` first message-vector entry of axis ``i``'s block (``B * d_i`` entries).
+        table_start: first table-vector entry of the batch (``B * prod(shape)`` entries).
     """
 
     shape: tuple[int, ...]
@@ -56,6 +63,7 @@ class ShapeGroup:
     variables: np.ndarray
     edge_start: np.ndarray
     entry_start: np.ndarray
+    table_start: int
 
     @property
     def size(self) -> int:
@@ -72,19 +80,10 @@ class ShapeGroup:
         start = self.entry_start[axis]
         return vector[start : start + self.size * self.shape[axis]].reshape(self.size, self.shape[axis])
 
-
-@dataclass(frozen=True, eq=False)
-class EdgeSet:
-    """A set of edges whose messages are computed together, split by (group, axis).
-
-    Attributes:
-        blocks: ``((group, axis, slots), ...)``; ``slots`` is an int array of batch slots of that group,
-            or ``None`` for all of them (then no table or message is copied).
-        entries: int64 message-vector entries of all these edges.
-    """
-
-    blocks: tuple[tuple[int, int, np.ndarray | None], ...]
-    entries: np.ndarray
+    def batch(self, tables: np.ndarray) -> np.ndarray:
+        """The group's tables in a flat table vector: a writable view, shape ``(B, *shape)``."""
+        count = self.size * int(np.prod(self.shape, dtype=np.int64))
+        return tables[self.table_start : self.table_start + count].reshape(self.size, *self.shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,6 +101,10 @@ class FlatLayout:
         var_edge_ptr, var_edges: the edges of variable ``v`` are
             ``var_edges[var_edge_ptr[v]:var_edge_ptr[v + 1]]`` (compressed sparse rows).
         factor_group, factor_slot: ``(F,)`` where each factor sits in the batches.
+        factor_table_offset: ``(F,)`` table-vector entry where each factor's table starts.
+        factor_edge_ptr, factor_edges: the edges of factor ``f``, in axis order, are
+            ``factor_edges[factor_edge_ptr[f]:factor_edge_ptr[f + 1]]``.
+        table_segments: ``(F,)`` the table-vector start of each table, in storage order (ascending).
         table_views: per group, the views of its factors' tables, in slot order.
         derived: structures computed from the layout on first use (schedules), by name; filled by
             :mod:`factorgraph.schedule`.
@@ -121,6 +124,10 @@ class FlatLayout:
     var_edges: np.ndarray
     factor_group: np.ndarray
     factor_slot: np.ndarray
+    factor_table_offset: np.ndarray
+    factor_edge_ptr: np.ndarray
+    factor_edges: np.ndarray
+    table_segments: np.ndarray
     table_views: tuple[list[np.ndarray], ...]
     derived: dict = field(default_factory=dict, repr=False)
 
@@ -147,44 +154,47 @@ class FlatLayout:
         return int(self.var_offset[-1])
 
     @property
+    def num_table_entries(self) -> int:
+        """Length of a flat table vector."""
+        last = self.groups[-1] if self.groups else None
+        return 0 if last is None else last.table_start + last.size * int(np.prod(last.shape, dtype=np.int64))
+
+    @property
     def max_states(self) -> int:
         return int(self.num_states.max(initial=1))
+
+    @property
+    def max_arity(self) -> int:
+        return int(np.diff(self.factor_edge_ptr).max(initial=1))
 
     @property
     def degree(self) -> np.ndarray:
         """``(V,)`` number of edges at each variable."""
         return np.diff(self.var_edge_ptr)
 
-    def factor_edges(self, factor: int) -> np.ndarray:
+    def edges_of(self, factor: int) -> np.ndarray:
         """The edges of a factor, one per axis, in axis order."""
-        group = self.groups[self.factor_group[factor]]
-        return group.edge_start + self.factor_slot[factor]
+        return self.factor_edges[self.factor_edge_ptr[factor] : self.factor_edge_ptr[factor + 1]]
 
-    def load_tables(self) -> tuple[np.ndarray, ...]:
-        """Copy the factors' current tables into one batch ``(B, *shape)`` per group."""
-        return tuple(np.array(views, dtype=np.float64) for views in self.table_views)
+    def load_tables(self) -> np.ndarray:
+        """Copy the factors' current tables into a new flat table vector."""
+        tables = np.empty(self.num_table_entries)
+        for group, views in zip(self.groups, self.table_views):
+            np.stack(views, out=group.batch(tables))
+        return tables
+
+    def batches(self, tables: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The views ``(B, *shape)`` of a flat table vector, one per group."""
+        return tuple(group.batch(tables) for group in self.groups)
 
     def uniform_messages(self) -> np.ndarray:
         """A flat message vector with every message uniform (``1 / d``)."""
         return 1.0 / self.num_states[self.edge_variable].repeat(self.num_states[self.edge_variable])
 
-    def edge_set(self, edges: np.ndarray) -> EdgeSet:
-        """The :class:`EdgeSet` of the given edge ids (any order; duplicates not allowed)."""
-        edges = np.sort(np.asarray(edges, dtype=np.int64))
-        groups, axes = self.edge_group[edges], self.edge_axis[edges]
-        blocks = []
-        for g, axis in np.unique(np.stack([groups, axes], axis=1), axis=0).tolist():
-            blocks.append((g, axis, self.edge_slot[edges[(groups == g) & (axes == axis)]]))
-        sizes = self.edge_offset[edges + 1] - self.edge_offset[edges]
-        starts = np.repeat(self.edge_offset[edges], sizes)
-        within = np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-        return EdgeSet(tuple(blocks), starts + within)
-
     @cached_property
-    def all_edges(self) -> EdgeSet:
-        """Every edge, one block per (group, axis), no copies."""
-        blocks = tuple((g, axis, None) for g, group in enumerate(self.groups) for axis in range(group.arity))
-        return EdgeSet(blocks, np.arange(self.num_entries, dtype=np.int64))
+    def all_edges(self) -> np.ndarray:
+        """Every edge id, ascending."""
+        return np.arange(self.num_edges, dtype=np.int64)
 
     @cached_property
     def all_variables(self) -> np.ndarray:
@@ -216,29 +226,39 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
     for f, (_, table) in enumerate(scopes):
         by_shape.setdefault(table.shape, []).append(f)
 
-    groups = []
+    arity = np.array([len(scope) for scope, _ in scopes], dtype=np.int64)
+    factor_edge_ptr = np.concatenate([[0], np.cumsum(arity)]).astype(np.int64)
+    factor_edges = np.zeros(factor_edge_ptr[-1], dtype=np.int64)
+    factor_table_offset = np.zeros(len(factors), dtype=np.int64)
+    groups, segments = [], []
     edge_variable, edge_factor, edge_group, edge_axis, edge_slot = [], [], [], [], []
     factor_group = np.zeros(len(factors), dtype=np.int64)
     factor_slot = np.zeros(len(factors), dtype=np.int64)
-    num_edges, num_entries = 0, 0
+    num_edges, num_entries, num_tables = 0, 0, 0
     for g, (shape, members) in enumerate(by_shape.items()):
         members = np.array(members, dtype=np.int64)
-        size, arity = members.size, len(shape)
+        size, k = members.size, len(shape)
+        slots = np.arange(size, dtype=np.int64)
         group_variables = np.array([[v.index for v in scopes[f][0]] for f in members], dtype=np.int64)
-        group_variables = group_variables.reshape(size, arity)
+        group_variables = group_variables.reshape(size, k)
         factor_group[members] = g
-        factor_slot[members] = np.arange(size)
-        edge_start = num_edges + size * np.arange(arity, dtype=np.int64)
+        factor_slot[members] = slots
+        edge_start = num_edges + size * np.arange(k, dtype=np.int64)
         entry_start = num_entries + np.concatenate([[0], np.cumsum(size * np.array(shape[:-1]))]).astype(np.int64)
-        for axis in range(arity):
+        table_size = int(np.prod(shape, dtype=np.int64))
+        factor_table_offset[members] = num_tables + slots * table_size
+        segments.append(num_tables + slots * table_size)
+        factor_edges[factor_edge_ptr[members][:, None] + np.arange(k)] = edge_start[None, :] + slots[:, None]
+        for axis in range(k):
             edge_variable.append(group_variables[:, axis])
             edge_factor.append(members)
             edge_group.append(np.full(size, g))
             edge_axis.append(np.full(size, axis))
-            edge_slot.append(np.arange(size))
-        num_edges += size * arity
+            edge_slot.append(slots)
+        groups.append(ShapeGroup(shape, members, group_variables, edge_start, entry_start, num_tables))
+        num_edges += size * k
         num_entries += size * sum(shape)
-        groups.append(ShapeGroup(shape, members, group_variables, edge_start, entry_start))
+        num_tables += size * table_size
 
     def flat(parts):
         return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
@@ -265,6 +285,10 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
         var_edges=var_edges,
         factor_group=factor_group,
         factor_slot=factor_slot,
+        factor_table_offset=factor_table_offset,
+        factor_edge_ptr=factor_edge_ptr,
+        factor_edges=factor_edges,
+        table_segments=flat(segments),
         table_views=tuple([scopes[f][1] for f in group.factors] for group in groups),
     )
 
@@ -275,7 +299,7 @@ class Problem:
 
     Attributes:
         layout: the compiled structure.
-        tables: one batch ``(B, *shape)`` per shape group, linear space, copies of the factor tables.
+        table_data: flat table vector (module docstring), linear space, a copy of the factor tables.
         evidence: flat belief vector, linear space, not normalised: the evidence vector of each
             observed variable, ones for the others.
         variables: the graph's variables, by index.
@@ -283,10 +307,15 @@ class Problem:
     """
 
     layout: FlatLayout
-    tables: tuple[np.ndarray, ...]
+    table_data: np.ndarray
     evidence: np.ndarray
     variables: tuple[Variable, ...]
     factors: tuple[Factor, ...]
+
+    @cached_property
+    def tables(self) -> tuple[np.ndarray, ...]:
+        """One batch ``(B, *shape)`` per shape group: views of ``table_data``."""
+        return self.layout.batches(self.table_data)
 
     def scaled(self) -> Problem:
         """This problem with each factor table and evidence vector divided by its largest entry
@@ -295,13 +324,16 @@ class Problem:
         Normalised messages and beliefs are the same for the scaled problem, and every sum of products
         of its entries is at most a count of entries, so no finite table overflows one. ``log Z`` is
         not scale-free: compute it from the original."""
-        tables = tuple(table / _largest(table.reshape(table.shape[0], -1), table.ndim) for table in self.tables)
-        top = np.maximum.reduceat(self.evidence, self.layout.var_offset[:-1])
-        top = np.where(top > 0, top, 1.0)
-        return replace(self, tables=tables, evidence=self.evidence / np.repeat(top, self.layout.num_states))
+        layout = self.layout
+        tables = self.table_data
+        if layout.num_factors:
+            top = _positive(np.maximum.reduceat(tables, layout.table_segments))
+            sizes = np.diff(np.append(layout.table_segments, tables.size))
+            tables = tables / np.repeat(top, sizes)
+        top = _positive(np.maximum.reduceat(self.evidence, layout.var_offset[:-1]))
+        return replace(self, table_data=tables, evidence=self.evidence / np.repeat(top, layout.num_states))
 
 
-def _largest(rows: np.ndarray, ndim: int) -> np.ndarray:
-    """Each row's largest entry (1 for an all-zero row), shaped to broadcast over a ``ndim`` batch."""
-    top = rows.max(axis=1, initial=0.0)
-    return np.where(top > 0, top, 1.0).reshape((-1,) + (1,) * (ndim - 1))
+def _positive(top: np.ndarray) -> np.ndarray:
+    """``top`` with its zeros (all-zero tables or evidence, kept as they are) replaced by 1."""
+    return np.where(top > 0, top, 1.0)

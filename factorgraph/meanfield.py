@@ -62,7 +62,7 @@ class MeanFieldConfig:
 def run_meanfield(problem: Problem, config: MeanFieldConfig) -> InferenceResult:
     """Mean field by coordinate ascent; stops after ``max_iters`` sweeps or when converged."""
     layout = problem.layout
-    log_tables = tuple(np.log(np.maximum(table, config.log_floor)) for table in problem.tables)
+    log_tables = np.log(np.maximum(problem.table_data, config.log_floor))
     with np.errstate(divide="ignore"):
         log_evidence = np.log(problem.evidence)
     start = problem.scaled().evidence
@@ -75,7 +75,7 @@ def run_meanfield(problem: Problem, config: MeanFieldConfig) -> InferenceResult:
         change = 0.0
         for step in steps:
             np.take(q, layout.entry_belief, out=q_on_edges)
-            factor_to_variable(layout, log_tables, q_on_edges, step.messages, SUM, expected_log, normalise=False)
+            factor_to_variable(layout, log_tables, q_on_edges, step.edges, SUM, expected_log, normalise=False)
             change = max(
                 change,
                 _update_q(
@@ -96,7 +96,7 @@ def run_meanfield(problem: Problem, config: MeanFieldConfig) -> InferenceResult:
     for group, table in zip(layout.groups, problem.tables):
         marginals = [group.block(q_on_edges, axis) for axis in range(group.arity)]
         factor_beliefs.append(contract(np.ones_like(table), marginals, tuple(range(group.arity))))
-    energy = variational_free_energy(problem, log_tables, q)
+    energy = variational_free_energy(problem, layout.batches(log_tables), q)
     return InferenceResult(
         method="meanfield",
         semiring=SUM,

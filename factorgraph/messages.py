@@ -1,22 +1,29 @@
-"""The two message updates of belief propagation on a :class:`~aifgraph.factorgraph.layout.FlatLayout`.
+"""The message updates of belief propagation, compiled over a :class:`~aifgraph.factorgraph.layout.FlatLayout`.
 
 Messages live in flat vectors (layout module docstring), linear space, each message normalised to
 sum 1 over its variable's states (an all-zero message, which says "impossible", stays all zero).
+Tables live in one flat table vector; every shape goes through the same compiled loops, so a sweep
+over a graph with dozens of table shapes is one call, not one call per shape.
 
-- :func:`factor_to_variable`: ``m_{a->i}(x_i) = (+)_{x_a \\ x_i} f_a(x_a) prod_{j != i} n_{j->a}(x_j)``,
-  the semiring's elimination ``(+)`` (sum or max), computed block by block with
-  :func:`~aifgraph.factorgraph.kernel.contract`. With ``normalise=False`` and log tables it gives the
-  expectations mean field needs, ``E_{q_{-i}}[ln f_a](x_i)``.
-- :func:`variable_to_factor`: ``n_{i->a}(x_i) = e_i(x_i) prod_{b != a} m_{b->i}(x_i)`` with ``e_i``
-  the evidence, and the belief ``b_i = e_i prod_b m_{b->i}`` normalised. The product of "all
-  messages but one" is taken with prefix and suffix products, never by dividing the full product
-  by a message, so zero messages are exact and no NaN can appear. Running products are rescaled by
-  a scalar when they get small; a scalar cancels when the message is normalised. Normalising
-  divides by the total (never multiplies by its reciprocal, which overflows for a subnormal total).
+- factor to variable: ``m_{a->i}(x_i) = (+)_{x_a \\ x_i} f_a(x_a) prod_{j != i} n_{j->a}(x_j)``, the
+  semiring's elimination ``(+)`` (sum or max). With ``normalise=False`` and log tables it gives the
+  expectations mean field needs, ``E_{q_{-i}}[ln f_a](x_i)`` (:func:`factor_to_variable`).
+- variable to factor: ``n_{i->a}(x_i) = e_i(x_i) prod_{b != a} m_{b->i}(x_i)`` with ``e_i`` the
+  evidence, and the belief ``b_i = e_i prod_b m_{b->i}`` normalised (:func:`variable_to_factor`). The
+  product of "all messages but one" is taken with prefix and suffix products, never by dividing the
+  full product by a message, so zero messages are exact and no NaN can appear. Running products are
+  rescaled by a scalar when they get small; a scalar cancels when the message is normalised.
+  Normalising divides by the total (never multiplies by its reciprocal, which overflows for a
+  subnormal total).
+- a **sweep** (:func:`run_sweeps`): the steps of a :class:`~aifgraph.factorgraph.schedule.Sweep`, each
+  refreshing the variable-to-factor messages of some variables and then recomputing some
+  factor-to-variable messages from them, each accepted at once with damping,
+  ``m <- (1 - damping) m_new + damping m_old``. Sweeps repeat until no message changes by more than
+  ``tol`` or ``max_iters`` sweeps ran, all inside one compiled call.
+- factor beliefs (:func:`factor_beliefs`): ``b_a(x_a) propto f_a(x_a) prod_j n_{j->a}(x_j)``.
 
-Besides :func:`~aifgraph.factorgraph.kernel.contract`, the per-sweep work (the variable-side products, the
-normalisation, the damped update :func:`accept_messages`) runs as compiled loops (numba, cached on
-disk): one pass over the flat vectors each, instead of a dozen numpy passes over tiny rows.
+Every function here takes the same array types (C-contiguous int64 and float64 vectors, a semiring
+code), so numba keeps one compiled specialisation of each, cached on disk.
 """
 
 from __future__ import annotations
@@ -24,63 +31,36 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernel import contract
-from .layout import EdgeSet, FlatLayout
+from .layout import FlatLayout
 from .semiring import Semiring
 
 RESCALE_BELOW = 1e-150
 """A running product whose largest entry falls below this is divided by that entry (underflow guard)."""
 
 
-def normalise_messages(messages: np.ndarray) -> np.ndarray:
-    """Each row of ``messages`` ``(n, d)`` normalised to sum 1, as a new array; all-zero rows stay zero."""
-    return _normalised_rows(np.ascontiguousarray(messages, dtype=np.float64))
-
-
-def accept_messages(current: np.ndarray, fresh: np.ndarray, entries: np.ndarray, damping: float) -> float:
-    """Damped update of flat message vector ``current`` at ``entries``; returns the largest change.
-
-    ``current[e] <- (1 - damping) * fresh[e] + damping * current[e]`` for each ``e`` in ``entries``.
-    """
-    return _accept(current, fresh, entries, float(damping))
-
-
 def factor_to_variable(
     layout: FlatLayout,
-    tables: tuple[np.ndarray, ...],
+    tables: np.ndarray,
     incoming: np.ndarray,
-    edges: EdgeSet,
+    edges: np.ndarray,
     semiring: Semiring,
     out: np.ndarray,
     normalise: bool = True,
 ) -> None:
-    """Write the factor-to-variable messages of ``edges`` into the flat vector ``out``.
+    """Write the factor-to-variable messages of ``edges`` into the flat message vector ``out``.
 
     Args:
         layout: the compiled graph.
-        tables: one batch ``(B, *shape)`` per shape group (:meth:`FlatLayout.load_tables`); linear
-            space for belief propagation, log space for the mean-field expectations.
+        tables: flat table vector (:meth:`FlatLayout.load_tables`); linear space for belief
+            propagation, log space for the mean-field expectations.
         incoming: flat message vector of the variable-to-factor messages ``n_{j->a}``.
-        edges: which messages to compute.
+        edges: int64 edge ids of the messages to compute.
         semiring: how the other axes are eliminated.
         out: flat message vector; only the entries of ``edges`` are written.
         normalise: normalise each message to sum 1 (belief propagation); False leaves the raw
             contraction (mean-field expectations over log tables).
     """
-    for g, axis, slots in edges.blocks:
-        group = layout.groups[g]
-        table = tables[g] if slots is None else tables[g][slots]
-        others = [
-            None if j == axis else (group.block(incoming, j) if slots is None else group.block(incoming, j)[slots])
-            for j in range(group.arity)
-        ]
-        message = contract(table, others, axis, semiring)
-        if normalise:
-            message = normalise_messages(message)
-        if slots is None:
-            group.block(out, axis)[...] = message
-        else:
-            group.block(out, axis)[slots] = message
+    _factor_to_variable(tables, incoming, edges, _structure(layout), semiring.code, normalise, out)
 
 
 def variable_to_factor(
@@ -102,24 +82,80 @@ def variable_to_factor(
         beliefs: flat belief vector; the entries of ``variables`` are written, normalised to sum 1
             (all zero when the evidence and the incoming messages leave no state possible).
     """
-    _variable_to_factor(
-        incoming,
+    _variable_to_factor(incoming, evidence, variables, _structure(layout), out, beliefs)
+
+
+def run_sweeps(
+    layout: FlatLayout,
+    tables: np.ndarray,
+    evidence: np.ndarray,
+    sweep,
+    semiring: Semiring,
+    damping: float,
+    max_iters: int,
+    tol: float,
+    to_variable: np.ndarray,
+    to_factor: np.ndarray,
+    beliefs: np.ndarray,
+) -> tuple[float, int]:
+    """Run sweeps of ``sweep`` (a :class:`~aifgraph.factorgraph.schedule.Sweep`) in place.
+
+    Stops after ``max_iters`` sweeps or once a sweep changed no factor-to-variable message by more
+    than ``tol``. ``to_variable`` holds the factor-to-variable messages (read and updated),
+    ``to_factor`` and ``beliefs`` receive the last variable-side refresh of each variable.
+
+    Returns:
+        The largest message change of the last sweep and the number of sweeps run.
+    """
+    change, iterations = _run_sweeps(
+        tables,
         evidence,
+        sweep.refresh_ptr,
+        sweep.refresh,
+        sweep.edge_ptr,
+        sweep.edges,
+        _structure(layout),
+        semiring.code,
+        float(damping),
+        int(max_iters),
+        float(tol),
+        to_variable,
+        to_factor,
+        beliefs,
+    )
+    return float(change), int(iterations)
+
+
+def factor_beliefs(layout: FlatLayout, tables: np.ndarray, incoming: np.ndarray) -> np.ndarray:
+    """Each factor's belief ``f_a prod_j n_{j->a}``, normalised over its table, as a flat table vector.
+
+    ``incoming`` is the flat vector of the variable-to-factor messages; an all-zero belief stays zero."""
+    out = np.empty_like(tables)
+    _factor_beliefs(tables, incoming, _structure(layout), out)
+    return out
+
+
+def _structure(layout: FlatLayout) -> tuple:
+    """The layout's index arrays the compiled loops read, in the order they take them."""
+    return (
         layout.var_offset,
         layout.edge_offset,
         layout.var_edge_ptr,
         layout.var_edges,
-        variables,
-        layout.max_states,
-        out,
-        beliefs,
+        layout.edge_factor,
+        layout.edge_axis,
+        layout.factor_edge_ptr,
+        layout.factor_edges,
+        layout.factor_table_offset,
     )
 
 
 @njit(cache=True)
-def _variable_to_factor(
-    incoming, evidence, var_offset, edge_offset, var_edge_ptr, var_edges, variables, max_states, out, beliefs
-):
+def _variable_to_factor(incoming, evidence, variables, structure, out, beliefs):
+    var_offset, edge_offset, var_edge_ptr, var_edges = structure[0], structure[1], structure[2], structure[3]
+    max_states = 1
+    for t in range(variables.size):
+        max_states = max(max_states, var_offset[variables[t] + 1] - var_offset[variables[t]])
     prefix = np.empty(max_states)
     suffix = np.empty(max_states)
     for t in range(variables.size):
@@ -163,25 +199,152 @@ def _variable_to_factor(
 
 
 @njit(cache=True)
-def _normalised_rows(messages):
-    out = np.empty_like(messages)
-    rows, d = messages.shape
-    for r in range(rows):
+def _factor_message(tables, incoming, e, structure, code, normalise, out, o, index, offsets, dims):
+    """The message of edge ``e`` into ``out[o : o + d]`` (``index``, ``offsets``, ``dims``: scratch of
+    length >= the factor's arity)."""
+    edge_offset, edge_factor, edge_axis = structure[1], structure[4], structure[5]
+    factor_edge_ptr, factor_edges, factor_table_offset = structure[6], structure[7], structure[8]
+    f = edge_factor[e]
+    keep = edge_axis[e]
+    first = factor_edge_ptr[f]
+    k = factor_edge_ptr[f + 1] - first
+    base = factor_table_offset[f]
+    d = edge_offset[e + 1] - edge_offset[e]
+    for s in range(d):
+        out[o + s] = 0.0
+    if k == 1:
+        for s in range(d):
+            out[o + s] = tables[base + s]
+    elif k == 2:
+        other = factor_edges[first + 1 - keep]
+        m = edge_offset[other]
+        n = edge_offset[other + 1] - m
+        if keep == 0:
+            for i in range(d):
+                acc = 0.0
+                row = base + i * n
+                for j in range(n):
+                    value = tables[row + j] * incoming[m + j]
+                    acc = acc + value if code == 0 else max(acc, value)
+                out[o + i] = acc
+        else:
+            for i in range(n):
+                weight = incoming[m + i]
+                row = base + i * d
+                for j in range(d):
+                    value = tables[row + j] * weight
+                    out[o + j] = out[o + j] + value if code == 0 else max(out[o + j], value)
+    else:
+        size = 1
+        for j in range(k):
+            edge = factor_edges[first + j]
+            offsets[j] = edge_offset[edge]
+            dims[j] = edge_offset[edge + 1] - edge_offset[edge]
+            index[j] = 0
+            size *= dims[j]
+        for t in range(size):
+            value = tables[base + t]
+            if value != 0.0:
+                for j in range(k):
+                    if j != keep:
+                        value *= incoming[offsets[j] + index[j]]
+                s = o + index[keep]
+                out[s] = out[s] + value if code == 0 else max(out[s], value)
+            j = k - 1
+            index[j] += 1
+            while index[j] == dims[j] and j > 0:
+                index[j] = 0
+                j -= 1
+                index[j] += 1
+    if normalise:
         total = 0.0
         for s in range(d):
-            total += messages[r, s]
-        divisor = total if total > 0.0 else np.inf
-        for s in range(d):
-            out[r, s] = messages[r, s] / divisor
-    return out
+            total += out[o + s]
+        if total > 0.0:
+            for s in range(d):
+                out[o + s] /= total
 
 
 @njit(cache=True)
-def _accept(current, fresh, entries, damping):
-    change = 0.0
-    for t in range(entries.size):
-        e = entries[t]
-        value = (1.0 - damping) * fresh[e] + damping * current[e]
-        change = max(change, abs(value - current[e]))
-        current[e] = value
-    return change
+def _factor_to_variable(tables, incoming, edges, structure, code, normalise, out):
+    arity = np.diff(structure[6])
+    width = max(1, arity.max()) if arity.size else 1
+    index = np.zeros(width, dtype=np.int64)
+    offsets = np.zeros(width, dtype=np.int64)
+    dims = np.zeros(width, dtype=np.int64)
+    edge_offset = structure[1]
+    for t in range(edges.size):
+        e = edges[t]
+        _factor_message(tables, incoming, e, structure, code, normalise, out, edge_offset[e], index, offsets, dims)
+
+
+@njit(cache=True)
+def _run_sweeps(
+    tables, evidence, refresh_ptr, refresh, edge_ptr, edges, structure, code, damping, max_iters, tol,
+    to_variable, to_factor, beliefs,
+):
+    edge_offset = structure[1]
+    arity = np.diff(structure[6])
+    width = max(1, arity.max()) if arity.size else 1
+    index = np.zeros(width, dtype=np.int64)
+    offsets = np.zeros(width, dtype=np.int64)
+    dims = np.zeros(width, dtype=np.int64)
+    longest = 1
+    for e in range(edge_offset.size - 1):
+        longest = max(longest, edge_offset[e + 1] - edge_offset[e])
+    fresh = np.empty(longest)
+    change = np.inf
+    iterations = 0
+    while iterations < max_iters and change > tol:
+        change = 0.0
+        for step in range(refresh_ptr.size - 1):
+            _variable_to_factor(
+                to_variable, evidence, refresh[refresh_ptr[step] : refresh_ptr[step + 1]], structure, to_factor, beliefs
+            )
+            for t in range(edge_ptr[step], edge_ptr[step + 1]):
+                e = edges[t]
+                _factor_message(tables, to_factor, e, structure, code, True, fresh, 0, index, offsets, dims)
+                o = edge_offset[e]
+                for s in range(edge_offset[e + 1] - o):
+                    value = (1.0 - damping) * fresh[s] + damping * to_variable[o + s]
+                    change = max(change, abs(value - to_variable[o + s]))
+                    to_variable[o + s] = value
+        iterations += 1
+    return change, iterations
+
+
+@njit(cache=True)
+def _factor_beliefs(tables, incoming, structure, out):
+    edge_offset, factor_edge_ptr, factor_edges, factor_table_offset = structure[1], structure[6], structure[7], structure[8]
+    arity = np.diff(factor_edge_ptr)
+    width = max(1, arity.max()) if arity.size else 1
+    index = np.zeros(width, dtype=np.int64)
+    offsets = np.zeros(width, dtype=np.int64)
+    dims = np.zeros(width, dtype=np.int64)
+    for f in range(factor_table_offset.size):
+        first = factor_edge_ptr[f]
+        k = factor_edge_ptr[f + 1] - first
+        base = factor_table_offset[f]
+        size = 1
+        for j in range(k):
+            edge = factor_edges[first + j]
+            offsets[j] = edge_offset[edge]
+            dims[j] = edge_offset[edge + 1] - edge_offset[edge]
+            index[j] = 0
+            size *= dims[j]
+        total = 0.0
+        for t in range(size):
+            value = tables[base + t]
+            for j in range(k):
+                value *= incoming[offsets[j] + index[j]]
+            out[base + t] = value
+            total += value
+            j = k - 1
+            index[j] += 1
+            while index[j] == dims[j] and j > 0:
+                index[j] = 0
+                j -= 1
+                index[j] += 1
+        if total > 0.0:
+            for t in range(size):
+                out[base + t] /= total

@@ -1,7 +1,9 @@
 """Schedules: the order in which messages are updated, as steps over a :class:`~factorgraph.layout.FlatLayout`.
 
-A belief-propagation sweep is a tuple of :class:`BPStep`: first refresh the variable-to-factor
-messages of some variables, then recompute a set of factor-to-variable messages together.
+A belief-propagation sweep (:class:`Sweep`) is a sequence of steps: each first refreshes the
+variable-to-factor messages of some variables, then recomputes a set of factor-to-variable messages
+from them. It is stored as flat arrays, so that the compiled loop of
+:func:`~aifgraph.factorgraph.messages.run_sweeps` runs a whole sweep in one call.
 
 - ``parallel`` (flooding): one step, every variable, every edge.
 - ``serial``: a Gauss-Seidel sweep over factors in the order of a greedy colouring of the factors
@@ -27,22 +29,47 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import EdgeSet, FlatLayout
+from .layout import FlatLayout
 
 SCHEDULES = ("parallel", "serial")
 
 
 @dataclass(frozen=True, eq=False)
-class BPStep:
-    """One step of a belief-propagation sweep.
+class Sweep:
+    """The steps of one belief-propagation sweep, as flat int64 arrays.
 
-    Attributes:
-        refresh: int64 variables whose variable-to-factor messages are recomputed first.
-        messages: the factor-to-variable messages then recomputed, from those.
+    Step ``t`` refreshes the variables ``refresh[refresh_ptr[t]:refresh_ptr[t + 1]]``, then recomputes
+    the factor-to-variable messages of the edges ``edges[edge_ptr[t]:edge_ptr[t + 1]]`` (ascending).
     """
 
+    refresh_ptr: np.ndarray
     refresh: np.ndarray
-    messages: EdgeSet
+    edge_ptr: np.ndarray
+    edges: np.ndarray
+
+    @property
+    def num_steps(self) -> int:
+        return self.refresh_ptr.size - 1
+
+    def step(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """The variables refreshed and the edges recomputed by step ``t``."""
+        return (
+            self.refresh[self.refresh_ptr[t] : self.refresh_ptr[t + 1]],
+            self.edges[self.edge_ptr[t] : self.edge_ptr[t + 1]],
+        )
+
+
+def _flat_sweep(steps: list[tuple[np.ndarray, np.ndarray]]) -> Sweep:
+    """A :class:`Sweep` from ``(variables, edges)`` pairs, one per step."""
+
+    def pack(parts):
+        ptr = np.concatenate([[0], np.cumsum([part.size for part in parts])]).astype(np.int64)
+        values = np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
+        return ptr, values
+
+    refresh_ptr, refresh = pack([np.asarray(v, dtype=np.int64) for v, _ in steps])
+    edge_ptr, edges = pack([np.sort(np.asarray(e, dtype=np.int64)) for _, e in steps])
+    return Sweep(refresh_ptr, refresh, edge_ptr, edges)
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,11 +77,11 @@ class MeanFieldStep:
     """One step of a mean-field sweep.
 
     Attributes:
-        messages: the edges of ``variables``, whose expected log factors are recomputed.
+        edges: int64 edges of ``variables``, whose expected log factors are recomputed.
         variables: int64 variables whose ``q`` is then updated, all at once.
     """
 
-    messages: EdgeSet
+    edges: np.ndarray
     variables: np.ndarray
 
 
@@ -81,16 +108,16 @@ def _cached(layout: FlatLayout, name: str, build):
     return layout.derived[name]
 
 
-def bp_sweep(layout: FlatLayout, schedule: str) -> tuple[BPStep, ...]:
-    """The steps of one loopy belief-propagation sweep under ``schedule`` (one of :data:`SCHEDULES`)."""
+def bp_sweep(layout: FlatLayout, schedule: str) -> Sweep:
+    """One loopy belief-propagation sweep under ``schedule`` (one of :data:`SCHEDULES`)."""
     if schedule == "parallel":
-        return _cached(layout, "parallel", lambda lay: (BPStep(lay.all_variables, lay.all_edges),))
+        return _cached(layout, "parallel", lambda lay: _flat_sweep([(lay.all_variables, lay.all_edges)]))
     if schedule == "serial":
         return _cached(layout, "serial", _serial_sweep)
     raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
 
 
-def tree_sweep(layout: FlatLayout) -> tuple[BPStep, ...]:
+def tree_sweep(layout: FlatLayout) -> Sweep:
     """The two passes of exact belief propagation; ValueError if the graph has a cycle."""
     return _cached(layout, "tree", _tree_sweep)
 
@@ -106,10 +133,10 @@ def meanfield_sweep(layout: FlatLayout) -> tuple[MeanFieldStep, ...]:
 
 
 def _factor_variables(layout: FlatLayout, factor: int) -> np.ndarray:
-    return layout.edge_variable[layout.factor_edges(factor)]
+    return layout.edge_variable[layout.edges_of(factor)]
 
 
-def _serial_sweep(layout: FlatLayout) -> tuple[BPStep, ...]:
+def _serial_sweep(layout: FlatLayout) -> Sweep:
     colours_at_variable: list[set[int]] = [set() for _ in range(layout.num_variables)]
     colour = np.zeros(layout.num_factors, dtype=np.int64)
     for f in range(layout.num_factors):
@@ -123,8 +150,8 @@ def _serial_sweep(layout: FlatLayout) -> tuple[BPStep, ...]:
     for c in range(int(colour.max(initial=-1)) + 1):
         members = np.isin(layout.edge_factor, np.nonzero(colour == c)[0])
         edges = np.nonzero(members)[0]
-        steps.append(BPStep(np.unique(layout.edge_variable[edges]), layout.edge_set(edges)))
-    return tuple(steps)
+        steps.append((np.unique(layout.edge_variable[edges]), edges))
+    return _flat_sweep(steps)
 
 
 def _find_forest(layout: FlatLayout) -> Forest | None:
@@ -161,7 +188,7 @@ def _find_forest(layout: FlatLayout) -> Forest | None:
     return Forest(np.array(roots, dtype=np.int64), np.array(order, dtype=np.int64), parent_axis, depth)
 
 
-def _tree_sweep(layout: FlatLayout) -> tuple[BPStep, ...]:
+def _tree_sweep(layout: FlatLayout) -> Sweep:
     tree = forest(layout)
     if tree is None:
         raise ValueError("the graph has a cycle, so exact belief propagation does not apply; use method='bp'")
@@ -175,9 +202,9 @@ def _tree_sweep(layout: FlatLayout) -> tuple[BPStep, ...]:
         child_edges = np.nonzero(at_level & ~towards_root)[0]
         children = np.unique(layout.edge_variable[child_edges])
         parents = np.unique(layout.edge_variable[parent_edges])
-        upward.append(BPStep(children, layout.edge_set(parent_edges)))
-        downward.append(BPStep(parents, layout.edge_set(child_edges)))
-    return tuple(upward) + tuple(reversed(downward))
+        upward.append((children, parent_edges))
+        downward.append((parents, child_edges))
+    return _flat_sweep(upward + downward[::-1])
 
 
 def _meanfield_sweep(layout: FlatLayout) -> tuple[MeanFieldStep, ...]:
@@ -194,5 +221,5 @@ def _meanfield_sweep(layout: FlatLayout) -> tuple[MeanFieldStep, ...]:
     for c in range(int(colour.max(initial=-1)) + 1):
         variables = np.nonzero(colour == c)[0].astype(np.int64)
         edges = np.nonzero(np.isin(layout.edge_variable, variables))[0]
-        steps.append(MeanFieldStep(layout.edge_set(edges), variables))
+        steps.append(MeanFieldStep(edges.astype(np.int64), variables))
     return tuple(steps)

@@ -23,7 +23,7 @@ from .semiring import MAX
 def support_is_possible(problem: Problem) -> bool:
     """False when zero propagation leaves some variable of ``problem`` no possible state."""
     layout = problem.layout
-    tables = tuple((table > 0).astype(np.float64) for table in problem.tables)
+    tables = (problem.table_data > 0).astype(np.float64)
     evidence = (problem.evidence > 0).astype(np.float64)
     to_variable = layout.uniform_messages()
     to_factor = np.empty(layout.num_entries)

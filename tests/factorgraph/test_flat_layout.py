@@ -51,4 +51,4 @@ def test_the_tables_are_read_at_every_load():
     graph = mixed_graph()
     layout = graph.compile()
     graph.factors[0].table[0, 0] = 5.0
-    assert layout.load_tables()[0][0, 0, 0] == 5.0
+    assert layout.batches(layout.load_tables())[0][0, 0, 0] == 5.0

@@ -8,15 +8,16 @@ from aifgraph.factorgraph.schedule import bp_sweep, forest, meanfield_sweep, tre
 
 
 def step_factors(layout, edges):
-    return {int(f) for g, axis, slots in edges.blocks for f in layout.groups[g].factors[slots]}
+    return {int(f) for f in layout.edge_factor[edges]}
 
 
 def test_factors_updated_together_in_a_serial_sweep_share_no_variable():
     layout = ising_grid(4, 4, seed=0).compile()
     covered = set()
-    for step in bp_sweep(layout, "serial"):
-        factors = step_factors(layout, step.messages)
-        variables = [set(layout.edge_variable[layout.factor_edges(f)]) for f in factors]
+    sweep = bp_sweep(layout, "serial")
+    for t in range(sweep.num_steps):
+        factors = step_factors(layout, sweep.step(t)[1])
+        variables = [set(layout.edge_variable[layout.edges_of(f)]) for f in factors]
         assert sum(len(v) for v in variables) == len(set().union(*variables))
         covered |= factors
     assert covered == set(range(layout.num_factors)), "each factor is updated once per sweep"
@@ -27,7 +28,7 @@ def test_variables_updated_together_in_a_mean_field_sweep_share_no_factor():
     updated = []
     for step in meanfield_sweep(layout):
         for f in range(layout.num_factors):
-            scope = set(layout.edge_variable[layout.factor_edges(f)])
+            scope = set(layout.edge_variable[layout.edges_of(f)])
             assert len(scope & set(step.variables.tolist())) <= 1
         updated += step.variables.tolist()
     assert sorted(updated) == list(range(layout.num_variables))
@@ -51,10 +52,10 @@ def test_a_factor_with_a_repeated_variable_is_compiled_as_its_diagonal_so_it_clo
     graph.add_factor((x, x), np.array([[1.0, 2.0], [3.0, 4.0]]))
     layout = graph.compile()
     assert forest(layout) is not None
-    np.testing.assert_array_equal(layout.load_tables()[0], [[1.0, 4.0]])
+    np.testing.assert_array_equal(layout.batches(layout.load_tables())[0], [[1.0, 4.0]])
 
 
 def test_the_tree_passes_compute_each_message_exactly_once():
     layout = ising_grid(1, 6, seed=0).compile()
-    entries = np.concatenate([step.messages.entries for step in tree_sweep(layout)])
-    np.testing.assert_array_equal(np.sort(entries), np.arange(layout.num_entries))
+    edges = tree_sweep(layout).edges
+    np.testing.assert_array_equal(np.sort(edges), np.arange(layout.num_edges))
