@@ -113,11 +113,12 @@ class Factor:
 
     @classmethod
     def from_checked(cls, variables: Sequence[Variable], table: np.ndarray, name: str) -> Factor:
-        """A factor over a table already checked (:func:`checked_batch`); the table is copied."""
+        """A factor over a float64 table already checked (:func:`checked_batch`), not copied: the caller
+        hands ``table`` over (it may be a row of a batch no one else holds)."""
         factor = object.__new__(cls)
         factor.variables = tuple(variables)
         factor.name = name
-        factor._table = GrowableArray(table)
+        factor._table = GrowableArray.adopt(table)
         return factor
 
     @property

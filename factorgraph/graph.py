@@ -16,7 +16,9 @@ Wherever a variable or factor is expected, its handle or its name is accepted.
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Mapping, Sequence
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -27,6 +29,18 @@ from .layout import FlatLayout, Problem, compile_layout
 from .result import InferenceResult
 from .sparse import SparseConditionalFactor
 from .variable import Variable
+
+
+@contextmanager
+def _collector_paused():
+    """Pause the cyclic garbage collector (if it runs) for the block, and restore it."""
+    running = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if running:
+            gc.enable()
 
 
 class FactorGraph:
@@ -92,22 +106,29 @@ class FactorGraph:
             names: ``B`` new names; by default each takes the :meth:`add_factor` default name.
 
         Returns the factors, in order: the same graph as ``B`` calls of :meth:`add_factor`. Nothing is
-        added when an input is bad.
+        added when an input is bad. The factors' tables are rows of one copy of ``tables``; Python's
+        cyclic garbage collector is paused during the call (the objects it creates form no cycle, and
+        the collector's passes over a growing heap cost more than creating them).
         """
-        scopes = self._scopes(variables)
+        with _collector_paused():
+            return self._add_factors(variables, tables, names)
+
+    def _add_factors(self, variables, tables, names: Sequence[str] | None) -> list[Factor]:
+        scopes, index = self._scopes(variables)
         if not scopes:
             return []
         shape = tuple(v.num_states for v in scopes[0])
-        if len({len(scope) for scope in scopes}) > 1:
-            raise ValueError("variables: add_factors takes factors of one shape; the scopes differ in length")
-        states = np.array([[v.num_states for v in scope] for scope in scopes], dtype=np.int64)
+        states = self._num_states()[index]
         wrong = np.nonzero(np.any(states != np.array(shape), axis=1))[0]
         if wrong.size:
             found = tuple(int(d) for d in states[wrong[0]])
             raise ValueError(f"variables: factor {int(wrong[0])} has shape {found}, factor 0 has {shape}; "
                              "add_factors takes factors of one shape")
         stacked = _checked_batch(tables, len(scopes), shape)
-        if names is not None:
+        if names is None:
+            labels = np.array([v.name for v in self._variables], dtype=object)[index]
+            names = self._default_names(["f(" + ",".join(row) + ")" for row in labels.tolist()])
+        else:
             names = list(names)
             if len(names) != len(scopes):
                 raise ValueError(f"names: {len(names)} names for {len(scopes)} factors")
@@ -115,11 +136,16 @@ class FactorGraph:
                 raise ValueError("names: two factors of the batch share a name")
             for name in names:
                 self._factor_name(name, name)
-        factors = []
-        for b, scope in enumerate(scopes):
-            default = "f(" + ",".join([v.name for v in scope]) + ")"
-            name = self._factor_name(None if names is None else names[b], default)
-            factors.append(self._register(Factor.from_checked(scope, stacked[b], name)))
+        owned = np.array(stacked)
+        factors = [Factor.from_checked(scope, table, name) for scope, table, name in zip(scopes, owned, names)]
+        self._factors.extend(factors)
+        self._factor_by_name.update(zip(names, factors))
+        distinct = np.all(np.sort(index, axis=1)[:, 1:] != np.sort(index, axis=1)[:, :-1], axis=1).tolist()
+        factors_of = self._factors_of
+        for factor, row, plain in zip(factors, index.tolist(), distinct):
+            for v in row if plain else dict.fromkeys(row):
+                factors_of[v].append(factor)
+        self._structure_changed()
         return factors
 
     def add_conditional(
@@ -283,15 +309,18 @@ class FactorGraph:
         raise ValueError(f"table of {name} holds {found} entries (changed in place?); "
                          "tables must be finite and non-negative")
 
-    def _scopes(self, variables) -> list[tuple[Variable, ...]]:
-        """The handles of each factor's variables: from a ``(B, k)`` index array, or from sequences."""
+    def _scopes(self, variables) -> tuple[list[tuple[Variable, ...]], np.ndarray]:
+        """The handles of each factor's variables and their ``(B, k)`` indices, from a ``(B, k)`` index
+        array or from ``B`` sequences of ``k`` handles or names."""
         if isinstance(variables, np.ndarray) and np.issubdtype(variables.dtype, np.integer):
             if variables.ndim != 2 or variables.shape[1] == 0:
                 raise ValueError(f"variables: an index array must have shape (B, k) with k >= 1, got {variables.shape}")
             if variables.size and (variables.min() < 0 or variables.max() >= len(self._variables)):
                 raise ValueError(f"variables: indices must be in [0, {len(self._variables)})")
-            known = self._variables
-            return [tuple(known[i] for i in row) for row in variables.tolist()]
+            index = variables.astype(np.int64)
+            handles = np.empty(len(self._variables), dtype=object)
+            handles[:] = self._variables
+            return list(zip(*(handles[index[:, j]] for j in range(index.shape[1])))), index
         if isinstance(variables, (str, np.ndarray)) or not isinstance(variables, Sequence):
             raise TypeError(f"variables must be a (B, k) integer array or a sequence of scopes, got {variables!r}")
         scopes = []
@@ -299,7 +328,25 @@ class FactorGraph:
             if isinstance(scope, (Variable, str)) or not isinstance(scope, Sequence) or not scope:
                 raise TypeError(f"variables: each scope must be a non-empty sequence of Variables or names, got {scope!r}")
             scopes.append(tuple(self._resolve(v, "variables") for v in scope))
-        return scopes
+        if len({len(scope) for scope in scopes}) > 1:
+            raise ValueError("variables: add_factors takes factors of one shape; the scopes differ in length")
+        index = np.array([[v.index for v in scope] for scope in scopes], dtype=np.int64)
+        return scopes, index.reshape(len(scopes), len(scopes[0]) if scopes else 0)
+
+    def _num_states(self) -> np.ndarray:
+        """``(V,)`` the number of states of each variable."""
+        return np.fromiter((v.num_states for v in self._variables), dtype=np.int64, count=len(self._variables))
+
+    def _default_names(self, defaults: list[str]) -> list[str]:
+        """The names ``B`` calls of :meth:`add_factor` would give, one after another, from these defaults."""
+        taken, names = set(), []
+        for default in defaults:
+            name, n = default, 1
+            while name in self._factor_by_name or name in taken:
+                name, n = f"{default}#{n}", n + 1
+            taken.add(name)
+            names.append(name)
+        return names
 
     def _resolve(self, variable, argument: str) -> Variable:
         if isinstance(variable, Variable):

@@ -180,7 +180,7 @@ class FlatLayout:
         """Copy the factors' current tables into a new flat table vector."""
         tables = np.empty(self.num_table_entries)
         for group, views in zip(self.groups, self.table_views):
-            np.stack(views, out=group.batch(tables))
+            group.batch(tables)[...] = views
         return tables
 
     def batches(self, tables: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -217,16 +217,26 @@ def diagonal(variables: Sequence[Variable], array: np.ndarray) -> tuple[tuple[Va
     return distinct, np.einsum(subscripts, array)
 
 
+def _repeats(variables: tuple[Variable, ...]) -> bool:
+    """Whether some variable appears twice in ``variables``."""
+    k = len(variables)
+    return k > 1 and (variables[0] is variables[1] if k == 2 else len(set(variables)) < k)
+
+
 def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> FlatLayout:
     """Compile ``variables`` (by ``index``) and ``factors`` (graph order) into a :class:`FlatLayout`."""
     num_states = np.array([v.num_states for v in variables], dtype=np.int64)
     var_offset = np.concatenate([[0], np.cumsum(num_states)]).astype(np.int64)
-    scopes = [diagonal(factor.variables, factor.table) for factor in factors]
+    scope_of = [factor.variables for factor in factors]
+    table_of = [factor.table for factor in factors]
+    for f, scope in enumerate(scope_of):
+        if _repeats(scope):
+            scope_of[f], table_of[f] = diagonal(scope, table_of[f])
     by_shape: dict[tuple[int, ...], list[int]] = {}
-    for f, (_, table) in enumerate(scopes):
+    for f, table in enumerate(table_of):
         by_shape.setdefault(table.shape, []).append(f)
 
-    arity = np.array([len(scope) for scope, _ in scopes], dtype=np.int64)
+    arity = np.fromiter(map(len, scope_of), dtype=np.int64, count=len(scope_of))
     factor_edge_ptr = np.concatenate([[0], np.cumsum(arity)]).astype(np.int64)
     factor_edges = np.zeros(factor_edge_ptr[-1], dtype=np.int64)
     factor_table_offset = np.zeros(len(factors), dtype=np.int64)
@@ -239,8 +249,9 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
         members = np.array(members, dtype=np.int64)
         size, k = members.size, len(shape)
         slots = np.arange(size, dtype=np.int64)
-        group_variables = np.array([[v.index for v in scopes[f][0]] for f in members], dtype=np.int64)
-        group_variables = group_variables.reshape(size, k)
+        group_variables = np.fromiter(
+            (v.index for f in members.tolist() for v in scope_of[f]), dtype=np.int64, count=size * k
+        ).reshape(size, k)
         factor_group[members] = g
         factor_slot[members] = slots
         edge_start = num_edges + size * np.arange(k, dtype=np.int64)
@@ -289,7 +300,7 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
         factor_edge_ptr=factor_edge_ptr,
         factor_edges=factor_edges,
         table_segments=flat(segments),
-        table_views=tuple([scopes[f][1] for f in group.factors] for group in groups),
+        table_views=tuple([table_of[f] for f in group.factors.tolist()] for group in groups),
     )
 
 

@@ -25,6 +25,15 @@ class GrowableArray:
         self._shape = values.shape
         self._view = self._buffer
 
+    @classmethod
+    def adopt(cls, values: np.ndarray) -> GrowableArray:
+        """A GrowableArray over ``values`` itself, not a copy: the caller hands the array over."""
+        array = object.__new__(cls)
+        array._buffer = values
+        array._shape = values.shape
+        array._view = values
+        return array
+
     @property
     def shape(self) -> tuple[int, ...]:
         return self._shape

@@ -67,3 +67,21 @@ def test_a_name_already_in_the_graph_is_refused_before_anything_is_added():
     with pytest.raises(ValueError, match="'taken' already exists"):
         graph.add_factors(SCOPES, np.ones((2, 3)), names=["a", "b", "taken", "c"])
     assert len(graph.factors) == 1
+
+
+def test_default_names_that_collide_take_the_suffixes_one_call_each_would_give():
+    one_by_one, batched = chain(), chain()
+    for graph in (one_by_one, batched):
+        graph.add_factor(("x0", "x1"), np.ones((2, 3)))
+    batched.add_factors(np.array([[0, 1], [0, 1], [0, 1]]), np.ones((3, 2, 3)))
+    for _ in range(3):
+        one_by_one.add_factor(("x0", "x1"), np.ones((2, 3)))
+    assert [f.name for f in batched.factors] == [f.name for f in one_by_one.factors]
+    assert [f.name for f in batched.factors] == ["f(x0,x1)", "f(x0,x1)#1", "f(x0,x1)#2", "f(x0,x1)#3"]
+
+
+def test_a_variable_twice_in_a_batched_scope_lists_the_factor_once_at_that_variable():
+    graph = chain()
+    pair, = graph.add_factors(np.array([[0, 0]]), np.array([[[1.0, 2.0], [3.0, 4.0]]]))
+    assert graph.factors_of("x0") == (pair,)
+    np.testing.assert_allclose(graph.infer("exact").marginal("x0"), [0.2, 0.8])
