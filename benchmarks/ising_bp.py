@@ -5,9 +5,11 @@ Both run 50 parallel sweeps with damping 0.5 from uniform messages on the same s
 and exp(h_i s_i) with s = -1, +1). The fields enter the engine as soft evidence, the baseline as
 node potentials, so both compute exactly the same messages. Counted: the factor-to-variable
 messages, two per pairwise factor per sweep (9800 per sweep). Both must end with the same beliefs.
-The machine's load average (before and after) and the peak RSS are recorded with the figures.
+Times are CPU seconds of this process (``time.process_time``; the machine is shared, so the ratio to
+the same-run baseline is the figure). The machine's load average (before and after) and the peak
+RSS are recorded with the figures.
 
-Run: ``/work/venv/bin/python benchmarks/ising_bp.py`` (writes ``benchmarks/results/ising_bp.json``).
+Run: ``python benchmarks/ising_bp.py`` (writes ``benchmarks/results/ising_bp.json``).
 """
 
 from __future__ import annotations
@@ -92,9 +94,9 @@ def numpy_edge_list_bp(edges, couplings, fields, settings: Settings) -> np.ndarr
 def best_and_median(function, repeats: int) -> tuple[float, float, object]:
     times, value = [], None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         value = function()
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
     return min(times), float(np.median(times)), value
 
 
@@ -108,11 +110,11 @@ def main(settings: Settings = Settings()) -> dict:
 
     def build_compile_infer():
         graph = build_graph(edges, couplings, fields)
-        start = time.perf_counter()
+        start = time.process_time()
         graph.compile()
-        compiled = time.perf_counter()
+        compiled = time.process_time()
         result = graph.infer("bp", **options)
-        return compiled - start, time.perf_counter() - start, result
+        return compiled - start, time.process_time() - start, result
 
     compile_times, total_times = [], []
     for _ in range(settings.repeats):
@@ -152,7 +154,8 @@ def main(settings: Settings = Settings()) -> dict:
         "load_average_after": os.getloadavg(),
         "cpu_count": os.cpu_count(),
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "note": "engine_infer is graph.infer on a compiled graph: copying the tables into the batches, the "
+        "timing": "CPU seconds (time.process_time)",
+        "note": "engine_infer is graph.infer on a compiled graph: copying the tables into the table vector, the "
         "sweeps, and the read-out (beliefs, factor beliefs, Bethe free energy). compile (the flat layout, cached "
         "until the structure changes) is timed separately; compile_plus_infer is a fresh graph's first infer, "
         "which also builds the flat evidence vector and the schedule",

@@ -16,9 +16,8 @@ over a graph with dozens of table shapes is one call, not one call per shape.
   Normalising divides by the total (never multiplies by its reciprocal, which overflows for a
   subnormal total).
 - a **sweep** (:func:`run_sweeps`): the steps of a :class:`~aifgraph.factorgraph.schedule.Sweep`, each
-  refreshing the variable-to-factor messages of some variables and then recomputing some
-  factor-to-variable messages from them, each accepted at once with damping,
-  ``m <- (1 - damping) m_new + damping m_old``. Sweeps repeat until no message changes by more than
+  refreshing the variable-to-factor messages of some variables, recomputing some factor-to-variable
+  messages from them, and accepting those with damping, ``m <- (1 - damping) m_new + damping m_old``. Sweeps repeat until no message changes by more than
   ``tol`` or ``max_iters`` sweeps ran, all inside one compiled call.
 - factor beliefs (:func:`factor_beliefs`): ``b_a(x_a) propto f_a(x_a) prod_j n_{j->a}(x_j)``.
 
@@ -199,83 +198,91 @@ def _variable_to_factor(incoming, evidence, variables, structure, out, beliefs):
 
 
 @njit(cache=True)
-def _factor_message(tables, incoming, e, structure, code, normalise, out, o, index, offsets, dims):
-    """The message of edge ``e`` into ``out[o : o + d]`` (``index``, ``offsets``, ``dims``: scratch of
-    length >= the factor's arity)."""
+def _factor_messages(tables, incoming, edges, lo, hi, structure, code, normalise, out, scratch):
+    """The messages of ``edges[lo:hi]`` into their entries of the flat message vector ``out``
+    (``scratch``: :func:`_scratch`)."""
     edge_offset, edge_factor, edge_axis = structure[1], structure[4], structure[5]
     factor_edge_ptr, factor_edges, factor_table_offset = structure[6], structure[7], structure[8]
-    f = edge_factor[e]
-    keep = edge_axis[e]
-    first = factor_edge_ptr[f]
-    k = factor_edge_ptr[f + 1] - first
-    base = factor_table_offset[f]
-    d = edge_offset[e + 1] - edge_offset[e]
-    for s in range(d):
-        out[o + s] = 0.0
-    if k == 1:
-        for s in range(d):
-            out[o + s] = tables[base + s]
-    elif k == 2:
-        other = factor_edges[first + 1 - keep]
-        m = edge_offset[other]
-        n = edge_offset[other + 1] - m
-        if keep == 0:
-            for i in range(d):
-                acc = 0.0
-                row = base + i * n
-                for j in range(n):
-                    value = tables[row + j] * incoming[m + j]
-                    acc = acc + value if code == 0 else max(acc, value)
-                out[o + i] = acc
-        else:
-            for i in range(n):
-                weight = incoming[m + i]
-                row = base + i * d
-                for j in range(d):
-                    value = tables[row + j] * weight
-                    out[o + j] = out[o + j] + value if code == 0 else max(out[o + j], value)
-    else:
-        size = 1
-        for j in range(k):
-            edge = factor_edges[first + j]
-            offsets[j] = edge_offset[edge]
-            dims[j] = edge_offset[edge + 1] - edge_offset[edge]
-            index[j] = 0
-            size *= dims[j]
-        for t in range(size):
-            value = tables[base + t]
-            if value != 0.0:
-                for j in range(k):
-                    if j != keep:
-                        value *= incoming[offsets[j] + index[j]]
-                s = o + index[keep]
-                out[s] = out[s] + value if code == 0 else max(out[s], value)
-            j = k - 1
-            index[j] += 1
-            while index[j] == dims[j] and j > 0:
-                index[j] = 0
-                j -= 1
-                index[j] += 1
-    if normalise:
-        total = 0.0
-        for s in range(d):
-            total += out[o + s]
-        if total > 0.0:
+    index, offsets, dims = scratch[0], scratch[1], scratch[2]
+    for t in range(lo, hi):
+        e = edges[t]
+        f = edge_factor[e]
+        keep = edge_axis[e]
+        first = factor_edge_ptr[f]
+        k = factor_edge_ptr[f + 1] - first
+        base = factor_table_offset[f]
+        o = edge_offset[e]
+        d = edge_offset[e + 1] - o
+        if k == 1:
             for s in range(d):
-                out[o + s] /= total
+                out[o + s] = tables[base + s]
+        elif k == 2:
+            other = factor_edges[first + 1 - keep]
+            m = edge_offset[other]
+            n = edge_offset[other + 1] - m
+            if keep == 0:
+                for i in range(d):
+                    acc = 0.0
+                    row = base + i * n
+                    for j in range(n):
+                        value = tables[row + j] * incoming[m + j]
+                        acc = acc + value if code == 0 else max(acc, value)
+                    out[o + i] = acc
+            else:
+                for s in range(d):
+                    out[o + s] = 0.0
+                for i in range(n):
+                    weight = incoming[m + i]
+                    row = base + i * d
+                    for j in range(d):
+                        value = tables[row + j] * weight
+                        out[o + j] = out[o + j] + value if code == 0 else max(out[o + j], value)
+        else:
+            for s in range(d):
+                out[o + s] = 0.0
+            size = 1
+            for j in range(k):
+                edge = factor_edges[first + j]
+                offsets[j] = edge_offset[edge]
+                dims[j] = edge_offset[edge + 1] - edge_offset[edge]
+                index[j] = 0
+                size *= dims[j]
+            for u in range(size):
+                value = tables[base + u]
+                if value != 0.0:
+                    for j in range(k):
+                        if j != keep:
+                            value *= incoming[offsets[j] + index[j]]
+                    s = o + index[keep]
+                    out[s] = out[s] + value if code == 0 else max(out[s], value)
+                j = k - 1
+                index[j] += 1
+                while index[j] == dims[j] and j > 0:
+                    index[j] = 0
+                    j -= 1
+                    index[j] += 1
+        if normalise:
+            total = 0.0
+            for s in range(d):
+                total += out[o + s]
+            if total > 0.0:
+                for s in range(d):
+                    out[o + s] /= total
+
+
+@njit(cache=True)
+def _scratch(structure):
+    """Three int64 work vectors as long as the largest factor arity, for :func:`_factor_messages`."""
+    factor_edge_ptr = structure[6]
+    width = 1
+    for f in range(factor_edge_ptr.size - 1):
+        width = max(width, factor_edge_ptr[f + 1] - factor_edge_ptr[f])
+    return np.zeros((3, width), dtype=np.int64)
 
 
 @njit(cache=True)
 def _factor_to_variable(tables, incoming, edges, structure, code, normalise, out):
-    arity = np.diff(structure[6])
-    width = max(1, arity.max()) if arity.size else 1
-    index = np.zeros(width, dtype=np.int64)
-    offsets = np.zeros(width, dtype=np.int64)
-    dims = np.zeros(width, dtype=np.int64)
-    edge_offset = structure[1]
-    for t in range(edges.size):
-        e = edges[t]
-        _factor_message(tables, incoming, e, structure, code, normalise, out, edge_offset[e], index, offsets, dims)
+    _factor_messages(tables, incoming, edges, 0, edges.size, structure, code, normalise, out, _scratch(structure))
 
 
 @njit(cache=True)
@@ -284,15 +291,8 @@ def _run_sweeps(
     to_variable, to_factor, beliefs,
 ):
     edge_offset = structure[1]
-    arity = np.diff(structure[6])
-    width = max(1, arity.max()) if arity.size else 1
-    index = np.zeros(width, dtype=np.int64)
-    offsets = np.zeros(width, dtype=np.int64)
-    dims = np.zeros(width, dtype=np.int64)
-    longest = 1
-    for e in range(edge_offset.size - 1):
-        longest = max(longest, edge_offset[e + 1] - edge_offset[e])
-    fresh = np.empty(longest)
+    scratch = _scratch(structure)
+    fresh = np.empty(to_variable.size)
     change = np.inf
     iterations = 0
     while iterations < max_iters and change > tol:
@@ -301,14 +301,15 @@ def _run_sweeps(
             _variable_to_factor(
                 to_variable, evidence, refresh[refresh_ptr[step] : refresh_ptr[step + 1]], structure, to_factor, beliefs
             )
+            _factor_messages(
+                tables, to_factor, edges, edge_ptr[step], edge_ptr[step + 1], structure, code, True, fresh, scratch
+            )
             for t in range(edge_ptr[step], edge_ptr[step + 1]):
                 e = edges[t]
-                _factor_message(tables, to_factor, e, structure, code, True, fresh, 0, index, offsets, dims)
-                o = edge_offset[e]
-                for s in range(edge_offset[e + 1] - o):
-                    value = (1.0 - damping) * fresh[s] + damping * to_variable[o + s]
-                    change = max(change, abs(value - to_variable[o + s]))
-                    to_variable[o + s] = value
+                for i in range(edge_offset[e], edge_offset[e + 1]):
+                    value = (1.0 - damping) * fresh[i] + damping * to_variable[i]
+                    change = max(change, abs(value - to_variable[i]))
+                    to_variable[i] = value
         iterations += 1
     return change, iterations
 
@@ -316,11 +317,8 @@ def _run_sweeps(
 @njit(cache=True)
 def _factor_beliefs(tables, incoming, structure, out):
     edge_offset, factor_edge_ptr, factor_edges, factor_table_offset = structure[1], structure[6], structure[7], structure[8]
-    arity = np.diff(factor_edge_ptr)
-    width = max(1, arity.max()) if arity.size else 1
-    index = np.zeros(width, dtype=np.int64)
-    offsets = np.zeros(width, dtype=np.int64)
-    dims = np.zeros(width, dtype=np.int64)
+    scratch = _scratch(structure)
+    index, offsets, dims = scratch[0], scratch[1], scratch[2]
     for f in range(factor_table_offset.size):
         first = factor_edge_ptr[f]
         k = factor_edge_ptr[f + 1] - first
