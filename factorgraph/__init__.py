@@ -9,7 +9,7 @@ Model files (UAI, libDAI ``.fg``) are read and written by :mod:`factorgraph.io`.
 
 from . import chain, io
 
-from .bp import LoopyBPConfig, TreeConfig
+from .bp import LoopyBPConfig
 from .exact import ExactConfig
 from .factor import AxisFills, ConditionalFactor, Factor, normalise_columns
 from .graph import FactorGraph
@@ -43,7 +43,6 @@ __all__ = [
     "Semiring",
     "SparseConditionalFactor",
     "TransitionBlocks",
-    "TreeConfig",
     "Variable",
     "as_semiring",
     "contract",

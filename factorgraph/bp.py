@@ -1,7 +1,7 @@
-"""Belief propagation: exact on forests (two passes, ``"tree"``), loopy with a schedule and damping.
+"""Belief propagation: exact on forests (two passes), loopy with a schedule and damping.
 
-On a forest the two passes are the batched fast path to the exact answer (one contraction per
-shape group and depth level); :mod:`factorgraph.exact` gives the same answer on any graph.
+On a forest the two passes (:func:`run_forest`) are how ``infer("exact")`` answers (one compiled
+call for both passes); :mod:`factorgraph.exact` runs its junction tree on graphs with cycles.
 
 Both run the same compiled sweep (:func:`factorgraph.messages.run_sweeps`) in the order a schedule
 gives (:mod:`factorgraph.schedule`), from uniform factor-to-variable messages. Damping mixes each new
@@ -36,20 +36,6 @@ from .messages import factor_beliefs, run_sweeps, variable_to_factor
 from .result import InferenceResult
 from .schedule import SCHEDULES, bp_sweep, forest, tree_sweep
 from .semiring import SUM, Semiring, as_semiring
-
-
-@dataclass(frozen=True)
-class TreeConfig:
-    """Options of two-pass belief propagation on a forest (``infer("tree")``).
-
-    Attributes:
-        semiring: ``"sum"`` (marginals, log Z) or ``"max"`` (max-marginals, MAP).
-    """
-
-    semiring: str | Semiring = "sum"
-
-    def __post_init__(self):
-        object.__setattr__(self, "semiring", as_semiring(self.semiring))
 
 
 @dataclass(frozen=True)
@@ -93,12 +79,15 @@ class _Messages:
         self.beliefs = np.empty(layout.num_belief_entries)
 
 
-def run_tree(problem: Problem, config: TreeConfig) -> InferenceResult:
-    """Exact belief propagation on a forest; ValueError if the graph has a cycle."""
+def run_forest(problem: Problem, semiring: Semiring) -> InferenceResult:
+    """Exact inference on a forest by the two passes (method ``"exact"``); ValueError on a cycle.
+
+    Its result has the fields of :func:`factorgraph.exact.run_exact`'s: ``free_energy = -log_z`` under
+    sum, no Bethe free energy."""
     state, work = _Messages(problem), problem.scaled()
     sweep = tree_sweep(problem.layout)
-    run_sweeps(work.layout, work.table_data, work.evidence, sweep, config.semiring, 0.0, 1, 0.0, *_vectors(state))
-    return _read_out(problem, work, "tree", config.semiring, state, converged=True, iterations=1, max_change=0.0)
+    run_sweeps(work.layout, work.table_data, work.evidence, sweep, semiring, 0.0, 1, 0.0, *_vectors(state))
+    return _read_out(problem, work, "exact", semiring, state, converged=True, iterations=1, max_change=0.0)
 
 
 def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
@@ -230,7 +219,10 @@ def _read_out(
     )
     if semiring is SUM:
         energy = bethe_free_energy(problem, state.beliefs, beliefs_of_factors) if possible else np.inf
-        return InferenceResult(log_z=-energy, free_energy=energy, bethe_free_energy=energy, **common)
+        bethe = energy if method == "bp" else None
+        return InferenceResult(log_z=-energy, free_energy=energy, bethe_free_energy=bethe, **common)
+    if method == "exact" and not possible:
+        return InferenceResult(log_z=-np.inf, assignment=np.full(layout.num_variables, -1), **common)
     tree = forest(layout)
     if tree is not None:
         assignment = backtrack(work, tree, state.to_factor, state.beliefs)

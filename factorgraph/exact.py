@@ -1,5 +1,8 @@
 """Exact inference on any graph: two passes over the min-fill clique tree (:mod:`factorgraph.elimination`).
 
+On a forest the clique tree is the graph itself: :func:`run_exact` then runs belief propagation's two
+passes (:func:`factorgraph.bp.run_forest`, one compiled call), which are exact there.
+
 Each clique ``i`` holds a table over its variables (axis ``j`` indexes ``cliques[i][j]``, linear
 space): the product of the tables of the factors that live in it and of the evidence of its own
 variable ``order[i]``.
@@ -25,10 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bp import run_forest
 from .decode import log_joint
 from .elimination import CliqueTree, clique_tree, factor_scopes
 from .layout import Problem
 from .result import InferenceResult
+from .schedule import forest
 from .semiring import SUM, Semiring, as_semiring
 
 MAX_CLIQUE_ENTRIES = 2**25
@@ -42,7 +47,8 @@ class ExactConfig:
     Attributes:
         semiring: ``"sum"`` (marginals, log Z) or ``"max"`` (max-marginals, MAP).
         max_clique_entries: the largest clique table allowed, in entries; a graph needing more is
-            refused with a ValueError naming the clique.
+            refused with a ValueError naming the clique. A forest builds no clique table (its two
+            passes hold messages only), so the limit does not apply to it.
     """
 
     semiring: str | Semiring = "sum"
@@ -58,6 +64,8 @@ class ExactConfig:
 def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
     """Exact marginals and ``ln Z`` (sum) or max-marginals and the MAP assignment (max)."""
     layout = problem.layout
+    if forest(layout) is not None:
+        return run_forest(problem, config.semiring)
     tree = clique_tree(layout, config.max_clique_entries, [v.name for v in problem.variables])
     reduce = np.sum if config.semiring is SUM else np.max
     psi, upward, log_scale = _upward(problem, tree, reduce)

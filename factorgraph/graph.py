@@ -270,11 +270,11 @@ class FactorGraph:
         """Run an inference algorithm and return its result.
 
         Args:
-            method: ``"exact"`` (junction tree, any graph; ValueError when a clique table would
-                exceed ``max_clique_entries``), ``"tree"`` (two-pass belief propagation; ValueError on a
-                graph with a cycle), ``"bp"`` / ``"loopy"`` (loopy belief propagation), or ``"meanfield"``.
+            method: ``"exact"`` (any graph: two-pass belief propagation on a forest, else a junction
+                tree; ValueError when a clique table would exceed ``max_clique_entries``), ``"bp"`` /
+                ``"loopy"`` (loopy belief propagation), or ``"meanfield"``.
             options: the fields of the method's options dataclass (:mod:`factorgraph.inference`):
-                ``semiring``, ``max_clique_entries`` for exact; ``semiring`` for tree; ``semiring``,
+                ``semiring``, ``max_clique_entries`` for exact; ``semiring``,
                 ``schedule``, ``damping``, ``max_iters``, ``tol`` for loopy; ``max_iters``, ``tol``,
                 ``log_floor`` for mean field.
         """

@@ -6,8 +6,7 @@ dataclass (which validates them) and runs it on the frozen graph.
 ==============================  ==========================  =======================================
 method                          options                     algorithm
 ==============================  ==========================  =======================================
-``"exact"``                     :class:`ExactConfig`        junction tree on a min-fill order, any graph
-``"tree"``                      :class:`TreeConfig`         two-pass belief propagation on a forest
+``"exact"``                     :class:`ExactConfig`        two-pass BP on a forest, else junction tree
 ``"bp"``, ``"loopy"``           :class:`LoopyBPConfig`      loopy belief propagation
 ``"meanfield"``                 :class:`MeanFieldConfig`    mean-field coordinate ascent
 ==============================  ==========================  =======================================
@@ -17,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from .bp import LoopyBPConfig, TreeConfig, run_loopy, run_tree
+from .bp import LoopyBPConfig, run_loopy
 from .exact import ExactConfig, run_exact
 from .layout import Problem
 from .meanfield import MeanFieldConfig, run_meanfield
@@ -25,18 +24,16 @@ from .result import InferenceResult
 
 _CONFIGS = {
     "exact": ExactConfig,
-    "tree": TreeConfig,
     "bp": LoopyBPConfig,
     "loopy": LoopyBPConfig,
     "meanfield": MeanFieldConfig,
 }
 _RUNNERS = {
     ExactConfig: run_exact,
-    TreeConfig: run_tree,
     LoopyBPConfig: run_loopy,
     MeanFieldConfig: run_meanfield,
 }
-_Config = ExactConfig | TreeConfig | LoopyBPConfig | MeanFieldConfig
+_Config = ExactConfig | LoopyBPConfig | MeanFieldConfig
 
 METHODS = tuple(_CONFIGS)
 

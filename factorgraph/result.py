@@ -22,7 +22,7 @@ class InferenceResult:
     """Beliefs and diagnostics of one run of an inference algorithm.
 
     Attributes:
-        method: ``"exact"``, ``"tree"``, ``"bp"`` or ``"meanfield"``.
+        method: ``"exact"``, ``"bp"`` or ``"meanfield"``.
         semiring: sum-product (marginals) or max-product (max-marginals, MAP).
         problem: the graph as it was frozen for this run.
         beliefs: flat belief vector (layout module), each variable's belief normalised to sum 1.
@@ -34,17 +34,17 @@ class InferenceResult:
             ``"exact"`` and on a forest). ``-inf`` when no state is possible, or when loopy
             max-product decoded only an assignment of probability zero.
         converged: whether the last sweep changed no message (or ``q``) by more than ``tol``.
-        iterations: sweeps run (1 for exact belief propagation, whose two passes are final).
+        iterations: sweeps run (1 for ``"exact"``).
         max_change: largest absolute change of a normalised message (or ``q``) in the last sweep.
         free_energy: the free energy the algorithm minimises (Bethe for belief propagation,
             variational for mean field); None under max-product.
-        bethe_free_energy: the Bethe free energy of the beliefs, for sum-product belief propagation;
-            None otherwise.
+        bethe_free_energy: the Bethe free energy of the beliefs, for sum-product loopy belief
+            propagation; None otherwise.
         assignment: ``(V,)`` the MAP state of each variable under max-product (``-1`` for
             ``"exact"`` when ``Z = 0``), else None.
         possible: False when the method proves that no assignment has positive probability
-            (``Z = 0``); then no belief is defined. The same meaning in every method: ``"exact"`` and
-            ``"tree"`` decide it exactly; loopy ``"bp"`` and ``"meanfield"`` by zero propagation
+            (``Z = 0``); then no belief is defined. The same meaning in every method: ``"exact"``
+            decides it exactly; loopy ``"bp"`` and ``"meanfield"`` by zero propagation
             (:mod:`factorgraph.support`), which is sound but can miss an impossibility on a graph
             with cycles.
     """

@@ -83,7 +83,7 @@ def test_a_variable_twice_in_a_factor_acts_through_the_diagonal():
     graph = FactorGraph()
     a = graph.add_variable("a", 2)
     graph.add_factor((a, a), np.array([[0.2, 9.0], [9.0, 0.8]]), name="f")
-    for method in ("exact", "tree", "bp", "meanfield"):
+    for method in ("exact", "bp", "meanfield"):
         result = graph.infer(method)
         np.testing.assert_allclose(result.marginal(a), [0.2, 0.8], atol=1e-12, err_msg=method)
         np.testing.assert_allclose(result.factor_marginal("f"), [[0.2, 0.0], [0.0, 0.8]], atol=1e-12)

@@ -24,7 +24,7 @@ def extreme_graph() -> FactorGraph:
     return graph
 
 
-@pytest.mark.parametrize("method", ["exact", "tree", "bp"])
+@pytest.mark.parametrize("method", ["exact", "bp"])
 def test_marginals_and_log_z_are_exact(method):
     result = extreme_graph().infer(method)
     assert result.possible
@@ -32,7 +32,7 @@ def test_marginals_and_log_z_are_exact(method):
     assert result.log_z == pytest.approx(LOG_Z, rel=1e-12)
 
 
-@pytest.mark.parametrize("method", ["exact", "tree", "bp"])
+@pytest.mark.parametrize("method", ["exact", "bp"])
 def test_max_product_finds_the_map_and_its_value(method):
     result = extreme_graph().infer(method, semiring="max")
     assert result.map_state() == {"x": 1, "y": 1}

@@ -34,7 +34,7 @@ def test_exact_result_reports_one_final_sweep(graph):
 
 
 def test_map_state_names_every_variable(graph):
-    result = graph.infer("tree", semiring="max")
+    result = graph.infer("exact", semiring="max")
     assert result.map_state() == {"x": 1, "y": 0}
     assert result.log_z == pytest.approx(np.log(3.0))
     assert result.free_energy is None and result.bethe_free_energy is None

@@ -73,7 +73,7 @@ def test_every_method_reports_impossible_only_when_the_joint_is_zero(graph):
     assert graph.infer("exact").possible == (not zero)
 
 
-@pytest.mark.parametrize("method", METHODS + ("tree",))
+@pytest.mark.parametrize("method", METHODS)
 def test_evidence_a_table_forbids_is_impossible_in_every_method(method):
     graph = FactorGraph()
     y = graph.add_variable("y", 2)

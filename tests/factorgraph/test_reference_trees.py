@@ -16,14 +16,13 @@ TOLERANCE = 1e-9
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 EXACT = {"method": "exact"}
-TREE = {"method": "tree"}
 LOOPY_PARALLEL = {"method": "bp", "schedule": "parallel", "tol": 1e-13, "max_iters": 200}
 LOOPY_SERIAL = {"method": "bp", "schedule": "serial", "tol": 1e-13, "max_iters": 200}
 DAMPED = {"method": "bp", "schedule": "parallel", "damping": 0.3, "tol": 1e-13, "max_iters": 500}
 ALGORITHMS = pytest.mark.parametrize(
     "options",
-    [EXACT, TREE, LOOPY_PARALLEL, LOOPY_SERIAL, DAMPED],
-    ids=["exact", "tree", "parallel", "serial", "damped"],
+    [EXACT, LOOPY_PARALLEL, LOOPY_SERIAL, DAMPED],
+    ids=["exact", "parallel", "serial", "damped"],
 )
 
 
@@ -71,8 +70,9 @@ def test_log_z_equals_log_of_enumerated_partition_function(graph, options):
 def test_bethe_free_energy_is_minus_log_z_on_trees(graph):
     p = joint(graph)
     assume(p.sum() > 0)
-    result = graph.infer("tree")
+    result = run(graph, LOOPY_PARALLEL, "sum")
     assert result.bethe_free_energy == pytest.approx(-np.log(p.sum()), abs=TOLERANCE)
+    assert graph.infer("exact").free_energy == pytest.approx(-np.log(p.sum()), abs=TOLERANCE)
 
 
 @ALGORITHMS
