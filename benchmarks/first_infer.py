@@ -9,9 +9,10 @@ start-up included:
 - ``numba_floor``: ``import numpy, numba`` and the first call of a trivial cached ``njit`` function
   (:func:`trivial`): what any numba-compiled code costs a fresh process before it runs (the first call
   makes numba load its CPU target, which imports its implementations and ``scipy.linalg``);
-- ``bp``, ``tree``, ``exact``, ``meanfield``: ``import aifgraph.factorgraph``, build libDAI's
-  ``alarm.fg`` (37 variables, 21 table shapes; ``tree`` a 3-variable chain), then the first and a
-  second ``infer`` of that method.
+- ``bp``, ``exact``, ``meanfield``: ``import aifgraph.factorgraph``, build libDAI's ``alarm.fg`` (37
+  variables, 21 table shapes, cycles: ``exact`` runs its junction tree, no numba), then the first and
+  a second ``infer`` of that method; ``exact_forest``: the same on a 3-variable chain, where ``exact``
+  runs belief propagation's two compiled passes.
 
 The medians of each stage are reported, with the load average before and after; every time is CPU
 time (the machine is shared). Run: ``python benchmarks/first_infer.py`` (writes
@@ -73,7 +74,7 @@ _INFER = """
 import aifgraph.factorgraph as fg
 from aifgraph.factorgraph import io
 stages["import"] = cpu()
-if {method!r} == "tree":
+if {forest!r}:
     graph = fg.FactorGraph()
     a, b, c = (graph.add_variable(n, 2) for n in "abc")
     graph.add_factor((a, b), np.array([[1.0, 2.0], [3.0, 1.0]]))
@@ -87,8 +88,8 @@ graph.infer({method!r})
 stages["second_infer"] = cpu()
 """
 
-for _method in ("bp", "tree", "exact", "meanfield"):
-    _CASES[_method] = _INFER.format(method=_method, alarm=str(ALARM))
+for _case, _method in (("bp", "bp"), ("exact", "exact"), ("exact_forest", "exact"), ("meanfield", "meanfield")):
+    _CASES[_case] = _INFER.format(method=_method, forest=_case == "exact_forest", alarm=str(ALARM))
 
 
 def run_child(code: str) -> dict:
