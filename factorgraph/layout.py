@@ -55,7 +55,8 @@ class ShapeGroup:
         variables: ``(B, k)`` the variable index on each axis of each factor.
         edge_start: ``(k,)`` the edge of (slot ``b``, axis ``i``) is ``edge_start[i] + b``.
         entry_start: ``(k,)`` first message-vector entry of axis ``i``'s block (``B * d_i`` entries).
-        table_start: first table-vector entry of the batch (``B * prod(shape)`` entries).
+        table_start: first table-vector entry of the batch (``B * table_size`` entries).
+        table_size: entries of one table, ``prod(shape)``.
     """
 
     shape: tuple[int, ...]
@@ -64,6 +65,7 @@ class ShapeGroup:
     edge_start: np.ndarray
     entry_start: np.ndarray
     table_start: int
+    table_size: int
 
     @property
     def size(self) -> int:
@@ -82,8 +84,8 @@ class ShapeGroup:
 
     def batch(self, tables: np.ndarray) -> np.ndarray:
         """The group's tables in a flat table vector: a writable view, shape ``(B, *shape)``."""
-        count = self.size * int(np.prod(self.shape, dtype=np.int64))
-        return tables[self.table_start : self.table_start + count].reshape(self.size, *self.shape)
+        size = self.factors.size
+        return tables[self.table_start : self.table_start + size * self.table_size].reshape(size, *self.shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,7 +159,7 @@ class FlatLayout:
     def num_table_entries(self) -> int:
         """Length of a flat table vector."""
         last = self.groups[-1] if self.groups else None
-        return 0 if last is None else last.table_start + last.size * int(np.prod(last.shape, dtype=np.int64))
+        return 0 if last is None else last.table_start + last.size * last.table_size
 
     @property
     def max_states(self) -> int:
@@ -266,7 +268,7 @@ def compile_layout(variables: Sequence[Variable], factors: Sequence[Factor]) -> 
             edge_group.append(np.full(size, g))
             edge_axis.append(np.full(size, axis))
             edge_slot.append(slots)
-        groups.append(ShapeGroup(shape, members, group_variables, edge_start, entry_start, num_tables))
+        groups.append(ShapeGroup(shape, members, group_variables, edge_start, entry_start, num_tables, table_size))
         num_edges += size * k
         num_entries += size * sum(shape)
         num_tables += size * table_size
