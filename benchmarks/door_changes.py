@@ -4,9 +4,8 @@
 For each paper world and seed, one open door (drawn with the seed's own generator among those whose closing
 keeps every room reachable; a world whose every door is a bridge, as a T-maze, has none) closes at step ``--at`` (40: by then every agent here has learnt the world).
 Each agent runs from the seed's start room (the starts of ``aifgraph reproduce``) for ``--steps`` steps,
-and after the change, at every step, the probability its map gives each side of the closed door's wall
-(the move's self-loop, in the scoring's reading: ``experiments.scoring.true_transition_probabilities``) is
-read. Reported per agent: the share of door sides the agent saw again (stood in that room after the change)
+and after the change, at every step, whether its map gives each side of the closed door's wall (the move's
+self-loop) at least the scoring's threshold is read (``experiments.scoring.true_transitions_believed``). Reported per agent: the share of door sides the agent saw again (stood in that room after the change)
 whose wall reached the scoring's threshold (0.6) within 20 steps of that first sight, the mean of those
 steps, and the steps from the change until the whole structure was right again (mean over the runs that got
 there, and how many did not).
@@ -29,11 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from aifgraph.envs import RoomsEnv, Uncertainty, true_transitions
+from aifgraph.envs import RoomsEnv, Uncertainty
 from aifgraph.envs.uncertainty import change_schedule
 from aifgraph.experiments.agents import load_world, start_room
 from aifgraph.experiments.episode import cell_to_state
-from aifgraph.experiments.scoring import ScoringConfig, true_transition_probabilities
+from aifgraph.experiments.scoring import true_transitions_believed
 from aifgraph.experiments.summary import PAPER_WORLDS
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import IMPROVED, ROBUST
@@ -72,23 +71,18 @@ def one(agent: str, world_name: str, seed: int, at: int, steps: int) -> dict:
     move = RIGHT if c1 > c0 else DOWN
     sides = ((world.index(door[0]), move), (world.index(door[1]), LEFT if move == RIGHT else UP))
     seen, dropped, relearned = {}, {}, None
-    threshold = ScoringConfig().threshold
-    scored, truth = None, None
     for t in range(steps + 1):
         action = navigator.step({**observation, "moved": info["moved"]})
         if t >= at:
-            if env.unwrapped.world is not scored:  # the world as it stands, once per change
-                scored = env.unwrapped.world
-                truth, _ = true_transitions(scored)
             mapping = cell_to_state(navigator, env.unwrapped.world, start)
-            p = true_transition_probabilities(navigator.model.transition_tensor(), mapping, truth)
+            believed = true_transitions_believed(navigator.model, mapping, env.unwrapped.world.successors)
             here = world.index(tuple(info["pose"]))
             for side, (cell, wall) in enumerate(sides):
                 if here == cell and side not in seen:
                     seen[side] = t
-                if side in seen and side not in dropped and p[cell, wall] >= threshold:
+                if side in seen and side not in dropped and believed[cell, wall]:
                     dropped[side] = t - seen[side]
-            if relearned is None and (p >= threshold).all():
+            if relearned is None and believed.all():
                 relearned = t - at
                 break
         observation, _, _, _, info = env.step(action)

@@ -11,7 +11,7 @@ Conventions (cells, actions, room indices) are in `envs.world`; the environments
 
 from gymnasium.envs.registration import register, registry
 
-from aifgraph.envs.generate import random_world
+from aifgraph.envs.generate import RANDOM_SPEC, parse_random_spec, random_world, random_world_of_spec
 from aifgraph.envs.layout import LayoutError, format_layout, parse_layout
 from aifgraph.envs.minigrid_rooms import MiniGridRooms
 from aifgraph.envs.minigrid_world import RoomFloor, RoomWorldMiniGrid
@@ -48,6 +48,7 @@ __all__ = [
     "MINIGRID_ROOMS_ENV_ID",
     "MOVES",
     "NOISE_OPTIONS",
+    "RANDOM_SPEC",
     "N_ACTIONS",
     "RIGHT",
     "ROOMS_ENV_ID",
@@ -70,7 +71,9 @@ __all__ = [
     "oracle",
     "palette",
     "parse_layout",
+    "parse_random_spec",
     "random_world",
+    "random_world_of_spec",
     "resolve_world",
     "room_graph",
     "true_transitions",

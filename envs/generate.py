@@ -1,4 +1,8 @@
-"""Seeded random worlds: a connected region of rooms grown in a grid, random colours, optional extra walls."""
+"""Seeded random worlds: a connected region of rooms grown in a grid, random colours, optional extra walls.
+
+A random world can also be named by a spec, ``random:ROWSxCOLS:COLOURS:SEED`` (:data:`RANDOM_SPEC`, e.g.
+``random:200x200:16:0`` for ``random_world(200, 200, 16, seed=0)``): :func:`random_world_of_spec`.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from aifgraph.envs.world import VOID, World
+
+RANDOM_SPEC = "random:ROWSxCOLS:COLOURS:SEED"
+"""The form of a random world's spec (no void, no extra walls)."""
 
 
 def random_world(
@@ -117,3 +124,35 @@ def _walls_off_a_spanning_tree(
     chosen = rng.choice(spare, size=n_walls, replace=False)
     cols = is_room.shape[1]
     return [(divmod(int(doors[k, 0]), cols), divmod(int(doors[k, 1]), cols)) for k in chosen]
+
+
+def parse_random_spec(text: str) -> tuple[int, int, int, int]:
+    """``(rows, cols, colours, seed)`` of a spec ``random:ROWSxCOLS:COLOURS:SEED`` (:data:`RANDOM_SPEC`).
+
+    Raises:
+        ValueError: not of that form, or sizes below 1, more colours than rooms, a negative seed (the message
+            shows the expected form and an example).
+    """
+    form = f"a random world is {RANDOM_SPEC}, e.g. random:200x200:16:0"
+    parts = text.split(":") if isinstance(text, str) else []
+    size = parts[1].split("x") if len(parts) == 4 else []
+    if len(parts) != 4 or parts[0] != "random" or len(size) != 2:
+        raise ValueError(f"{form}, got {text!r}")
+    try:
+        rows, cols, colours, seed = (int(v) for v in (*size, parts[2], parts[3]))
+    except ValueError:
+        raise ValueError(f"{form} (whole numbers), got {text!r}") from None
+    if rows < 1 or cols < 1:
+        raise ValueError(f"{form}: ROWS and COLS must be >= 1, got {text!r}")
+    if not 1 <= colours <= rows * cols:
+        raise ValueError(f"{form}: COLOURS must be in 1..{rows * cols} (the rooms), got {text!r}")
+    if seed < 0:
+        raise ValueError(f"{form}: SEED must be >= 0, got {text!r}")
+    return rows, cols, colours, seed
+
+
+def random_world_of_spec(text: str) -> World:
+    """The world of a spec ``random:ROWSxCOLS:COLOURS:SEED`` (:func:`parse_random_spec`), named by the spec."""
+    rows, cols, colours, seed = parse_random_spec(text)
+    world = random_world(rows, cols, colours, seed=seed)
+    return World(world.colours, world.walls, name=text)

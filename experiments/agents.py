@@ -34,6 +34,9 @@ record), one JSON-able row per step (``trace.jsonl``), and what the figures of o
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib.util
 import math
 import time
 from collections.abc import Callable
@@ -44,8 +47,8 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from aifgraph.envs import (NOISE_OPTIONS, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World, format_layout,
-                           named_world, oracle, parse_layout, room_graph)
+from aifgraph.envs import (NOISE_OPTIONS, RANDOM_SPEC, WORLD_NAMES, MiniGridRooms, RoomsEnv, Uncertainty, World,
+                           format_layout, named_world, oracle, parse_layout, random_world_of_spec, room_graph)
 from aifgraph.envs.world import Cell
 from aifgraph.experiments.episode import run_episode
 from aifgraph.experiments.scoring import UNMAPPED
@@ -195,11 +198,15 @@ def read_layout(path: str | Path) -> World:
 
 
 def load_world(world: str) -> World:
-    """A world by name (:data:`envs.WORLD_NAMES`) or from a layout file (:func:`read_layout`)."""
+    """A world by name (:data:`envs.WORLD_NAMES`), a random world's spec (``random:ROWSxCOLS:COLOURS:SEED``,
+    `envs.generate`) or from a layout file (:func:`read_layout`)."""
     if world in WORLD_NAMES:
         return named_world(world)
+    if world.startswith("random:"):
+        return random_world_of_spec(world)
     if not Path(world).is_file():
-        raise ValueError(f"world must be one of {', '.join(WORLD_NAMES)} or a layout file, got {world!r}")
+        raise ValueError(f"world must be one of {', '.join(WORLD_NAMES)}, {RANDOM_SPEC} or a layout file, "
+                         f"got {world!r}")
     return read_layout(world)
 
 
@@ -533,13 +540,43 @@ def run_spec(spec) -> dict:
                options=options).summary
 
 
+SOURCE_PACKAGES = ("aifgraph.envs", "aifgraph.experiments", "aifgraph.factorgraph", "aifgraph.models",
+                   "aifgraph.planners")
+"""The packages whose Python sources :func:`source_hash` covers: every module of the package lies in one of their
+folders (``aifgraph`` itself only maps them, pyproject.toml)."""
+
+
+def hash_sources(folders: dict[str, Path]) -> str:
+    """A short hash of every ``.py`` file under each folder (by package name, path inside it and content)."""
+    digest = hashlib.sha256()
+    for name, folder in sorted(folders.items()):
+        for path in sorted(Path(folder).rglob("*.py")):
+            digest.update(f"{name}/{path.relative_to(folder).as_posix()}\0".encode())
+            digest.update(path.read_bytes())
+            digest.update(b"\0")
+    return digest.hexdigest()[:16]
+
+
+@functools.cache
+def source_hash() -> str:
+    """:func:`hash_sources` of the installed package's folders (:data:`SOURCE_PACKAGES`), once per process: in a
+    development checkout the code changes without the version, and a run made by other code is another run."""
+    folders = {}
+    for name in SOURCE_PACKAGES:
+        spec = importlib.util.find_spec(name)
+        for i, folder in enumerate(spec.submodule_search_locations or ()):
+            folders[f"{name}#{i}"] = Path(folder)
+    return hash_sources(folders)
+
+
 def fingerprint(spec) -> str:
     """A hash of everything that determines the run of a :class:`~experiments.sweep.RunSpec` (a sweep's
     fingerprint function): the spec (agent, seed, step limit, options and so the noise), the agent's full
-    configuration, the world's content (its rooms, colours and walls, not its file's comments) and the
-    package's version."""
+    configuration, the world's content (its rooms, colours and walls, not its file's comments), the
+    package's version and its source code (:func:`source_hash`)."""
     options = AgentOptions(**dict(spec.options))
     config = (asdict(navigation_config(spec.agent, options)) if spec.agent in OURS_CONFIGS
               else asdict(CSCG_CONFIGS[spec.agent]))
     return fingerprint_of({"spec": spec.to_json(), "config": config, "noise": options.noise(),
-                           "world": format_layout(load_world(spec.world)), "version": package_version("aifgraph")})
+                           "world": format_layout(load_world(spec.world)), "version": package_version("aifgraph"),
+                           "source": source_hash()})

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from aifgraph.envs import NOISE_OPTIONS, WORLD_NAMES, World, colour_name, format_layout, named_world, oracle
+from aifgraph.envs import (NOISE_OPTIONS, RANDOM_SPEC, WORLD_NAMES, World, colour_name, format_layout, named_world,
+                           oracle, parse_random_spec)
 from aifgraph.envs.palette import COLOUR_NAMES
 from aifgraph.envs.uncertainty import change_schedule
 from aifgraph.experiments import agents, files
@@ -141,12 +142,29 @@ def _names(allowed: Sequence[str], what: str):
     return parse
 
 
+def _world_name(text: str) -> str:
+    """A named world or a random world's spec (``random:ROWSxCOLS:COLOURS:SEED``, checked here)."""
+    if text.startswith("random:"):
+        try:
+            parse_random_spec(text)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+        return text
+    if text not in WORLD_NAMES:
+        raise argparse.ArgumentTypeError(f"unknown world {text!r}: give one of {', '.join(WORLD_NAMES)} or "
+                                         f"{RANDOM_SPEC} (e.g. random:200x200:16:0)")
+    return text
+
+
 def _world_list(text: str) -> list[str]:
     names = [n for n in text.split(",") if n]
-    unknown = [n for n in names if n not in WORLD_NAMES and not Path(n).is_file()]
+    unknown = [n for n in names if n not in WORLD_NAMES and not n.startswith("random:") and not Path(n).is_file()]
     if unknown or not names:
         raise argparse.ArgumentTypeError(f"unknown world {', '.join(unknown) or repr(text)}: give names from "
-                                         f"{', '.join(WORLD_NAMES)} or layout files")
+                                         f"{', '.join(WORLD_NAMES)}, {RANDOM_SPEC} or layout files")
+    for name in names:
+        if name.startswith("random:"):
+            _world_name(name)
     return _distinct(names, "world")
 
 
@@ -225,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
         f"{QUICK.cscg_runs} run per world, all seven worlds (measured: 1 to 2 minutes on 2 cores); without it, "
         f"{FULL_RUNS} runs per world and agent.", agents_listed=True)
     reproduce.add_argument("--worlds", type=_world_list, default=list(PAPER_WORLDS), metavar="W1,W2",
-                           help="worlds (names or layout files; default: the paper's seven)")
+                           help=f"worlds (names, {RANDOM_SPEC} or layout files; default: the paper's seven)")
     reproduce.add_argument("--agents", type=_names(list(AGENTS), "agent"), default=list(AGENTS), metavar="A1,A2",
                            help=f"agents (default: all: {', '.join(AGENTS)})")
     reproduce.add_argument("--inference", type=_names(list(agents.INFERENCE), "inference mode"),
@@ -277,7 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
     where = parser.add_mutually_exclusive_group(required=True)
-    where.add_argument("--world", choices=WORLD_NAMES, metavar="NAME", help=f"a named world: {', '.join(WORLD_NAMES)}")
+    where.add_argument("--world", type=_world_name, metavar="NAME",
+                       help=f"a named world ({', '.join(WORLD_NAMES)}) or a random one, {RANDOM_SPEC} "
+                            "(envs.random_world; e.g. random:200x200:16:0)")
     where.add_argument("--layout", type=Path, metavar="FILE", help="a layout file (rows of colours, # = void)")
 
 
@@ -338,7 +358,7 @@ def _options(args) -> AgentOptions:
 
 def _world(args) -> World:
     if args.world is not None:
-        return named_world(args.world)
+        return agents.load_world(args.world)
     try:
         return agents.read_layout(args.layout)
     except OSError as error:
@@ -380,16 +400,32 @@ EPISODE_FILES = ("summary.json", "trace.jsonl")
 def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> list[Path]:
     """An episode's files in ``out``, so that a kill never leaves them mismatched: the old ``summary.json`` is
     removed first and the new one written last, each file replaced whole (`experiments.files`), and the old
-    episode files this run does not write are removed. ``write_rest()`` writes the others (the saved map, the
+    episode files this run does not write are removed, with the temporary files of killed writers
+    (`experiments.files.remove_stray_temporaries`). ``write_rest()`` writes the others (the saved map, the
     figures) and returns their paths."""
     from aifgraph.experiments.figures import EPISODE_FIGURES
 
+    files.remove_stray_temporaries(out)
     for name in (*EPISODE_FILES, *EPISODE_FIGURES.values(), ANIMATION_DEFAULT):
         (out / name).unlink(missing_ok=True)
     files.write_text(out / "trace.jsonl", "".join(json.dumps(row) + "\n" for row in steps))
     written = [out / "trace.jsonl", *write_rest()]
     files.write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     return [out / "summary.json", *written]
+
+
+def _figures_drawn(world: World, no_figures: bool) -> bool:
+    """Whether an episode's figures are drawn: not with ``--no-figures``, and not for a world beyond
+    ``figures.FIGURE_ROOM_LIMIT`` rooms (then a line says so)."""
+    if no_figures:
+        return False
+    from aifgraph.experiments.figures import FIGURE_ROOM_LIMIT
+
+    if world.n_rooms > FIGURE_ROOM_LIMIT:
+        print(f"no figures for a world of {world.n_rooms} rooms (they are drawn up to {FIGURE_ROOM_LIMIT}; "
+              "--no-figures silences this)")
+        return False
+    return True
 
 
 class _StepBar:
@@ -462,12 +498,19 @@ def cmd_explore(args) -> int:
     out = _output_dir(args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}"), "--out")
     if args.save_map is not None:
         _output_file(args.save_map, "--save-map")
+    if args.animate is not None:
+        from aifgraph.experiments.figures import FIGURE_ROOM_LIMIT
+
+        if world.n_rooms > FIGURE_ROOM_LIMIT:
+            raise UsageError(f"--animate: a world of {world.n_rooms} rooms is beyond what the figures draw "
+                             f"(up to {FIGURE_ROOM_LIMIT} rooms)")
     animation = None if args.animate is None else _animation_file(out, args.animate)
+    figures = _figures_drawn(world, args.no_figures)
     with files.DirectoryLock(out):
         bar = _StepBar(f"{world.name} {args.agent}", args.no_progress)
         try:
             outcome = agents.run(world, args.agent, seed=args.seed, start=args.start, max_steps=args.max_steps,
-                                 options=options, record_plans=not args.no_figures or animation is not None,
+                                 options=options, record_plans=figures or animation is not None,
                                  record_maps=animation is not None, on_step=bar)
         finally:
             bar.close()
@@ -481,7 +524,7 @@ def cmd_explore(args) -> int:
                 written.append(episode_animation(
                     world, outcome.start, outcome.poses, outcome.maps, outcome.plans, animation,
                     fps=args.fps or DEFAULT_FPS, title=f"{world.name}, {outcome.summary['label']}, seed {args.seed}"))
-            if args.no_figures:
+            if not figures:
                 return written
             from aifgraph.experiments.figures import EPISODE_FIGURES, episode_figures
 
@@ -521,11 +564,10 @@ def _config_of(agent: str, options: AgentOptions) -> dict:
 
 
 def _save_map(agent, path: Path) -> Path:
-    """``agent``'s map saved to ``path``, replacing an old map only once the new one is whole."""
+    """``agent``'s map saved to ``path`` (``save_map`` replaces an old map only once the new one is whole)."""
     from aifgraph.models.navigation.persistence import save_map
 
-    with files.atomic_path(path) as temporary:
-        save_map(temporary, agent.model)
+    save_map(path, agent.model)
     return path
 
 
@@ -674,6 +716,7 @@ def cmd_goal(args) -> int:
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
     options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env, **_noise(args))
     model = None if args.map is None else _load_map(args.map)
+    figures = _figures_drawn(world, args.no_figures)
     out = _output_dir(args.out or Path("results", "goal",
                                        f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}"), "--out")
     with files.DirectoryLock(out):
@@ -687,7 +730,7 @@ def cmd_goal(args) -> int:
                    "map": None if args.map is None else str(args.map)}
 
         def write_rest() -> list[Path]:
-            if args.no_figures:
+            if not figures:
                 return []
             from aifgraph.experiments.figures import EPISODE_FIGURES
             from aifgraph.experiments.figures.path import path_figure

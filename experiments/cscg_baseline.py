@@ -42,14 +42,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aifgraph.envs import RoomsEnv, true_transitions
+from aifgraph.envs import RoomsEnv
 from aifgraph.envs.world import MOVES, OFFSETS, STAY, World
 from aifgraph.experiments.scoring import (
     ScoringConfig,
+    believed_transitions,
     first_step_all_visited,
     most_frequent_state,
     structure_learned,
-    true_transition_probabilities,
+    true_transitions_believed,
 )
 
 from aifgraph.models.cscg import CSCG
@@ -136,7 +137,7 @@ class CSCGBaseline:
     """One CSCG baseline agent (module docstring) acting in ``world``.
 
     Args:
-        world: the world (used for the true transitions when scoring, never by the policy).
+        world: the world (its ``successors`` are the truth when scoring, never read by the policy).
         config: the variant and its schedule.
         rng: seeded generator for model initialisation, tie-breaking and random moves.
     """
@@ -145,7 +146,6 @@ class CSCGBaseline:
         self.world = world
         self.config = config
         self.rng = rng
-        self.B_true, _ = true_transitions(world)
         self.model: CSCG | None = None
         self.cell_to_clone: np.ndarray | None = None
         self._plan: list[tuple[int, int]] = []  # (action, clone expected after it)
@@ -170,10 +170,10 @@ class CSCGBaseline:
         path = model.decode(symbols, np.append(actions, MOVES[0]))
         cell_to_state = most_frequent_state(rooms, path, self.world.n_rooms)
         self.cell_to_clone = cell_to_state
-        B_model = self.scoring_tensor(model)
-        probabilities = true_transition_probabilities(B_model, cell_to_state, self.B_true)
-        fraction = float((probabilities >= self.config.scoring.threshold).mean())
-        return fraction, structure_learned(B_model, cell_to_state, self.B_true, self.config.scoring)
+        believed = believed_transitions(self.scoring_tensor(model), self.config.scoring.threshold)
+        truth = self.world.successors
+        fraction = float(true_transitions_believed(believed, cell_to_state, truth, self.config.scoring).mean())
+        return fraction, structure_learned(believed, cell_to_state, truth, self.config.scoring)
 
     @staticmethod
     def scoring_tensor(model: CSCG) -> np.ndarray:

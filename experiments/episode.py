@@ -8,8 +8,10 @@ the observation of step ``t``.
 
 The agent is read, for the trace and the score, through: ``last_plan`` (its ``first_action_neg_efe``),
 ``belief_entropy()``, ``model.num_states``, ``map_states()`` (pose in its own frame, the start at
-``(0, 0)``, -> state), ``model.transition_tensor()`` (``B[next, prev, action]``) and, when it has one,
-``status`` (e.g. the navigation agent's tracking / lost / relocalised).
+``(0, 0)``, -> state), ``model`` (``B[next, prev, action]`` as `experiments.scoring.believed_transitions` reads
+it: the navigation model's ``transition_entries``, or a dense ``transition_tensor()``) and, when it has one,
+``status`` (e.g. the navigation agent's tracking / lost / relocalised). Scoring costs time and memory linear
+in the rooms and the agent's states.
 
 The environment may kidnap the agent (``envs.room_level``'s ``kidnap`` option, or ``kidnap_rate``) or make
 it slip (`envs.uncertainty`): the trace's poses are the true ones, so a kidnapping shows as a jump; the agent
@@ -23,8 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aifgraph.envs.truth import true_transitions
-from aifgraph.experiments.scoring import UNMAPPED, first_step_all_visited, map_errors, structure_learned
+from aifgraph.experiments.scoring import UNMAPPED, map_errors, structure_learned
 
 
 @dataclass
@@ -39,7 +40,7 @@ class EpisodeTrace:
         map_size: the agent's number of states at each step.
         first_action_neg_efe: ``(5,)`` per step, the best ``neg_efe`` of the policies starting with each
             action (nan where none).
-        step_seconds: wall time of ``agent.step`` at each step.
+        step_seconds: CPU time (``time.process_time``) of ``agent.step`` at each step.
         status: the agent's ``status`` after each step, or None for an agent without one.
         states: the agent's most probable state after each step (for an agent with a ``belief``), else None.
         steps_discovery: first step at which every room had been visited, or None.
@@ -85,10 +86,11 @@ class EpisodeTrace:
 
 def cell_to_state(agent, world, start) -> np.ndarray:
     """``(n_rooms,)`` the agent's state for each room (row-major), through its poses; -1 where none."""
-    poses = agent.map_states()
     mapping = np.full(world.n_rooms, UNMAPPED, dtype=np.int64)
-    for i, (row, col) in enumerate(world.rooms):
-        mapping[i] = poses.get((row - start[0], col - start[1]), UNMAPPED)
+    for (row, col), state in agent.map_states().items():
+        cell = (row + start[0], col + start[1])
+        if world.is_room(cell):
+            mapping[world.index(cell)] = state
     return mapping
 
 
@@ -104,24 +106,25 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         start: the start room ``(row, col)``, or None.
         stop_when_learned: stop at the step the structure is learned (or, for an agent with ``done``, when
             it is done).
-        score_structure: check the structure (needs a dense export of ``B`` each step after discovery).
+        score_structure: check the structure (each step after discovery, until it is learned).
     """
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
     observation, info = env.reset(seed=seed, options=None if start is None else {"start": tuple(start)})
     world = env.unwrapped.world
-    B_true, _ = true_transitions(world)
     last_change = max(getattr(env.unwrapped, "change_steps", ()), default=0)
     origin = tuple(info["pose"])
     trace = EpisodeTrace()
     cells = []
+    seen = np.zeros(world.n_rooms, dtype=bool)
     for t in range(max_steps + 1):
         trace.poses.append(tuple(int(v) for v in info["pose"]))
         trace.colours.append(int(observation["colour"]))
         cells.append(world.index(trace.poses[-1]))
-        began = time.perf_counter()
+        seen[cells[-1]] = True
+        began = time.process_time()
         action = agent.step({**observation, "moved": bool(info["moved"])})
-        trace.step_seconds.append(time.perf_counter() - began)
+        trace.step_seconds.append(time.process_time() - began)
         trace.actions.append(int(action))
         trace.belief_entropy.append(agent.belief_entropy())
         trace.map_size.append(agent.model.num_states)
@@ -133,14 +136,12 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
             trace.states.append(int(np.argmax(belief)))
         plan = agent.last_plan
         trace.first_action_neg_efe.append([float(v) for v in plan.first_action_neg_efe])
-        if trace.steps_discovery is None and first_step_all_visited(np.array(cells), world.n_rooms) is not None:
+        if trace.steps_discovery is None and seen.all():
             trace.steps_discovery = t
-        if env.unwrapped.world is not world:  # the doors changed (envs.uncertainty changes)
-            world = env.unwrapped.world
-            B_true, _ = true_transitions(world)
+        world = env.unwrapped.world  # the doors may have changed (envs.uncertainty changes)
         relearning = last_change and t >= last_change and trace.steps_relearned is None
         if score_structure and trace.steps_discovery is not None and (trace.steps_structure is None or relearning):
-            learned = structure_learned(agent.model.transition_tensor(), cell_to_state(agent, world, origin), B_true)
+            learned = structure_learned(agent.model, cell_to_state(agent, world, origin), world.successors)
             if learned and trace.steps_structure is None:
                 trace.steps_structure = t
             if learned and relearning:
@@ -154,5 +155,5 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
     if trace.states is not None and getattr(agent, "believed_states", None) is not None:
         trace.states = list(agent.believed_states)  # as the agent believes them now (revised past steps)
     if score_structure and trace.states:
-        trace.map_errors = map_errors(agent.model.transition_tensor(), cells, trace.states, B_true)
+        trace.map_errors = map_errors(agent.model, cells, trace.states, world.successors)
     return trace

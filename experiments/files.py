@@ -3,8 +3,8 @@ held by one process at a time.
 
 - :func:`atomic_path` gives a temporary path in the same folder as the target; when the block that writes it
   ends normally, the file is flushed to disk and ``os.replace``-d onto the target, else it is removed. A
-  process killed while writing leaves the old file whole (and at most a stray ``.NAME.PID.HEX.tmp``).
-  :func:`write_text` is the common case.
+  process killed while writing leaves the old file whole (and at most a stray ``.NAME.PID.HEX.tmp``, which
+  :func:`remove_stray_temporaries` clears once that process is gone). :func:`write_text` is the common case.
 - :func:`check_writable` makes a directory and proves that a file can be created in it, so that a command
   finds a bad output path before it runs an episode, not after.
 - :class:`DirectoryLock` is an advisory lock (``fcntl.flock`` on ``DIR/.aifgraph.lock``, which holds the
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
 import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,8 +31,34 @@ class Locked(Exception):
     """The directory is held by another process (its pid in the message when it could be read)."""
 
 
+TEMPORARY_NAME = re.compile(r"\.(?P<name>.+)\.(?P<pid>[0-9]+)\.[0-9a-f]{8}\.tmp")
+"""The name of a temporary file: ``.NAME.PID.HEX.tmp`` (the target's name, the writer's pid, 8 hex digits)."""
+
+
 def _temporary(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stray_temporaries(directory: str | Path) -> list[Path]:
+    """Remove the temporary files (:data:`TEMPORARY_NAME`) in ``directory`` whose writer's pid is no longer a
+    live process (a writer killed mid-write); a live writer's are left alone. Returns the removed paths."""
+    removed = []
+    for path in sorted(Path(directory).glob(".*.tmp")):
+        match = TEMPORARY_NAME.fullmatch(path.name)
+        if match and not _alive(int(match["pid"])):
+            path.unlink(missing_ok=True)
+            removed.append(path)
+    return removed
 
 
 @contextmanager

@@ -1,20 +1,23 @@
-"""How a run is scored (docs/paper_agent.md, section 5): when the structure is learned, when every room was seen.
+"""How a run is scored (docs/paper_agent.md section 5): when the structure is learned, when every room was seen.
 
-Plain arrays in, plain answers out, so every agent is scored by the same code:
+Plain arrays in, plain answers out, so every agent is scored by the same code, in time and memory linear in
+the rooms and the model's states (never an ``n x n`` table):
 
-- ``B_model[next, prev, action]``: the agent's transition tensor over its own states, each column
-  ``B_model[:, prev, action]`` a distribution over ``next`` (linear space).
+- the world's truth is ``successors[cell, action]``, the cell each action reaches from each cell (``World.
+  successors``, ``(n_cells, n_actions)``: blocked moves and STAY stay in the cell);
+- the model is read through :class:`BelievedTransitions`, the entries of its ``B[next, prev, action]`` that
+  reach ``ScoringConfig.threshold``: :func:`believed_transitions` takes them from a dense array (a CSCG's
+  tensor, a test's hand-made model) or from a model's ``transition_entries(min_probability)`` (the
+  navigation model's sparse export), every column of ``B`` a distribution over ``next`` (linear space);
 - ``cell_to_state[cell]``: the agent's state for each true cell (``-1``: no state for that cell yet).
   For a clone-structured graph it is the clone decoded most often in that cell
   (:func:`most_frequent_state`); for the pose-state-observation agent it is its state for the cell's pose.
-- ``B_true[next, cell, action]``: the world's deterministic transitions over true cells
-  (``envs.true_transitions``), one 1 per column.
 
 **Structure learned** when every cell has a state, distinct cells have distinct states, and every true
-transition (open moves, wall self-loops, STAY, at every cell) has probability at least
-``ScoringConfig.threshold`` in ``B_model`` reordered into the true cell order. Requiring distinct states
-is our reading of "map each true cell to the agent's state for it": a model that merges two rooms into one
-state has not learned the structure, even if the merged state's transitions happen to look right.
+transition (open moves, wall self-loops, STAY, at every cell) has probability at least the threshold
+between the cells' states. Requiring distinct states is our reading of "map each true cell to the agent's
+state for it": a model that merges two rooms into one state has not learned the structure, even if the
+merged state's transitions happen to look right.
 
 **Rooms discovered**: the first step at which every room has been visited.
 
@@ -35,6 +38,8 @@ import numpy as np
 
 UNMAPPED = -1
 """Value of ``cell_to_state`` for a cell the agent has no state for."""
+N_MODEL_ACTIONS = 5
+"""Actions of a model read through ``transition_entries`` (``LEFT, RIGHT, UP, DOWN, STAY``)."""
 
 
 @dataclass(frozen=True)
@@ -48,24 +53,77 @@ class ScoringConfig:
     threshold: float = 0.6
 
 
-def _check_true_transitions(B_true) -> np.ndarray:
-    B_true = np.asarray(B_true, dtype=np.float64)
-    if B_true.ndim != 3 or B_true.shape[0] != B_true.shape[1]:
-        raise ValueError(f"B_true must have shape (n_cells, n_cells, n_actions), got {B_true.shape}")
-    if not np.all((B_true == 0.0) | (B_true == 1.0)) or not np.all(B_true.sum(axis=0) == 1.0):
-        raise ValueError("B_true must be deterministic: each column B_true[:, cell, action] one-hot")
-    return B_true
+@dataclass(frozen=True)
+class BelievedTransitions:
+    """The transitions a model believes: the entries ``(next, prev, action)`` of its ``B[next, prev, action]``
+    with probability at least ``threshold``.
+
+    Attributes:
+        next, prev, action: ``(K,)`` int64, one entry each (no repeats).
+        n_states, n_actions: the shape of ``B`` (``(n_states, n_states, n_actions)``).
+        threshold: the probability every listed entry reaches.
+    """
+
+    next: np.ndarray
+    prev: np.ndarray
+    action: np.ndarray
+    n_states: int
+    n_actions: int
+    threshold: float
+
+    def contains(self, nxt: np.ndarray, prev: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """Whether each entry ``(nxt[k], prev[k], action[k])`` is believed, as bools of their broadcast shape."""
+        listed = np.sort(self._keys(self.next, self.prev, self.action))
+        wanted = self._keys(*np.broadcast_arrays(nxt, prev, action))
+        at = np.minimum(np.searchsorted(listed, wanted), max(listed.size - 1, 0))
+        return listed[at] == wanted if listed.size else np.zeros(wanted.shape, dtype=bool)
+
+    def _keys(self, nxt, prev, action) -> np.ndarray:
+        prev, action, nxt = (np.asarray(v, dtype=np.int64) for v in (prev, action, nxt))
+        return (prev * self.n_actions + action) * self.n_states + nxt
 
 
-def _check_model(B_model, n_actions: int) -> np.ndarray:
-    B_model = np.asarray(B_model, dtype=np.float64)
-    if B_model.ndim != 3 or B_model.shape[0] != B_model.shape[1]:
-        raise ValueError(f"B_model must have shape (n_states, n_states, n_actions), got {B_model.shape}")
-    if B_model.shape[2] != n_actions:
-        raise ValueError(f"B_model has {B_model.shape[2]} actions, B_true has {n_actions}")
-    if np.isnan(B_model).any() or (B_model < 0).any():
+def believed_transitions(model, threshold: float = ScoringConfig.threshold) -> BelievedTransitions:
+    """The transitions ``model`` believes (:class:`BelievedTransitions`).
+
+    Args:
+        model: a :class:`BelievedTransitions` (returned as it is, if its threshold is ``threshold``); a dense
+            ``B[next, prev, action]`` array ``(n_states, n_states, n_actions)``; or a model with
+            ``transition_entries(min_probability) -> (next, prev, action, probability)`` and ``num_states``
+            (the navigation model's sparse export, 5 actions); or one with ``transition_tensor()`` (dense).
+        threshold: the least probability of a believed entry, in (0, 1].
+    """
+    if not (isinstance(threshold, (int, float)) and 0.0 < threshold <= 1.0):
+        raise ValueError(f"threshold must be a number in (0, 1], got {threshold!r}")
+    if isinstance(model, BelievedTransitions):
+        if model.threshold != threshold:
+            raise ValueError(f"the believed transitions were read at threshold {model.threshold}, not {threshold}")
+        return model
+    if hasattr(model, "transition_entries"):
+        nxt, prev, action, _ = model.transition_entries(threshold)
+        return BelievedTransitions(*(np.asarray(v, dtype=np.int64) for v in (nxt, prev, action)),
+                                   n_states=int(model.num_states), n_actions=N_MODEL_ACTIONS,
+                                   threshold=float(threshold))
+    B = model.transition_tensor() if hasattr(model, "transition_tensor") else model
+    B = np.asarray(B, dtype=np.float64)
+    if B.ndim != 3 or B.shape[0] != B.shape[1]:
+        raise ValueError(f"B_model must have shape (n_states, n_states, n_actions), got {B.shape}")
+    if np.isnan(B).any() or (B < 0).any():
         raise ValueError("B_model must be non-negative and not NaN")
-    return B_model
+    nxt, prev, action = np.nonzero(B >= threshold)
+    return BelievedTransitions(nxt, prev, action, n_states=B.shape[0], n_actions=B.shape[2],
+                               threshold=float(threshold))
+
+
+def _check_successors(successors, n_actions: int) -> np.ndarray:
+    table = np.asarray(successors)
+    if table.ndim != 2 or not np.issubdtype(table.dtype, np.integer):
+        raise ValueError(f"successors must be (n_cells, n_actions) integers, got {table.dtype} {table.shape}")
+    if table.shape[1] != n_actions:
+        raise ValueError(f"successors has {table.shape[1]} actions, the model has {n_actions}")
+    if table.size and (table.min() < 0 or table.max() >= table.shape[0]):
+        raise ValueError(f"successors must hold cells in [0, {table.shape[0]}), got {table.min()}..{table.max()}")
+    return table.astype(np.int64)
 
 
 def _check_map(cell_to_state, n_cells: int, n_states: int) -> np.ndarray:
@@ -77,71 +135,55 @@ def _check_map(cell_to_state, n_cells: int, n_states: int) -> np.ndarray:
     return mapping.astype(np.int64)
 
 
-def reorder_to_cells(B_model, cell_to_state) -> np.ndarray:
-    """``B_model`` restricted to the states of the cells, in cell order: ``out[next_cell, cell, action]``.
+def true_transitions_believed(model, cell_to_state, successors,
+                              config: ScoringConfig = ScoringConfig()) -> np.ndarray:
+    """Whether the model believes each true transition: ``out[cell, action]`` (bools, ``(n_cells, n_actions)``).
 
-    Args:
-        B_model: ``(n_states, n_states, n_actions)``, ``[next, prev, action]``.
-        cell_to_state: ``(n_cells,)`` state index of each cell; every cell must be mapped.
+    ``out[c, a]``: ``B[state(c'), state(c), a] >= threshold``, where ``c' = successors[c, a]``; False where
+    ``c`` or ``c'`` has no state. ``model``: anything :func:`believed_transitions` reads.
     """
-    B_model = np.asarray(B_model, dtype=np.float64)
-    mapping = _check_map(cell_to_state, len(np.asarray(cell_to_state)), B_model.shape[0])
-    if (mapping == UNMAPPED).any():
-        raise ValueError(f"cell_to_state: cells {np.flatnonzero(mapping == UNMAPPED).tolist()} have no state")
-    return B_model[np.ix_(mapping, mapping, np.arange(B_model.shape[2]))]
-
-
-def true_transition_probabilities(B_model, cell_to_state, B_true) -> np.ndarray:
-    """Probability the model gives each true transition: ``out[cell, action]``.
-
-    ``out[c, a] = B_model[state(c'), state(c), a]`` where ``c'`` is the cell ``B_true`` reaches from ``c``
-    by ``a``; 0 where ``c`` or ``c'`` has no state.
-    """
-    B_true = _check_true_transitions(B_true)
-    n_cells, _, n_actions = B_true.shape
-    B_model = _check_model(B_model, n_actions)
-    mapping = _check_map(cell_to_state, n_cells, B_model.shape[0])
-    successor = B_true.argmax(axis=0)  # (n_cells, n_actions)
-    prev = mapping[:, None].repeat(n_actions, axis=1)
-    nxt = mapping[successor]
-    actions = np.arange(n_actions)[None, :].repeat(n_cells, axis=0)
+    believed = believed_transitions(model, config.threshold)
+    table = _check_successors(successors, believed.n_actions)
+    mapping = _check_map(cell_to_state, table.shape[0], believed.n_states)
+    prev = mapping[:, None]
+    nxt = mapping[table]
     known = (prev != UNMAPPED) & (nxt != UNMAPPED)
-    return np.where(known, B_model[np.where(known, nxt, 0), np.where(known, prev, 0), actions], 0.0)
+    return known & believed.contains(nxt, prev, np.arange(believed.n_actions)[None, :])
 
 
-def structure_learned(B_model, cell_to_state, B_true, config: ScoringConfig = ScoringConfig()) -> bool:
+def structure_learned(model, cell_to_state, successors, config: ScoringConfig = ScoringConfig()) -> bool:
     """True when every cell has its own state and every true transition has probability >= threshold."""
-    mapping = _check_map(cell_to_state, np.asarray(B_true).shape[0], np.asarray(B_model).shape[0])
+    believed = believed_transitions(model, config.threshold)
+    table = _check_successors(successors, believed.n_actions)
+    mapping = _check_map(cell_to_state, table.shape[0], believed.n_states)
     if (mapping == UNMAPPED).any() or np.unique(mapping).size != mapping.size:
         return False
-    return bool((true_transition_probabilities(B_model, mapping, B_true) >= config.threshold).all())
+    return bool(true_transitions_believed(believed, mapping, table, config).all())
 
 
-def map_errors(B_model, cells, states, B_true, config: ScoringConfig = ScoringConfig()) -> dict[str, int]:
+def map_errors(model, cells, states, successors, config: ScoringConfig = ScoringConfig()) -> dict[str, int]:
     """``rooms_mapped_twice``, ``false_edges`` and ``states_placed`` (states that stand for a room) of a map.
 
     Args:
-        B_model: ``(n_states, n_states, n_actions)`` the agent's ``B[next, prev, action]``.
+        model: the agent's ``B[next, prev, action]``, anything :func:`believed_transitions` reads.
         cells: ``(T,)`` the true cell index at each step.
         states: ``(T,)`` the agent's most probable state at each step.
-        B_true: the world's transitions over cells (as it stands at the end).
+        successors: the world's ``(n_cells, n_actions)`` successor table (as it stands at the end).
     """
-    B_true = _check_true_transitions(B_true)
-    n_cells, _, n_actions = B_true.shape
-    B_model = _check_model(B_model, n_actions)
+    believed = believed_transitions(model, config.threshold)
+    table = _check_successors(successors, believed.n_actions)
     cells, states = np.asarray(cells), np.asarray(states)
     if cells.ndim != 1 or cells.shape != states.shape:
         raise ValueError(f"cells and states must be 1-D of the same length, got {cells.shape} and {states.shape}")
-    if states.size and (states.min() < 0 or states.max() >= B_model.shape[0]):
-        raise ValueError(f"states must be in [0, {B_model.shape[0]}), got {states.min()}..{states.max()}")
-    room = most_frequent_state(states, cells, B_model.shape[0])  # state -> the cell it stands for
-    placed = np.flatnonzero(room != UNMAPPED)
-    twice = int((np.bincount(room[placed], minlength=n_cells) >= 2).sum())
-    successor = B_true.argmax(axis=0)  # (n_cells, n_actions): the true cell each action reaches
-    believed = B_model[np.ix_(placed, placed, np.arange(n_actions))] >= config.threshold  # [next, prev, action]
-    nxt, prev, action = np.nonzero(believed)
-    false_edges = int((room[placed[nxt]] != successor[room[placed[prev]], action]).sum())
-    return {"rooms_mapped_twice": twice, "false_edges": false_edges, "states_placed": int(placed.size)}
+    if states.size and (states.min() < 0 or states.max() >= believed.n_states):
+        raise ValueError(f"states must be in [0, {believed.n_states}), got {states.min()}..{states.max()}")
+    room = most_frequent_state(states, cells, believed.n_states)  # state -> the cell it stands for
+    placed = room != UNMAPPED
+    twice = int((np.bincount(room[placed], minlength=table.shape[0]) >= 2).sum())
+    edge = placed[believed.next] & placed[believed.prev]
+    nxt, prev, action = believed.next[edge], believed.prev[edge], believed.action[edge]
+    false_edges = int((room[nxt] != table[room[prev], action]).sum())
+    return {"rooms_mapped_twice": twice, "false_edges": false_edges, "states_placed": int(placed.sum())}
 
 
 def most_frequent_state(cells, states, n_cells: int) -> np.ndarray:
@@ -151,6 +193,8 @@ def most_frequent_state(cells, states, n_cells: int) -> np.ndarray:
         cells: ``(T,)`` the true cell index at each step.
         states: ``(T,)`` the agent's state at each step (e.g. a decoded clone path).
         n_cells: number of true cells.
+
+    Memory is linear in ``T`` (the distinct (cell, state) pairs are counted, not a cells x states table).
     """
     cells = np.asarray(cells)
     states = np.asarray(states)
@@ -163,11 +207,11 @@ def most_frequent_state(cells, states, n_cells: int) -> np.ndarray:
     mapping = np.full(n_cells, UNMAPPED, dtype=np.int64)
     if not cells.size:
         return mapping
-    n_states = int(states.max()) + 1
-    tally = np.zeros((n_cells, n_states), dtype=np.int64)
-    np.add.at(tally, (cells, states), 1)
-    visited = tally.sum(axis=1) > 0
-    mapping[visited] = tally[visited].argmax(axis=1)
+    pairs, counts = np.unique(np.stack([cells, states]).astype(np.int64), axis=1, return_counts=True)
+    order = np.lexsort((pairs[1], -counts, pairs[0]))  # by cell, then most seen, then lowest state
+    pair_cells, pair_states = pairs[0][order], pairs[1][order]
+    first = np.concatenate(([True], pair_cells[1:] != pair_cells[:-1]))
+    mapping[pair_cells[first]] = pair_states[first]
     return mapping
 
 

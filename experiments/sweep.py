@@ -8,7 +8,8 @@ skips every spec whose record is in the file with that fingerprint and runs the 
 duplicates nothing and reuses no run made with other settings. A line cut short by a kill, a line that is
 not a record, a record without the fields asked for, a record of another fingerprint and a second record of
 one run are dropped on resume, each kind reported in one line. The sweep holds its directory
-(`experiments.files.DirectoryLock`) while it runs, and rewrites ``runs.jsonl`` only by replacing it whole.
+(`experiments.files.DirectoryLock`) while it runs, first removes the temporary files of writers killed in it
+(`experiments.files.remove_stray_temporaries`), and rewrites ``runs.jsonl`` only by replacing it whole.
 
 Runs go through an executor: in this process (``jobs=1``), local processes (``jobs>1``, started with
 ``spawn`` so that no thread state of the parent is forked; a script that calls :func:`run_sweep` so needs
@@ -30,7 +31,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from aifgraph.experiments.files import DirectoryLock, write_text
+from aifgraph.experiments.files import DirectoryLock, remove_stray_temporaries, write_text
 
 RUNS_FILE = "runs.jsonl"
 EXECUTORS = ("local", "dask")
@@ -128,7 +129,7 @@ def _usable(lines: list[tuple[int, dict]], wanted: dict[str, str], fields: Colle
                 continue
             if record["fingerprint"] != wanted[key]:
                 problems.setdefault("recorded with another configuration (its fingerprint differs: step limit, "
-                                    "agent configuration, world content, noise or package version changed)",
+                                    "agent configuration, world content, noise, package version or source code changed)",
                                     []).append(number)
                 continue
         if key in seen:
@@ -254,6 +255,7 @@ def run_sweep(
     wanted = {s.key: fingerprint(s) for s in specs}
     required = ("key", *RunSpec.__dataclass_fields__, *fields)
     with DirectoryLock(out):
+        remove_stray_temporaries(out)
         if not resume and path.exists() and path.read_bytes().strip():
             raise ValueError(f"{path} already holds runs; pass resume to continue it or choose another out dir")
         done = _usable(_read_lines(path, warn), wanted, required, path, warn)

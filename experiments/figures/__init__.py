@@ -28,6 +28,10 @@ from .transitions import transitions_figure
 
 BAR_CHARTS = {"structure": "structure_learned.png", "discovery": "rooms_discovered.png"}
 EPISODE_FIGURES = {"path": "path.png", "map": "map.png", "transitions": "transitions.png", "efe": "efe.png"}
+FIGURE_ROOM_LIMIT = 1024
+"""Largest world (in rooms) whose episode figures are drawn: beyond it the pictures (a MiniGrid rendering, a
+node per state, ``n x n`` transition panels) cost more memory and time than the episode, and show nothing
+legible. ``aifgraph explore`` and ``goal`` skip them above it and say so."""
 
 
 def sweep_figures(cells: Sequence[CellSummary], oracle: Mapping[str, OracleSummary], out_dir: str | Path) -> list[Path]:

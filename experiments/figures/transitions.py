@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aifgraph.envs import ACTION_NAMES, World, true_transitions
+from aifgraph.envs import ACTION_NAMES, World
 from aifgraph.envs.world import Cell
 from aifgraph.experiments.episode import cell_to_state
 from aifgraph.experiments.scoring import UNMAPPED
@@ -35,17 +35,15 @@ def transitions_figure(agent: NavigationAgent, world: World, start: Cell, path: 
     """One panel per action: the reordered ``B`` (:func:`reordered_transitions`); a ring marks each true
     transition. Write a PNG to ``path``."""
     B = reordered_transitions(agent, world, start)
-    B_true, cells = true_transitions(world)
     n = world.n_rooms
     figure = new_figure(2.2 * B.shape[2] + 0.8, 3.2)
     axes = figure.subplots(1, B.shape[2], sharey=True)
-    labels = [f"{r},{c}" for r, c in cells]
+    labels = [f"{r},{c}" for r, c in world.rooms]
     ticks = np.arange(n) if n <= 16 else np.arange(0, n, max(1, n // 8))
     for a, ax in enumerate(axes):
         image = ax.imshow(np.ma.masked_invalid(B[:, :, a]), cmap=TRANSITION_CMAP, vmin=0.0, vmax=1.0,
                           interpolation="nearest")
-        nxt, prev = np.nonzero(B_true[:, :, a])
-        ax.scatter(prev, nxt, s=40 if n <= 16 else 12, facecolor="none", edgecolor="tab:red", linewidth=0.8)
+        ax.scatter(np.arange(n), world.successors[:, a], s=40 if n <= 16 else 12, facecolor="none", edgecolor="tab:red", linewidth=0.8)
         ax.set_title(ACTION_NAMES[a], fontsize=9)
         ax.set_xticks(ticks, [labels[i] for i in ticks], rotation=90, fontsize=6)
         ax.set_yticks(ticks, [labels[i] for i in ticks], fontsize=6)

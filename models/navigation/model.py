@@ -602,6 +602,47 @@ class PoseStateModel:
         every = np.arange(self.num_states)
         return self.transition_block(every, every, np.arange(NUM_ACTIONS))
 
+    def transition_entries(self, min_probability: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every entry of ``B[next, prev, action]`` (:meth:`transition_block`'s values, STAY included) whose
+        probability is at least ``min_probability``, as COO arrays ``(next, prev, action, probability)``, each
+        ``(K,)``, in no particular order.
+
+        A column sums to at most 1, so ``K <= 5 num_states / min_probability``: linear in the states where
+        :meth:`transition_tensor` is quadratic. Without ``sparse_transitions`` the implicit prior gives every
+        entry ``c[max(next, prev)] / total``; an entry outside the learnt slots reaches ``min_probability``
+        only in a column ``prev < 1 / min_probability`` (its total is at least ``(prev + 1) c[prev]``), so
+        only those columns are searched beyond their slots.
+        """
+        if not 0.0 < min_probability <= 1.0:
+            raise ValueError(f"min_probability must be in (0, 1], got {min_probability!r}")
+        n = self.num_states
+        prev, action, slot = np.nonzero(self.B.rows != EMPTY)
+        nxt = self.B.rows[prev, action, slot]
+        if self.config.sparse_transitions:
+            probability = self.B.probs[prev, action, slot]
+        else:
+            moves = action != STAY  # STAY is the identity (transition_block), whatever its slots hold
+            prev, action, nxt, slot = prev[moves], action[moves], nxt[moves], slot[moves]
+            c, prior_sums = self.entry_prior, self._prior_sums.array
+            totals = prior_sums[prev] + self.B.counts[prev, action].sum(axis=-1)
+            probability = (self.B.counts[prev, action, slot] + np.minimum(c[nxt], c[prev])) / totals
+            parts = [(nxt, prev, action, probability)]
+            for state in range(min(n, int(1.0 / min_probability))):
+                for move in MOVES:
+                    total = prior_sums[state] + self.B.counts[state, move].sum()
+                    if c[state] / total < min_probability:
+                        continue
+                    learnt = self.B.rows[state, move]
+                    others = np.setdiff1d(np.flatnonzero(np.minimum(c, c[state]) / total >= min_probability),
+                                          learnt[learnt != EMPTY])
+                    parts.append((others, np.full(others.size, state), np.full(others.size, move),
+                                  np.minimum(c[others], c[state]) / total))
+            every = np.arange(n)
+            parts.append((every, every, np.full(n, STAY), np.ones(n)))
+            nxt, prev, action, probability = (np.concatenate(part) for part in zip(*parts))
+        keep = probability >= min_probability
+        return nxt[keep], prev[keep], action[keep], probability[keep]
+
     def pose_tensor(self) -> np.ndarray:
         """Dense ``A_p[pose, state]`` as inference reads it (:meth:`pose_block`)."""
         return self.pose_block(np.arange(self.pose.num_states), np.arange(self.num_states))

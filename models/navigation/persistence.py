@@ -7,6 +7,10 @@ The file (written by ``numpy.savez_compressed``, read with ``numpy.load(..., all
 - one array per entry of :data:`~models.navigation.model.MAP_ARRAYS` (their shapes and types are listed
   there), and nothing else.
 
+:func:`save_map` replaces the file whole: it writes a temporary ``.NAME.PID.HEX.tmp`` beside it, flushes it to
+disk and renames it onto ``path`` (``os.replace``), so a process killed while saving leaves the old map as it
+was (and at most the stray temporary file).
+
 A file that is not such an archive (corrupt, truncated), has another format or version, misses an array,
 has one too many, or whose arrays do not fit together is refused with a ValueError that says which.
 """
@@ -14,6 +18,8 @@ has one too many, or whose arrays do not fit together is refused with a ValueErr
 from __future__ import annotations
 
 import json
+import os
+import secrets
 import zipfile
 import zlib
 from dataclasses import asdict, fields
@@ -36,7 +42,8 @@ _UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib
 
 
 def save_map(path, model: PoseStateModel) -> None:
-    """Write ``model``'s map and configuration to ``path`` (the name is used as given)."""
+    """Write ``model``'s map and configuration to ``path`` (the name is used as given), replacing an old file
+    only once the new one is whole (module docstring)."""
     if not isinstance(model, PoseStateModel):
         raise TypeError(f"model must be a PoseStateModel, got {type(model).__name__}")
     arrays = model.to_arrays()
@@ -44,8 +51,16 @@ def save_map(path, model: PoseStateModel) -> None:
               "num_states": model.num_states, "num_colours": model.num_colours,
               "num_poses": len(model.poses)}
     encoded = np.frombuffer(json.dumps(header, sort_keys=True).encode("utf-8"), dtype=np.uint8)
-    with open(path, "wb") as file:
-        np.savez_compressed(file, **{HEADER: encoded}, **arrays)
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        with open(temporary, "xb") as file:
+            np.savez_compressed(file, **{HEADER: encoded}, **arrays)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def load_map(path) -> tuple[PoseStateModel, NavigationConfig]:

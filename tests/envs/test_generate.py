@@ -6,7 +6,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from aifgraph.envs import random_world, room_graph
+from aifgraph.envs import parse_random_spec, random_world, random_world_of_spec, room_graph
 
 
 @pytest.mark.parametrize("seed", range(10))
@@ -70,3 +70,24 @@ def test_bad_generator_arguments_are_named(kwargs, fragment):
     with pytest.raises(ValueError) as caught:
         random_world(**kwargs, seed=0)
     assert fragment in str(caught.value)
+
+
+def test_a_random_world_spec_names_the_generated_world():
+    world = random_world_of_spec("random:12x9:5:3")
+    assert world == random_world(12, 9, 5, seed=3) and world.name == "random:12x9:5:3"
+    assert parse_random_spec("random:200x200:16:0") == (200, 200, 16, 0)
+
+
+@pytest.mark.parametrize("spec, fragment", [
+    ("random:12x9:5", "random:ROWSxCOLS:COLOURS:SEED, e.g. random:200x200:16:0, got 'random:12x9:5'"),
+    ("rand:12x9:5:3", "got 'rand:12x9:5:3'"),
+    ("random:12by9:5:3", "got 'random:12by9:5:3'"),
+    ("random:12x9:five:3", "whole numbers"),
+    ("random:0x9:1:3", "ROWS and COLS must be >= 1"),
+    ("random:2x2:5:3", r"COLOURS must be in 1\.\.4"),
+    ("random:2x2:0:3", r"COLOURS must be in 1\.\.4"),
+    ("random:2x2:1:-3", "SEED must be >= 0"),
+])
+def test_a_bad_random_world_spec_is_refused_showing_the_form(spec, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        parse_random_spec(spec)

@@ -1,6 +1,7 @@
 """The oracle: fewest moves that visit every room, exact on small worlds, bounds on large ones."""
 
 import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -84,3 +85,28 @@ def test_oracle_rejects_bad_arguments():
         oracle("grid_t_maze", (0, 0))
     with pytest.raises(ValueError, match="exact_limit must be an int in 0..57"):
         oracle(world, (0, 0), exact_limit=100)
+
+
+def test_a_40000_room_world_gets_its_oracle_without_all_pairs_distances(monkeypatch):
+    """At 200x200 the oracle takes single-source distances only (all pairs would be 40,000**2 entries, 12.8 GB)
+    and little memory; on an open even grid a walk that never re-enters a room exists from any start, so the
+    oracle is ``n - 1`` and proved (no walk makes fewer moves than there are other rooms)."""
+    from aifgraph.envs.oracle import _DoorGraph
+
+    world = random_world(200, 200, 16, seed=0)
+    assert world.n_rooms == 40_000 and not world.walls
+    single_source = _DoorGraph.distances
+
+    def distances(graph, room=None):
+        assert room is not None, "all-pairs distances asked for"
+        return single_source(graph, room)
+
+    monkeypatch.setattr(_DoorGraph, "distances", distances)
+    tracemalloc.start()
+    try:
+        result = oracle(world, (170, 24))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert result == OracleResult(value=39_999, exact=True, lower_bound=39_999, upper_bound=39_999)
+    assert peak < 200 * 2**20, f"{peak / 2**20:.0f} MiB"  # about 40 MiB: neighbour lists and one BFS

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from aifgraph.envs import (LEFT, N_ACTIONS, STAY, UP, WORLD_NAMES, named_world, parse_layout, room_graph,
-                           true_transitions)
+from aifgraph.envs import (LEFT, N_ACTIONS, STAY, UP, WORLD_NAMES, named_world, parse_layout, random_world,
+                           room_graph, true_transitions)
 
 WALLED = parse_layout("0 1 #\n2 3 4\nwalls\n1,0 1,1")
 
@@ -53,3 +53,9 @@ def test_room_graph_has_one_edge_per_door():
 def test_ground_truth_needs_a_world():
     with pytest.raises(TypeError, match="world must be a World"):
         true_transitions("grid_3x3")
+
+
+def test_the_dense_tensor_is_refused_for_a_world_too_large_naming_the_sparse_truth():
+    world = random_world(65, 64, 4, seed=0)  # 4,160 rooms: 0.64 GiB of float64
+    with pytest.raises(ValueError, match=r"4160 rooms would take 0\.6 GiB .* read World\.successors"):
+        true_transitions(world)

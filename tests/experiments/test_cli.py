@@ -193,7 +193,12 @@ def test_reproduce_refuses_to_mix_with_an_existing_sweep(capsys, corridor, tmp_p
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["explore", "--world", "nowhere"], "invalid choice"),
+    (["explore", "--world", "nowhere"], "unknown world 'nowhere'"),
+    (["explore", "--world", "random:20x20:500:0"], "COLOURS must be in 1..400"),
+    (["explore", "--world", "random:20x20:16"], "random:ROWSxCOLS:COLOURS:SEED, e.g. random:200x200:16:0"),
+    (["explore", "--world", "random:0x20:1:0"], "ROWS and COLS must be >= 1"),
+    (["explore", "--world", "random:2x2:1:-1"], "SEED must be >= 0"),
+    (["reproduce", "--worlds", "grid_3x3,random:3x3"], "random:ROWSxCOLS:COLOURS:SEED"),
     (["explore"], "one of the arguments --world --layout is required"),
     (["explore", "--world", "grid_3x3", "--start", "7,7"], "not a room"),
     (["explore", "--world", "grid_3x3", "--start", "one"], "ROW,COL"),
@@ -331,10 +336,10 @@ def test_a_name_given_twice_to_a_sweep_is_a_usage_error(capsys, tmp_path, no_epi
 
 
 def test_running_out_of_memory_is_one_line_not_a_traceback(capsys, square, tmp_path, monkeypatch):
-    def too_large(world):
+    def too_large(*args, **kwargs):
         raise MemoryError("Unable to allocate 59.6 GiB for an array with shape (40000, 40000, 5)")
 
-    monkeypatch.setattr("aifgraph.experiments.episode.true_transitions", too_large)
+    monkeypatch.setattr("aifgraph.experiments.episode.structure_learned", too_large)
     err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress"))
     assert "not enough memory (Unable to allocate 59.6 GiB" in err and "smaller world" in err
 
@@ -388,11 +393,11 @@ def test_a_kill_while_a_map_is_saved_leaves_the_old_map_whole(capsys, square, tm
     explore(capsys, square, tmp_path / "a", "--no-figures", "--save-map", map_file)
     old = map_file.read_bytes()
 
-    def killed_halfway(path, model):
-        Path(path).write_bytes(b"PK half a map")
+    def killed_halfway(file, **arrays):
+        file.write(b"PK half a map")
         raise Killed
 
-    monkeypatch.setattr(persistence, "save_map", killed_halfway)
+    monkeypatch.setattr(persistence.np, "savez_compressed", killed_halfway)
     with pytest.raises(Killed):
         explore(capsys, square, tmp_path / "b", "--no-figures", "--save-map", map_file)
     assert map_file.read_bytes() == old
@@ -449,3 +454,23 @@ def test_two_layout_files_of_one_name_in_two_folders_are_two_worlds(capsys, tmp_
     with open(tmp_path / "out" / "summary.csv") as f:
         rows = list(csv.DictReader(f))
     assert {r["world"] for r in rows if r["agent"] == "ours (fixed-point)"} == set(worlds.split(","))
+
+
+def test_explore_runs_a_random_world_named_by_its_spec(capsys, tmp_path):
+    assert run_cli("explore", "--world", "random:4x5:3:7", "--out", tmp_path, "--no-progress", "--no-figures",
+                   "--max-steps", "3") == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["world"] == "random:4x5:3:7" and summary["steps_run"] == 3
+    assert summary["oracle"] >= 19  # 20 rooms
+
+
+def test_a_world_too_large_to_draw_runs_without_figures_and_says_so(capsys, tmp_path):
+    from aifgraph.experiments.figures import FIGURE_ROOM_LIMIT
+
+    side = int(FIGURE_ROOM_LIMIT ** 0.5) + 1
+    assert run_cli("explore", "--world", f"random:{side}x{side}:16:0", "--out", tmp_path, "--no-progress",
+                   "--max-steps", "2") == 0
+    out = capsys.readouterr().out
+    assert f"no figures for a world of {side * side} rooms (they are drawn up to {FIGURE_ROOM_LIMIT}" in out
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == ["summary.json",
+                                                                                       "trace.jsonl"]

@@ -11,7 +11,6 @@ import pytest
 from aifgraph.envs.world import World
 from aifgraph.experiments.scoring import most_frequent_state, structure_learned
 from aifgraph.models.cscg import CSCG
-from aifgraph.envs import true_transitions
 from aifgraph.experiments.cscg_baseline import CSCGBaseline
 from aifgraph.models.cscg.walks import ROOM_6X8, random_walk
 
@@ -29,4 +28,4 @@ def test_em_then_viterbi_training_learns_the_room_with_one_clone_per_cell():
     path = model.decode(walk.x, walk.a)
     assert np.unique(path).size == world.n_rooms
     cell_to_state = most_frequent_state(walk.rooms, path, world.n_rooms)
-    assert structure_learned(CSCGBaseline.scoring_tensor(model), cell_to_state, true_transitions(world)[0])
+    assert structure_learned(CSCGBaseline.scoring_tensor(model), cell_to_state, world.successors)

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from aifgraph.envs import RoomsEnv, Uncertainty, named_world, true_transitions
+from aifgraph.envs import RoomsEnv, Uncertainty, named_world
 from aifgraph.experiments.episode import cell_to_state, run_episode
 from aifgraph.experiments.scoring import first_step_all_visited, structure_learned
 from aifgraph.models.navigation.agent import NavigationAgent
@@ -81,13 +81,12 @@ def test_steps_discovery_and_steps_structure_are_the_scoring_of_the_trace(episod
     world, start, agent, trace = episode
     cells = np.array([world.index(p) for p in trace.poses])
     assert trace.steps_discovery == first_step_all_visited(cells, world.n_rooms)
-    B_true, _ = true_transitions(world)
     learned = []
     for seen in agent.seen:
         mapping = np.full(world.n_rooms, -1)
         for i, (row, col) in enumerate(world.rooms):
             mapping[i] = seen["map"].get((row - start[0], col - start[1]), -1)
-        learned.append(structure_learned(seen["B"], mapping, B_true))
+        learned.append(structure_learned(seen["B"], mapping, world.successors))
     # the structure counts once every room has been visited
     assert trace.steps_structure == next(t for t in range(trace.steps_discovery, len(learned)) if learned[t])
 
@@ -147,11 +146,9 @@ def test_when_a_door_closes_the_episode_runs_on_until_the_changed_structure_is_l
     assert trace.steps_structure is not None and trace.steps_structure < 20
     assert trace.steps_relearned is not None and len(trace.actions) - 1 == 20 + trace.steps_relearned
     changed = env.unwrapped.world
-    B_before, _ = true_transitions(world)
-    B_after, _ = true_transitions(changed)
     mapping = cell_to_state(agent, changed, (0, 0))
-    assert structure_learned(agent.model.transition_tensor(), mapping, B_after)
-    assert not structure_learned(agent.model.transition_tensor(), mapping, B_before)
+    assert structure_learned(agent.model.transition_tensor(), mapping, changed.successors)
+    assert not structure_learned(agent.model.transition_tensor(), mapping, world.successors)
     summary = trace.summary()
     assert summary["steps_relearned"] == trace.steps_relearned and summary["false_edges"] == 0
 

@@ -6,7 +6,18 @@ import sys
 
 import pytest
 
-from aifgraph.experiments.files import LOCK_FILE, DirectoryLock, Locked, atomic_path, check_writable, write_text
+from aifgraph.experiments.files import (LOCK_FILE, DirectoryLock, Locked, atomic_path, check_writable,
+                                       remove_stray_temporaries, write_text)
+from aifgraph.experiments.sweep import RunSpec, run_sweep
+
+KILLED_WRITER = """
+import sys, time
+from aifgraph.experiments.files import atomic_path
+with atomic_path(sys.argv[1]) as temporary:
+    temporary.write_text("half")
+    print("writing", flush=True)
+    time.sleep(60)
+"""
 
 
 class Killed(Exception):
@@ -78,3 +89,44 @@ def test_the_holder_may_take_its_directory_again_and_keeps_it_until_the_outer_bl
             f"try:\n    DirectoryLock({str(tmp_path)!r}).__enter__()\nexcept Locked:\n    print('refused')")],
             capture_output=True, text=True, check=True)
         assert probe.stdout == "refused\n"
+
+
+def writer_killed_mid_write(target) -> subprocess.Popen:
+    """A process that has half written ``target``'s temporary file, and is still writing."""
+    writer = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(target)], stdout=subprocess.PIPE, text=True)
+    assert writer.stdout.readline() == "writing\n"
+    return writer
+
+
+def temporaries(directory) -> list[str]:
+    return sorted(p.name for p in directory.iterdir() if p.name.endswith(".tmp"))
+
+
+def test_the_temporary_of_a_killed_writer_is_removed_and_a_live_writers_is_not(tmp_path):
+    (tmp_path / "summary.md").write_text("old")
+    writer = writer_killed_mid_write(tmp_path / "summary.md")
+    try:
+        stray = temporaries(tmp_path)
+        assert len(stray) == 1 and stray[0].startswith(f".summary.md.{writer.pid}.")
+        assert remove_stray_temporaries(tmp_path) == [] and temporaries(tmp_path) == stray  # still writing
+    finally:
+        writer.kill()
+        writer.wait()
+    assert remove_stray_temporaries(tmp_path) == [tmp_path / stray[0]]
+    assert temporaries(tmp_path) == [] and (tmp_path / "summary.md").read_text() == "old"
+
+
+def test_files_that_only_look_temporary_are_left_alone(tmp_path):
+    for name in (".notes.tmp", ".a.12x.deadbeef.tmp", "a.1.deadbeef.tmp", ".a.1.DEADBEEF.tmp"):
+        (tmp_path / name).write_text("kept")
+    assert remove_stray_temporaries(tmp_path) == []
+    assert len(list(tmp_path.iterdir())) == 4
+
+
+def test_a_sweep_starts_by_removing_the_temporaries_of_killed_writers(tmp_path):
+    writer = writer_killed_mid_write(tmp_path / "runs.jsonl")
+    writer.kill()
+    writer.wait()
+    assert len(temporaries(tmp_path)) == 1
+    run_sweep([RunSpec("w", "a", 0, 1)], lambda spec: {"value": 1}, tmp_path)
+    assert temporaries(tmp_path) == []

@@ -3,37 +3,37 @@
 import numpy as np
 import pytest
 
-from aifgraph.envs import parse_layout, true_transitions
+from aifgraph.envs import parse_layout
 from aifgraph.experiments.scoring import (
     ScoringConfig,
+    believed_transitions,
     first_step_all_visited,
     map_errors,
     most_frequent_state,
-    reorder_to_cells,
     structure_learned,
-    true_transition_probabilities,
+    true_transitions_believed,
 )
 
 LEFT, RIGHT, STAY = 0, 1, 2
 
 
-def corridor_true_transitions() -> np.ndarray:
-    """Two cells side by side, actions LEFT, RIGHT, STAY: ``B[next, cell, action]``."""
-    B = np.zeros((2, 2, 3))
-    B[0, 0, LEFT] = B[0, 1, LEFT] = 1.0  # LEFT from cell 0 bumps the wall
-    B[1, 0, RIGHT] = B[1, 1, RIGHT] = 1.0  # RIGHT from cell 1 bumps the wall
-    B[0, 0, STAY] = B[1, 1, STAY] = 1.0
-    return B
+def corridor_successors() -> np.ndarray:
+    """Two cells side by side, actions LEFT, RIGHT, STAY: ``successors[cell, action]``."""
+    successors = np.zeros((2, 3), dtype=np.int64)
+    successors[:, LEFT] = 0  # LEFT from cell 0 bumps the wall
+    successors[:, RIGHT] = 1  # RIGHT from cell 1 bumps the wall
+    successors[:, STAY] = [0, 1]
+    return successors
 
 
 def perfect_model(cell_to_state, n_states: int) -> np.ndarray:
     """A model over ``n_states`` that holds the corridor exactly on the states of ``cell_to_state``."""
-    B_true = corridor_true_transitions()
+    successors = corridor_successors()
     B = np.full((n_states, n_states, 3), 1.0 / n_states)
     for cell, state in enumerate(cell_to_state):
         for action in range(3):
             B[:, state, action] = 0.0
-            B[cell_to_state[B_true[:, cell, action].argmax()], state, action] = 1.0
+            B[cell_to_state[successors[cell, action]], state, action] = 1.0
     return B
 
 
@@ -41,42 +41,37 @@ CELL_TO_STATE = np.array([2, 0])
 
 
 def test_a_perfect_model_on_permuted_states_has_learned_the_structure():
-    assert structure_learned(perfect_model(CELL_TO_STATE, 3), CELL_TO_STATE, corridor_true_transitions())
-
-
-def test_reordering_into_cell_order_recovers_the_true_tensor():
-    reordered = reorder_to_cells(perfect_model(CELL_TO_STATE, 3), CELL_TO_STATE)
-    np.testing.assert_array_equal(reordered, corridor_true_transitions())
+    assert structure_learned(perfect_model(CELL_TO_STATE, 3), CELL_TO_STATE, corridor_successors())
 
 
 def test_one_transition_below_the_threshold_fails():
     B = perfect_model(CELL_TO_STATE, 3)
     # the wall self-loop LEFT at cell 0 (state 2) gets 0.55 < 0.6, the rest of its column elsewhere
     B[:, 2, LEFT] = [0.45, 0.0, 0.55]
-    assert not structure_learned(B, CELL_TO_STATE, corridor_true_transitions())
-    probabilities = true_transition_probabilities(B, CELL_TO_STATE, corridor_true_transitions())
-    assert probabilities[0, LEFT] == pytest.approx(0.55)
-    assert (np.delete(probabilities.ravel(), LEFT) == 1.0).all()
+    assert not structure_learned(B, CELL_TO_STATE, corridor_successors())
+    believed = true_transitions_believed(B, CELL_TO_STATE, corridor_successors())
+    assert not believed[0, LEFT]
+    assert np.delete(believed.ravel(), LEFT).all()
 
 
 def test_the_threshold_is_inclusive():
     B = perfect_model(CELL_TO_STATE, 3)
     B[:, 2, LEFT] = [0.4, 0.0, 0.6]
-    assert structure_learned(B, CELL_TO_STATE, corridor_true_transitions(), ScoringConfig(threshold=0.6))
+    assert structure_learned(B, CELL_TO_STATE, corridor_successors(), ScoringConfig(threshold=0.6))
 
 
 def test_a_wrong_cell_mapping_fails():
-    assert not structure_learned(perfect_model(CELL_TO_STATE, 3), np.array([0, 2]), corridor_true_transitions())
+    assert not structure_learned(perfect_model(CELL_TO_STATE, 3), np.array([0, 2]), corridor_successors())
 
 
 def test_two_cells_on_one_state_fail_even_when_its_transitions_look_right():
     B = np.zeros((1, 1, 3))
     B[0, 0, :] = 1.0  # one state looping on itself under every action
-    assert not structure_learned(B, np.array([0, 0]), corridor_true_transitions())
+    assert not structure_learned(B, np.array([0, 0]), corridor_successors())
 
 
 def test_an_unvisited_cell_fails():
-    assert not structure_learned(perfect_model(CELL_TO_STATE, 3), np.array([2, -1]), corridor_true_transitions())
+    assert not structure_learned(perfect_model(CELL_TO_STATE, 3), np.array([2, -1]), corridor_successors())
 
 
 def test_most_frequent_state_takes_the_majority_and_breaks_ties_low():
@@ -93,9 +88,12 @@ def test_rooms_discovered_is_the_step_of_the_last_first_visit():
 @pytest.mark.parametrize(
     "call, message",
     [
-        (lambda: structure_learned(np.ones((3, 3, 2)), CELL_TO_STATE, corridor_true_transitions()), "actions"),
-        (lambda: structure_learned(np.ones((3, 3, 3)), np.array([0, 5]), corridor_true_transitions()), "cell_to_state"),
-        (lambda: structure_learned(np.ones((3, 3, 3)), CELL_TO_STATE, np.full((2, 2, 3), 0.5)), "deterministic"),
+        (lambda: structure_learned(np.ones((3, 3, 2)), CELL_TO_STATE, corridor_successors()), "actions"),
+        (lambda: structure_learned(np.ones((3, 3, 3)), np.array([0, 5]), corridor_successors()), "cell_to_state"),
+        (lambda: structure_learned(np.ones((3, 3, 3)), CELL_TO_STATE, np.full((2, 3), 0.5)), "integers"),
+        (lambda: structure_learned(np.ones((3, 3, 3)), CELL_TO_STATE, np.full((2, 3), 2)), "successors"),
+        (lambda: structure_learned(np.full((3, 3, 3), np.nan), CELL_TO_STATE, corridor_successors()), "NaN"),
+        (lambda: believed_transitions(np.ones((3, 3, 3)), threshold=0.0), "threshold"),
         (lambda: most_frequent_state(np.array([0, 1]), np.array([0]), 2), "same length"),
         (lambda: first_step_all_visited(np.array([0, 3]), 2), "cells"),
     ],
@@ -110,7 +108,6 @@ def test_map_errors_count_a_room_mapped_twice_and_the_false_edge_it_makes():
     room mapped twice), and believes RIGHT from cell 1's state leads to state 3 (true) and LEFT from state 3
     leads to state 0 (false: LEFT from cell 2 reaches cell 1)."""
     world = parse_layout("0 1 2")
-    B_true, _ = true_transitions(world)
     n = 4
     B = np.zeros((n, n, 5))
     B[np.arange(n), np.arange(n), :] = 1.0  # every move a self-loop ...
@@ -118,7 +115,7 @@ def test_map_errors_count_a_room_mapped_twice_and_the_false_edge_it_makes():
     B[:, 3, 0] = np.eye(n)[0]  # LEFT from state 3 (cell 2) reaches state 0 (cell 0): false
     cells = [0, 1, 2, 2, 2]
     states = [0, 1, 2, 3, 3]
-    errors = map_errors(B, cells, states, B_true)
+    errors = map_errors(B, cells, states, world.successors)
     assert errors["rooms_mapped_twice"] == 1 and errors["states_placed"] == 4
     # false: LEFT 3 -> 0, and the self-loops that claim a wall where there is a door: state 0 RIGHT,
     # state 1 LEFT, state 2 LEFT (state 1's RIGHT and state 3's LEFT are not self-loops)

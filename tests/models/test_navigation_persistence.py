@@ -208,3 +208,22 @@ def test_a_map_with_no_visited_state_is_refused(explored, tmp_path):
     write_raw(path, good_header(model), arrays)
     with pytest.raises(ValueError, match="visited"):
         load_map(path)
+
+
+def test_a_save_killed_halfway_leaves_the_old_map_whole_and_no_temporary(explored, saved, tmp_path, monkeypatch):
+    """A library caller's ``save_map`` replaces the file whole: a failure inside the write (standing for a kill)
+    leaves the old bytes and no ``.NAME.PID.HEX.tmp`` beside them."""
+    from aifgraph.models.navigation import persistence
+
+    path = saved
+    old = path.read_bytes()
+
+    def killed_halfway(file, **arrays):
+        file.write(b"PK half a map")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(persistence.np, "savez_compressed", killed_halfway)
+    with pytest.raises(KeyboardInterrupt):
+        save_map(path, explored[0].model)
+    assert path.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == ["map.npz"]

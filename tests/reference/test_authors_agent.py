@@ -21,7 +21,6 @@ import pytest
 from aifgraph.envs import named_world
 from aifgraph.experiments.episode import cell_to_state
 from aifgraph.experiments.scoring import structure_learned
-from aifgraph.envs.truth import true_transitions
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import PAPER
 from aifgraph.models.navigation.planning import local_view
@@ -102,10 +101,9 @@ def test_mmp_free_energies_and_policy_posterior_equal_the_authors(case):
 def test_the_structure_is_first_learned_at_the_authors_step(case):
     learned = -1
     for t, agent, reference, world in replay(case):
-        B_true, _ = true_transitions(world)
         start = tuple(int(v) for v in reference["start"]) if "start" in reference else (0, 0)
         mapping = cell_to_state(agent, world, start)
-        if (mapping >= 0).all() and structure_learned(agent.model.transition_tensor(), mapping, B_true):
+        if (mapping >= 0).all() and structure_learned(agent.model.transition_tensor(), mapping, world.successors):
             learned = t
             break
     assert learned == int(reference["steps_structure"])
