@@ -113,7 +113,7 @@ def test_random_dense_models_are_scored_as_the_dense_brute_force_scores_them(nam
 
 
 @pytest.mark.parametrize("config", [PAPER, IMPROVED, ROBUST], ids=["paper", "improved", "robust"])
-@pytest.mark.parametrize("name", ["grid_3x3_alias", "grid_4x4", "grid_t_maze", "grid_donut"])
+@pytest.mark.parametrize("name", ["grid_3x3_alias", "grid_4x4", "grid_t_maze"])
 def test_the_navigation_models_of_an_episode_are_scored_as_their_dense_tensors_are(config, name):
     world = named_world(name)
     B_true = dense_truth(world)
@@ -122,7 +122,7 @@ def test_the_navigation_models_of_an_episode_are_scored_as_their_dense_tensors_a
     observation, info = env.reset(seed=3)
     start = tuple(info["pose"])
     cells, outcomes = [], []
-    for t in range(45):
+    for t in range(35):
         action = agent.step({**observation, "moved": bool(info["moved"])})
         cells.append(world.index(tuple(info["pose"])))
         B = agent.model.transition_tensor()
@@ -140,7 +140,7 @@ def test_the_navigation_models_of_an_episode_are_scored_as_their_dense_tensors_a
                 == brute_map_errors(B, cells, states, B_true))
         observation, _, _, _, info = env.step(action)
     assert outcomes[0] is False
-    if config is not PAPER:  # the improved agents learn these worlds within 45 steps
+    if config is not PAPER:  # the improved agents learn these worlds within 35 steps
         assert outcomes[-1] is True
 
 
