@@ -82,6 +82,13 @@ MAX_COLOUR_VALUE = 4095
 """Without ``accumulate_colour_counts`` an outcome row is a colour value, so colours are capped here."""
 
 
+def one_hot(index: int, size: int) -> np.ndarray:
+    """``(size,)`` float64, 1 at ``index`` and 0 elsewhere (O(size), never an identity matrix)."""
+    vector = np.zeros(size)
+    vector[index] = 1.0
+    return vector
+
+
 def moved(pose: Pose, action: int) -> Pose:
     """The pose reached from ``pose`` by ``action`` when the move is open."""
     d_row, d_col = OFFSETS[action]
@@ -317,7 +324,7 @@ class PoseStateModel:
     def learn_colour(self, belief: np.ndarray, outcome: int) -> None:
         """Learn the colour seen at ``belief``: ``pA_o += lr_observation onehot(outcome) (x) q(s)``, or the
         authors' moving average without ``accumulate_colour_counts`` (module docstring)."""
-        onehot = np.eye(self.num_colours)[outcome]
+        onehot = one_hot(outcome, self.num_colours)
         if self.config.accumulate_colour_counts:
             self.A_o.learn_outer(onehot, belief, lr=self.config.lr_observation)
             return
@@ -337,15 +344,16 @@ class PoseStateModel:
     def learn_move(self, previous: np.ndarray, current: np.ndarray, action: int, changed: bool) -> None:
         """An experienced move: ``pB[:, :, a] += lr_move * q(s_t) (x) q(s_t-1)``; its reverse at
         ``lr_move_reverse`` when the state changed."""
-        onehot = np.eye(NUM_ACTIONS)[action]
+        onehot = one_hot(action, NUM_ACTIONS)
         self.B.learn_outer(current, previous, onehot, lr=self.config.lr_move)
         if changed and REVERSE[action] >= 0:
-            self.B.learn_outer(previous, current, np.eye(NUM_ACTIONS)[REVERSE[action]], lr=self.config.lr_move_reverse)
+            self.B.learn_outer(previous, current, one_hot(REVERSE[action], NUM_ACTIONS),
+                               lr=self.config.lr_move_reverse)
 
     def learn_walls(self, belief: np.ndarray, blocked) -> None:
         """Self-loops of the blocked moves ``blocked`` (action indices): ``pB[:, :, m] += lr_wall q (x) q``."""
         for move in np.asarray(blocked, dtype=np.int64).reshape(-1):
-            self.B.learn_outer(belief, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_wall)
+            self.B.learn_outer(belief, belief, one_hot(move, NUM_ACTIONS), lr=self.config.lr_wall)
 
     def learn_surroundings(self, pose: Pose, belief: np.ndarray, open_moves, last_action: int | None,
                            infer_imagined=None) -> np.ndarray:
@@ -382,15 +390,15 @@ class PoseStateModel:
                 created = self.add_state(target)
                 belief = np.pad(belief, (0, self.num_states - belief.size))
                 if not inferred:  # the pose alone identifies the new state
-                    imagined = np.eye(self.num_states)[created]
+                    imagined = one_hot(created, self.num_states)
                 elif infer_imagined is not None:
                     imagined = infer_imagined(created, move, self.grown_transitions(before))
                 else:
                     grown = self.grown_transitions(before)[:, :, STAY if last_action is None else last_action]
                     imagined = self.imagined_posterior(created, grown @ belief)
                 self.recorded[target] = int(np.argmax(imagined))
-                self.B.learn_outer(imagined, belief, np.eye(NUM_ACTIONS)[move], lr=self.config.lr_imagined)
-                self.B.learn_outer(belief, imagined, np.eye(NUM_ACTIONS)[REVERSE[move]],
+                self.B.learn_outer(imagined, belief, one_hot(move, NUM_ACTIONS), lr=self.config.lr_imagined)
+                self.B.learn_outer(belief, imagined, one_hot(REVERSE[move], NUM_ACTIONS),
                                    lr=self.config.lr_imagined_reverse)
                 self._imagined.array[state, move] = True
             elif self.config.imagine_known_links and not self._imagined.array[state, move]:
