@@ -145,20 +145,36 @@ class ForwardResult:
     """The forward pass.
 
     Attributes:
-        messages: under ``SUM`` the filtered beliefs ``p(z_t | x_{0:t})`` (each sums to 1 over its
-            block); under ``MAX`` ``max_{z_{0:t-1}} p(z_{0:t}, x_{0:t})`` scaled to a maximum of 1.
+        checkpoints: the messages of the steps ``0, k, 2k, ...`` with ``k = checkpoint_every`` (all of
+            them when ``k = 1``; see :attr:`messages`).
         log_normalisers: ``(T,)`` float64, the log of the sum (or max) of each step's message before
             it was normalised.
         semiring: the semiring of the pass.
+        checkpoint_every: ``k``, the steps between two kept messages.
 
     It also keeps the (validated) inputs, without copying them, for :func:`pairwise_marginals` and
-    :func:`expected_transition_counts`: do not modify them in place before calling those.
+    :func:`expected_transition_counts` (which compute the messages that were not kept again): do not
+    modify them in place before calling those.
     """
 
-    messages: BlockVectors
+    checkpoints: BlockVectors
     log_normalisers: np.ndarray
     semiring: Semiring
+    checkpoint_every: int
     _chain: _Chain = field(repr=False)
+
+    @property
+    def messages(self) -> BlockVectors:
+        """Every step's message: under ``SUM`` the filtered beliefs ``p(z_t | x_{0:t})`` (each sums to 1
+        over its block); under ``MAX`` ``max_{z_{0:t-1}} p(z_{0:t}, x_{0:t})`` scaled to a maximum of 1.
+
+        Raises:
+            ValueError: the pass kept only some of them (``checkpoint_every > 1``).
+        """
+        if self.checkpoint_every != 1:
+            raise ValueError(f"this forward pass kept the messages of every {self.checkpoint_every}th step only "
+                             "(checkpoint_every); run forward() with checkpoint_every=1 for all of them")
+        return self.checkpoints
 
     @property
     def log_likelihood(self) -> float:
@@ -201,15 +217,25 @@ class ViterbiPath(NamedTuple):
     log_max: float
 
 
-def forward(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM, groups=None) -> ForwardResult:
+def forward(transitions, actions, initial, likelihoods=None, blocks=None, semiring=SUM, groups=None,
+            checkpoint_every: int = 1) -> ForwardResult:
     """Forward pass (filtering under ``SUM``, max-product under ``MAX``); see the module conventions.
+
+    Args:
+        checkpoint_every: keep the message of every ``k``-th step only (``k = 1``: all of them). The
+            result then serves :func:`expected_transition_counts` and :func:`pairwise_marginals` in
+            ``O((T / k + k) * M)`` memory for the messages instead of ``O(T * M)``, at the price of
+            one more forward pass (they compute the other messages again, ``k`` steps at a time);
+            ``k`` near ``sqrt(T)`` keeps the least.
 
     Raises:
         ValueError: on invalid input, or naming the first step ``t`` that the evidence makes
             impossible (normaliser 0).
     """
     chain = _prepare(transitions, actions, initial, likelihoods, blocks, groups)
-    return _forward(chain, as_semiring(semiring), chain.empty())
+    every = _check_checkpoint_every(checkpoint_every)
+    kept_offsets = _kept_offsets(chain, every)
+    return _forward(chain, as_semiring(semiring), np.empty(kept_offsets[-1], dtype=chain.dtype), every, kept_offsets)
 
 
 def backward(transitions, actions, log_normalisers, likelihoods=None, blocks=None, semiring=SUM,
@@ -242,9 +268,9 @@ def smooth(transitions, actions, initial, likelihoods=None, blocks=None, semirin
     # One allocation for the three per-step arrays: large arrays allocated and freed one by one are
     # handed back to the system each time, and faulting their pages in again costs milliseconds.
     storage = np.empty((3, chain.offsets[-1]), dtype=chain.dtype)
-    fw = _forward(chain, semiring, storage[0])
+    fw = _forward(chain, semiring, storage[0], 1, chain.offsets)
     _backward(chain, fw.log_normalisers, semiring, storage[1], np.empty(0, dtype=chain.dtype), None)
-    np.multiply(fw.messages.values, storage[1], out=storage[2])
+    np.multiply(storage[0], storage[1], out=storage[2])
     return Smoothed(chain.vectors(storage[2]), fw, chain.vectors(storage[1]))
 
 
@@ -302,21 +328,32 @@ def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=No
     """
     chain = _prepare(transitions, actions, initial, likelihoods, blocks, groups)
     uniforms = _tie_breaking_uniforms(rng, chain.num_steps)
-    fw = _forward(chain, MAX, chain.empty())
+    fw = _forward(chain, MAX, chain.empty(), 1, chain.offsets)
     path = np.empty(chain.num_steps, dtype=np.int64)
     chain_kernels.viterbi_backtrace(chain.values, chain.bases, chain.strides, chain.blocks, chain.offsets,
                                     fw.messages.values, uniforms, path)
     return ViterbiPath(path, fw.log_likelihood)
 
 
-def _forward(chain: _Chain, semiring: Semiring, values: np.ndarray) -> ForwardResult:
-    """The forward pass into ``values`` (flat, ``offsets[-1]``)."""
+def _forward(chain: _Chain, semiring: Semiring, values: np.ndarray, every: int, kept_offsets: np.ndarray) -> ForwardResult:
+    """The forward pass, keeping the messages of every ``every``-th step in ``values`` (flat, at ``kept_offsets``)."""
     normalisers = np.empty(chain.num_steps)
     failed = chain_kernels.forward_pass(chain.values, chain.bases, chain.strides, chain.initial, chain.likelihoods,
-                                        chain.blocks, chain.offsets, semiring.code, values, normalisers)
+                                        chain.blocks, every, kept_offsets, semiring.code, values, normalisers)
     if failed >= 0:
         raise ValueError(_impossible_step_message(chain, failed))
-    return ForwardResult(chain.vectors(values), np.log(normalisers), semiring, chain)
+    kept = BlockVectors(values, chain.blocks[::every], kept_offsets, chain.num_states)
+    return ForwardResult(kept, np.log(normalisers), semiring, every, chain)
+
+
+def _kept_offsets(chain: _Chain, every: int) -> np.ndarray:
+    """Offsets of the messages of steps ``0, every, 2 * every, ...`` in one flat array."""
+    if every == 1:
+        return chain.offsets
+    sizes = chain.blocks[::every, 1] - chain.blocks[::every, 0]
+    offsets = np.zeros(sizes.size + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    return offsets
 
 
 def _backward(chain: _Chain, log_normalisers: np.ndarray, semiring: Semiring, messages: np.ndarray,
@@ -324,10 +361,11 @@ def _backward(chain: _Chain, log_normalisers: np.ndarray, semiring: Semiring, me
     """The backward pass: into ``messages`` (flat, or empty to keep none), adding the pairwise terms of
     ``fw``'s messages into ``pair_out`` at ``pair_bases`` / ``pair_strides`` when it is not empty."""
     empty_index = np.empty(0, dtype=np.int64)
+    kept = chain.empty()[:0] if fw is None else fw.checkpoints.values
+    every, kept_offsets = (1, empty_index) if fw is None else (fw.checkpoint_every, fw.checkpoints.offsets)
     chain_kernels.backward_pass(chain.values, chain.bases, chain.strides, chain.likelihoods, chain.blocks,
-                                chain.offsets, np.exp(-log_normalisers), semiring.code, messages,
-                                chain.empty()[:0] if fw is None else fw.messages.values, pair_out,
-                                empty_index if pair_bases is None else pair_bases,
+                                np.exp(-log_normalisers), semiring.code, messages, chain.offsets, kept, every,
+                                kept_offsets, pair_out, empty_index if pair_bases is None else pair_bases,
                                 empty_index if pair_strides is None else pair_strides)
 
 
@@ -423,6 +461,14 @@ def _block_tables(transitions: TransitionBlocks, groups: np.ndarray, actions: np
     strides = sizes[groups[1:]]
     bases = transitions.starts[where] + actions[:-1] * sizes[groups[:-1]] * strides
     return bases, strides
+
+
+def _check_checkpoint_every(value) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"checkpoint_every must be an int, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"checkpoint_every must be >= 1 (1 keeps every message), got {value}")
+    return int(value)
 
 
 def _real_array(value, name: str, dtype=np.float64) -> np.ndarray:

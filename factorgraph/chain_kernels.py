@@ -83,10 +83,10 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
         row2 = row1 + width
         row3 = row2 + width
         if keep == 1:
-            v0 = vector[r]
-            v1 = vector[r + 1]
-            v2 = vector[r + 2]
-            v3 = vector[r + 3]
+            v0 = out.dtype.type(vector[r])
+            v1 = out.dtype.type(vector[r + 1])
+            v2 = out.dtype.type(vector[r + 2])
+            v3 = out.dtype.type(vector[r + 3])
             if semiring_code == SUM_CODE:
                 for k in range(n):
                     out[k] += v0 * values[row0 + k] + v1 * values[row1 + k] + v2 * values[row2 + k] \
@@ -123,7 +123,7 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
     for rest in range(r, rows):
         row = uint64(base) + uint64(rest) * width
         if keep == 1:
-            v = vector[rest]
+            v = out.dtype.type(vector[rest])
             if semiring_code == SUM_CODE:
                 for k in range(n):
                     out[k] += v * values[row + k]
@@ -169,36 +169,98 @@ def _eliminate(values, semiring_code):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def forward_pass(values, bases, strides, initial, likelihoods, blocks, offsets, semiring_code,
+def _normalised_into(accumulator, semiring_code, out):
+    """``out = accumulator / c`` rounded once to the type of ``out``, ``c`` the sum (or max) of
+    ``accumulator`` (float64), which is returned; ``out`` is left alone when ``c`` is 0."""
+    normaliser = _eliminate(accumulator, semiring_code)
+    if normaliser > 0.0:
+        inverse = 1.0 / normaliser
+        for k in range(out.size):
+            out[k] = accumulator[k] * inverse
+    return normaliser
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _forward_step(values, bases, strides, initial, likelihoods, blocks, t, previous, semiring_code, accumulator, out):
+    """The normalised message of step ``t`` into ``out`` (block ``t``), from ``previous`` (that of step
+    ``t - 1``; ``initial`` at step 0); returns its normaliser ``c_t``.
+
+    The unnormalised message is accumulated in float64 (``accumulator``, at least one block long) for
+    messages of either type, and rounded once: a float32 sum of terms of very different sizes (the
+    mass a few likely states send, and the little all the others do) drops the small ones, and a
+    sequence that repeats the same computations does not average those losses out (it biased the
+    bits per step of a learnt CSCG by ~1e-5 relative).
+    """
+    start = blocks[t, 0]
+    stop = blocks[t, 1]
+    acc = accumulator[:stop - start]
+    if t == 0:
+        for k in range(stop - start):
+            acc[k] = initial[start + k]
+    else:
+        _fill(acc, 0.0)
+        contract_step(values, bases[t - 1], strides[t - 1], previous.size, stop - start, previous, semiring_code, 1,
+                      acc)
+    if likelihoods.shape[0] > 0:
+        multiply(acc, likelihoods[t, start:stop])
+    return _normalised_into(acc, semiring_code, out)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _width(blocks):
+    """The largest block."""
+    width = 0
+    for t in range(blocks.shape[0]):
+        width = max(width, blocks[t, 1] - blocks[t, 0])
+    return width
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def forward_pass(values, bases, strides, initial, likelihoods, blocks, every, kept_offsets, semiring_code,
                  messages, normalisers):
     """Normalised forward messages; returns -1, or the first step whose normaliser is 0.
 
-    ``messages`` (flat, ``offsets[-1]``) receives ``alpha_t / c_t`` with ``c_t`` the sum (or max) of
-    the unnormalised ``alpha_t``, and ``normalisers[t] = c_t`` (linear: there is no library call in
-    the loops, which would spill the vector registers at every step).
+    The message of step ``t`` is ``alpha_t / c_t`` with ``c_t`` the sum (or max) of the unnormalised
+    ``alpha_t`` (:func:`_forward_step`), and ``normalisers[t] = c_t`` (linear: there is no library call
+    in the loops, which would spill the vector registers at every step). Only the messages of the steps
+    ``t = 0, every, 2 * every, ...`` are kept: that of step ``j * every`` in
+    ``messages[kept_offsets[j]:kept_offsets[j + 1]]`` (``every = 1`` keeps them all, ``kept_offsets``
+    being then the chain's offsets); the others pass through two vectors of scratch.
     """
-    has_likelihoods = likelihoods.shape[0] > 0
+    width = _width(blocks)
+    accumulator = np.empty(width)
+    scratch = np.empty(2 * width, dtype=messages.dtype)
+    previous = scratch[:0]
     for t in range(blocks.shape[0]):
-        start = blocks[t, 0]
-        stop = blocks[t, 1]
-        out = messages[offsets[t]:offsets[t + 1]]
-        if t == 0:
-            for k in range(stop - start):
-                out[k] = initial[start + k]
+        size = blocks[t, 1] - blocks[t, 0]
+        if t % every == 0:
+            out = messages[kept_offsets[t // every]:kept_offsets[t // every + 1]]
         else:
-            _fill(out, 0.0)
-            contract_step(values, bases[t - 1], strides[t - 1], blocks[t - 1, 1] - blocks[t - 1, 0], stop - start,
-                          messages[offsets[t - 1]:offsets[t]], semiring_code, 1, out)
-        if has_likelihoods:
-            multiply(out, likelihoods[t, start:stop])
-        normaliser = _eliminate(out, semiring_code)
+            out = scratch[(t % 2) * width:(t % 2) * width + size]
+        normaliser = _forward_step(values, bases, strides, initial, likelihoods, blocks, t, previous, semiring_code,
+                                   accumulator, out)
         if not normaliser > 0.0:
             return t
-        scale = out.dtype.type(1.0 / normaliser)
-        for k in range(out.size):
-            out[k] *= scale
         normalisers[t] = normaliser
+        previous = out
     return -1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _refill_segment(values, bases, strides, likelihoods, blocks, first, stop, kept, semiring_code, accumulator,
+                    segment, segment_offsets):
+    """The forward messages of steps ``first + 1 .. stop - 1`` again, from ``kept`` (the kept message of
+    step ``first``), into ``segment`` (step ``first + i`` at ``segment_offsets[i]``): the computation of
+    :func:`forward_pass`, step for step (``accumulator``: float64 scratch of the largest block)."""
+    segment_offsets[0] = 0
+    segment_offsets[1] = 0
+    previous = kept
+    for t in range(first + 1, stop):
+        i = t - first
+        segment_offsets[i + 1] = segment_offsets[i] + blocks[t, 1] - blocks[t, 0]
+        out = segment[segment_offsets[i]:segment_offsets[i + 1]]
+        _forward_step(values, bases, strides, kept, likelihoods, blocks, t, previous, semiring_code, accumulator, out)
+        previous = out
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -263,8 +325,17 @@ def _combine(left, right, semiring_code):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_normalisers, semiring_code,
-                  messages, forward, pair_out, pair_bases, pair_strides):
+def _forward_message(forward, kept_offsets, every, segment, segment_offsets, first, t):
+    """The forward message of step ``t``: kept (``t`` a multiple of ``every``), or computed again into
+    ``segment`` by :func:`_refill_segment` from step ``first``."""
+    if t % every == 0:
+        return forward[kept_offsets[t // every]:kept_offsets[t // every + 1]]
+    return segment[segment_offsets[t - first]:segment_offsets[t - first + 1]]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def backward_pass(values, bases, strides, likelihoods, blocks, inverse_normalisers, semiring_code, messages, offsets,
+                  forward, every, kept_offsets, pair_out, pair_bases, pair_strides):
     """Backward messages scaled by the forward normalisers (``beta_{T-1} = 1``), and optionally the
     unnormalised pairwise terms.
 
@@ -274,19 +345,25 @@ def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_
     ``messages`` is either flat (``offsets[-1]``, every ``beta_t`` is kept) or empty, in which case
     only two vectors are held (``O(max block)`` memory: the pass that only wants counts).
     When ``pair_out`` is not empty, the pairwise term ``alpha_t[r] * table_t[r, k] * w_{t+1}[k] / z_t``
-    (``alpha`` the flat ``forward`` messages, ``z_t = (+)_k alpha_{t+1}[k] * beta_{t+1}[k]``, which is the
-    term's own total and 1 but for rounding) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``. Nothing is eliminated
-    when both axes are kept, so this is the same under either semiring; each term is accumulated whole
-    (not the outer products first, multiplied by the table at the end), so float32 counts add numbers of
-    their own size.
+    (``alpha`` the forward messages, ``z_t = (+)_k alpha_{t+1}[k] * beta_{t+1}[k]``, which is the term's
+    own total and 1 but for rounding) is added into ``pair_out[pair_bases[t] + r * pair_strides[t] + k]``.
+    Nothing is eliminated when both axes are kept, so this is the same under either semiring; each term
+    is accumulated whole (not the outer products first, multiplied by the table at the end), so float32
+    counts add numbers of their own size. ``forward`` holds the messages :func:`forward_pass` kept
+    (``every``, ``kept_offsets``); the others are computed again, one segment of ``every`` steps at a
+    time as the pass reaches it, in ``O(every * max block)`` memory: with ``every > 1``, one more
+    forward pass for memory ``O(T / every + every)`` messages instead of ``O(T)``.
     """
     num_steps = blocks.shape[0]
     keep_all = messages.size > 0
-    width = 0
-    for t in range(num_steps):
-        width = max(width, blocks[t, 1] - blocks[t, 0])
+    with_pairs = pair_out.size > 0
+    width = _width(blocks)
     current = np.empty(width, dtype=forward.dtype)
     weighted = np.empty(width, dtype=forward.dtype)
+    segment = np.empty(width * (every - 1) if with_pairs else 0, dtype=forward.dtype)
+    accumulator = np.empty(width if with_pairs and every > 1 else 0)
+    segment_offsets = np.zeros(every + 1, dtype=np.int64)
+    first = num_steps  # the forward messages of steps first .. first + every - 1 are at hand
     beta = current[:blocks[num_steps - 1, 1] - blocks[num_steps - 1, 0]]
     if keep_all:
         beta = messages[offsets[num_steps - 1]:offsets[num_steps]]
@@ -294,15 +371,24 @@ def backward_pass(values, bases, strides, likelihoods, blocks, offsets, inverse_
     for t in range(num_steps - 2, -1, -1):
         w = _weighted_next(likelihoods, blocks, t + 1, inverse_normalisers, beta, weighted)
         rows = blocks[t, 1] - blocks[t, 0]
-        if pair_out.size > 0:
+        total = 1.0
+        if with_pairs:
+            if t < first:
+                first = t - t % every
+                _refill_segment(values, bases, strides, likelihoods, blocks, first, min(first + every, num_steps),
+                                _forward_message(forward, kept_offsets, every, segment, segment_offsets, first, first),
+                                semiring_code, accumulator, segment, segment_offsets)
             # The pairwise term of step t sums (or maximises) to alpha_{t+1} (+) beta_{t+1}, 1 in exact
             # arithmetic; dividing by its computed value keeps the rounding of earlier backward steps (a
             # drift common to all entries of beta, ~4e-4 after 50,000 float32 steps) out of the counts.
-            total = _combine(forward[offsets[t + 1]:offsets[t + 2]], beta, semiring_code)
+            total = _combine(_forward_message(forward, kept_offsets, every, segment, segment_offsets, first, t + 1),
+                             beta, semiring_code)
         beta = messages[offsets[t]:offsets[t + 1]] if keep_all else current[:rows]
         _fill(beta, 0.0)
-        if pair_out.size > 0:
-            _backward_step_keeping_pairs(values, bases[t], strides[t], rows, w, forward[offsets[t]:offsets[t + 1]],
+        if with_pairs:
+            _backward_step_keeping_pairs(values, bases[t], strides[t], rows, w,
+                                         _forward_message(forward, kept_offsets, every, segment, segment_offsets,
+                                                          first, t),
                                          w.dtype.type(1.0 / total), semiring_code, pair_out, pair_bases[t],
                                          pair_strides[t], beta)
         else:
@@ -339,9 +425,7 @@ def viterbi_backtrace(values, bases, strides, blocks, offsets, max_messages, uni
     broken by ``uniforms[t]`` in ``[0, 1)`` (all zeros: the lowest index).
     """
     num_steps = blocks.shape[0]
-    width = 0
-    for t in range(num_steps):
-        width = max(width, blocks[t, 1] - blocks[t, 0])
+    width = _width(blocks)
     scores = np.empty(width, dtype=max_messages.dtype)
     last = max_messages[offsets[num_steps - 1]:offsets[num_steps]]
     path[num_steps - 1] = blocks[num_steps - 1, 0] + _pick_among_best(last, uniforms[num_steps - 1])

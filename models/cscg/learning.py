@@ -45,11 +45,13 @@ def bits(log_normalisers: np.ndarray) -> np.ndarray:
     return -log_normalisers / LOG2
 
 
-def forward(transitions: TransitionBlocks, x: np.ndarray, a: np.ndarray, semiring=SUM) -> chain.ForwardResult:
-    """The chain's forward pass from the uniform start over all clones (sum-product or max-product)."""
+def forward(transitions: TransitionBlocks, x: np.ndarray, a: np.ndarray, semiring=SUM,
+            checkpoint_every: int = 1) -> chain.ForwardResult:
+    """The chain's forward pass from the uniform start over all clones (sum-product or max-product),
+    keeping the message of every ``checkpoint_every``-th step (:func:`factorgraph.chain.forward`)."""
     n = transitions.num_states
     initial = np.full(n, 1.0 / n, dtype=transitions.dtype)
-    return chain.forward(transitions, a, initial, groups=x, semiring=semiring)
+    return chain.forward(transitions, a, initial, groups=x, semiring=semiring, checkpoint_every=checkpoint_every)
 
 
 def step_bits(transitions: TransitionBlocks, x: np.ndarray, a: np.ndarray) -> np.ndarray:

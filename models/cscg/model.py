@@ -398,24 +398,31 @@ class CSCG:
         """E-step statistics, dense ``(n_actions, N, N)`` ``[action, prev, next]`` (for small models)."""
         return self.expected_block_counts(x, a).dense()
 
-    def em_step(self, x, a) -> float:
+    def em_step(self, x, a, checkpoint_every: int = 1) -> float:
         """One EM iteration in place; returns the bits per step of the model *before* the update.
 
         The old counts are released as soon as the forward pass has succeeded (the E-step replaces
         them), so at the peak only the transitions, the forward messages and the new counts are held.
+
+        Args:
+            checkpoint_every: ``k``: keep the forward messages of every ``k``-th step only, and compute
+                the others again during the backward pass (:func:`factorgraph.chain.forward`): one more
+                forward pass, for ``O((T / k + k) * M)`` memory of messages instead of ``O(T * M)``
+                (``k`` near ``sqrt(T)`` keeps the least). The counts are the same.
         """
         x, a = self.check_sequence(x, a)
-        fw = learning.forward(self.transition_blocks(x), x, a)
+        fw = learning.forward(self.transition_blocks(x), x, a, checkpoint_every=checkpoint_every)
         self._counts = self._layout(np.zeros((0, 2), dtype=np.int64))  # the old counts are freed here
         self._counts = learning.expected_counts(fw)
         return float(learning.bits(fw.log_normalisers).mean())
 
-    def learn_em(self, x, a, n_iter: int = 100, early_stop: bool = True) -> list[float]:
-        """Soft EM on the transitions; returns the bits per step of the model before each update."""
+    def learn_em(self, x, a, n_iter: int = 100, early_stop: bool = True, checkpoint_every: int = 1) -> list[float]:
+        """Soft EM on the transitions; returns the bits per step of the model before each update
+        (``checkpoint_every``: see :meth:`em_step`)."""
         x, a = self.check_sequence(x, a)
         history: list[float] = []
         for _ in range(_check_iterations(n_iter)):
-            history.append(self.em_step(x, a))
+            history.append(self.em_step(x, a, checkpoint_every))
             if learning.stop(history, early_stop):
                 break
         return history
