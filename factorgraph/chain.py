@@ -6,7 +6,7 @@ Conventions (every function here):
 
 - Linear space (probabilities, not logs), in float64, or in float32 when the transitions are float32
   (the caller chooses the precision by the type of ``transitions``; the log normalisers are float64
-  either way).
+  either way, and each float32 forward message is accumulated in float64 and rounded once).
 - ``transitions[a, prev, next] = p(z_{t+1} = next | z_t = prev, a_t = a)``, given either
 
   - dense, shape ``(A, N, N)``: every row ``transitions[a, prev, :]`` sums to 1 over ``next``, or is
@@ -48,7 +48,9 @@ All the loops are compiled (:mod:`factorgraph.chain_kernels`) and read the table
 (an offset and a row stride into the flat transitions, dense or blocks alike). The forward pass, the
 backward pass and the max-product (Viterbi) pass share one step routine,
 :func:`factorgraph.chain_kernels.contract_step`. Expected transition counts and pairwise marginals are
-accumulated during a backward pass that keeps only two messages, from a forward result.
+accumulated during a backward pass that keeps only two messages, from a forward result; a forward pass
+with ``checkpoint_every=k`` keeps every ``k``-th message only, and that backward pass computes the others
+again, ``k`` steps at a time (one more forward pass, for ``O((T / k + k) * M)`` memory of messages).
 """
 
 from __future__ import annotations

@@ -66,7 +66,9 @@ def contract_step(values, base, stride, rows, cols, vector, semiring_code, keep,
     - ``keep == 0`` (backward): ``out[r] (+)= (+)_k table[r, k] * vector[k]``, ``out`` of length ``rows``.
 
     ``out`` is accumulated into, so the caller sets it to 0 (the identity of both semirings on
-    non-negative numbers) first. Both orders sweep contiguous rows of the table, four at a time.
+    non-negative numbers) first. With ``keep == 1`` it may be of a wider type than the table (the
+    forward pass accumulates float32 tables in float64): the products are formed in its type. Both
+    orders sweep contiguous rows of the table, four at a time.
     """
     # The table is read through flat unsigned indices: numba tests every signed index for
     # wrap-around (negative indices), which keeps the inner loops from being vectorised.
@@ -241,7 +243,9 @@ def forward_pass(values, bases, strides, initial, likelihoods, blocks, every, ke
                                    accumulator, out)
         if not normaliser > 0.0:
             return t
-        normalisers[t] = normaliser
+        # previous is normalised up to its rounding: divided by its computed sum (max), the normaliser is
+        # that of the exactly normalised message, so a rounding that recurs at every step does not add up
+        normalisers[t] = normaliser if t == 0 else normaliser / _eliminate(previous, semiring_code)
         previous = out
     return -1
 

@@ -160,3 +160,74 @@ def test_groups_and_blocks_go_with_their_own_kind_of_transitions():
         forward(dense, actions, initial, groups=groups)
     with pytest.raises(ValueError, match=r"groups\[0\] = 99 is not a group"):
         forward(blocks, actions, initial, groups=np.concatenate(([99], groups[1:])))
+
+
+# ---------------------------------------------------------------- checkpointed forward passes, float32 sums
+# A forward pass with checkpoint_every=k keeps every k-th message; the counts and pairwise marginals computed
+# from it (the other messages computed again, one segment of k steps at a time) equal those of the full pass.
+
+EVERY = [2, 3, 7, 29, 30, 31, 100]
+TOLERANCE = {np.float64: EXACT, np.float32: 1e-6}
+
+
+def _values(counts):
+    return counts.values if isinstance(counts, TransitionBlocks) else counts
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32], ids=lambda d: d.__name__)
+@pytest.mark.parametrize("inputs", [block_inputs, dense_inputs], ids=["blocks", "dense"])
+@pytest.mark.parametrize("every", EVERY)
+@pytest.mark.parametrize("seed", range(4))
+def test_counts_from_checkpoints_equal_counts_from_every_message(seed, every, inputs, dtype):
+    problem = sparse_problem(seed, dtype=dtype)
+    full = forward(**inputs(problem))
+    kept = forward(**inputs(problem), checkpoint_every=every)
+    np.testing.assert_allclose(kept.log_normalisers, full.log_normalisers, rtol=TOLERANCE[dtype])
+    np.testing.assert_allclose(kept.checkpoints.values,
+                               np.concatenate([full.messages.at(t) for t in range(0, 30, every)]),
+                               rtol=TOLERANCE[dtype], atol=TOLERANCE[dtype])
+    np.testing.assert_allclose(_values(expected_transition_counts(kept)), _values(expected_transition_counts(full)),
+                               rtol=TOLERANCE[dtype], atol=TOLERANCE[dtype])
+
+
+@pytest.mark.parametrize("semiring", [SUM, MAX], ids=lambda s: s.name)
+@pytest.mark.parametrize("every", [2, 5, 30])
+@pytest.mark.parametrize("seed", range(4))
+def test_pairwise_marginals_from_checkpoints_equal_those_from_every_message(seed, every, semiring):
+    problem = sparse_problem(seed)
+    full = forward(**block_inputs(problem), semiring=semiring)
+    kept = forward(**block_inputs(problem), semiring=semiring, checkpoint_every=every)
+    np.testing.assert_allclose(pairwise_marginals(kept), pairwise_marginals(full), rtol=EXACT, atol=EXACT)
+
+
+def test_a_checkpointed_pass_refuses_to_hand_out_every_message():
+    kept = forward(**block_inputs(sparse_problem(0)), checkpoint_every=4)
+    assert kept.checkpoint_every == 4 and kept.checkpoints.num_steps == 8  # steps 0, 4, ..., 28
+    with pytest.raises(ValueError, match="every 4th step only"):
+        kept.messages
+
+
+@pytest.mark.parametrize("every, error", [(0, ValueError), (-3, ValueError), (2.0, TypeError), (True, TypeError)])
+def test_bad_checkpoint_every_is_refused(every, error):
+    with pytest.raises(error, match="checkpoint_every"):
+        forward(**block_inputs(sparse_problem(0)), checkpoint_every=every)
+
+
+def test_float32_log_likelihood_keeps_the_small_terms_of_a_nearly_deterministic_chain():
+    """Each state moves to one successor (probability ~1) and leaks ~1e-3 to all others: every step's
+    message then sums one large term and many tiny ones, which a float32 sum drops, always in the same
+    direction (the float32 pass was off by 8e-11 per step here, 8e-5 of the per-step log-likelihood, when it summed
+    in float32, and by 4e-13 when it took the previous message to sum to exactly 1; now ~2e-17).
+    Both precisions read the same float32 tables (rows summing to a little under 1, as blocks allow)."""
+    rng = np.random.default_rng(0)
+    n, num_steps, num_actions = 64, 5000, 2
+    table = 1e-3 * rng.random((num_actions, n, n))
+    table[:, np.arange(n), rng.permutation(n)] += 1.0
+    table = (table / table.sum(axis=2, keepdims=True) * (1 - 1e-6)).astype(np.float32)
+    actions = rng.integers(num_actions, size=num_steps)
+    groups = np.zeros(num_steps, dtype=np.int64)
+    log_likelihood = {}
+    for dtype in (np.float64, np.float32):
+        blocks = TransitionBlocks(np.array([0, n]), np.array([[0, 0]]), table.astype(dtype).ravel(), num_actions)
+        log_likelihood[dtype] = forward(blocks, actions, np.full(n, 1.0 / n, dtype=dtype), groups=groups).log_likelihood
+    assert abs(log_likelihood[np.float32] - log_likelihood[np.float64]) / num_steps < 1e-14

@@ -285,3 +285,23 @@ def test_float32_learning_follows_float64_to_single_precision():
         histories[dtype] = m.learn_em(x, a, n_iter=5, early_stop=False)
         assert m.counts.values.dtype == dtype
     np.testing.assert_allclose(histories[np.float32], histories[np.float64], rtol=1e-5)
+
+
+@pytest.mark.parametrize("every", [2, 13, 500])
+def test_em_with_checkpointed_forward_messages_learns_the_same_counts(every):
+    # checkpoint_every only changes which forward messages are kept (the others are computed again)
+    x, a = sequence(length=200)
+    counts = np.random.default_rng(3).random((N_ACTIONS, 9, 9))
+    models = {k: CSCG(N_CLONES, N_ACTIONS, pseudocount=0.01, init_counts=counts) for k in (1, every)}
+    histories = {k: m.learn_em(x, a, n_iter=3, early_stop=False, checkpoint_every=k) for k, m in models.items()}
+    np.testing.assert_allclose(histories[every], histories[1], rtol=1e-14)
+    np.testing.assert_allclose(models[every].counts.values, models[1].counts.values, rtol=1e-12, atol=1e-14)
+
+
+def test_bad_checkpoint_every_is_refused_before_the_counts_change():
+    m = model(pseudocount=0.1)
+    x, a = sequence()
+    before = m.counts.values.copy()
+    with pytest.raises(ValueError, match="checkpoint_every must be >= 1"):
+        m.em_step(x, a, checkpoint_every=0)
+    np.testing.assert_array_equal(m.counts.values, before)
