@@ -13,8 +13,9 @@ Commands (each writes ``benchmarks/results/<name>.json``):
 
 - ``python benchmarks/cscg_em.py`` (``cscg_em.json``): the CSCG paper's case, a seeded 50,000-step random
   walk in the 6x8 room (``models.cscg.walks.ROOM_6X8``), 4 observations x 70 clones (N = 280), 4 actions,
-  pseudocount 2e-3, in float32 and float64: CPU seconds and ratios of one EM iteration, the forward pass,
-  decoding and one ``learn_viterbi`` iteration; the bits per step of both sides after three EM
+  pseudocount 2e-3, in float32 and float64: CPU seconds and ratios of one EM iteration (also with
+  ``checkpoint_every = ceil(sqrt(T))``, which trades one more forward pass for the memory of the forward
+  messages), the forward pass, decoding and one ``learn_viterbi`` iteration; the bits per step of both sides after three EM
   iterations; our max-product forward pass against our sum-product one (the same transitions, built
   once); peak RSS of one EM iteration of each side; the fresh-process time of a first iteration.
 - ``--precision`` (``cscg_em_precision.json``): 100 EM iterations (no early stop) of the 6x8 case in
@@ -22,7 +23,9 @@ Commands (each writes ``benchmarks/results/<name>.json``):
   histories; as a control of how much EM itself amplifies one rounding, the same for a float64 run whose
   initial counts were rounded to float32 once.
 - ``--memory`` (``cscg_em_memory.json``): peak RSS of (a) one EM iteration in a seeded 12x12 room with 10
-  colours, 200 clones each (N = 2,000), 50,000 steps, float32, ours and the baseline; (b) five EM
+  colours, 200 clones each (N = 2,000), 50,000 steps, float32, ours (keeping every forward message, and
+  with ``checkpoint_every = ceil(sqrt(T))``) and the baseline, each with its breakdown (resident set after
+  the imports, numba's runtime and the model; the sizes of the arrays at the peak); (b) five EM
   iterations with 1,000 observations x 50 clones (N = 50,000) on a 100,000-step sparse walk (each
   observation has 8 possible successors, 2 per action; pseudocount 0), float32, ours only (the baseline's
   dense counts alone would be 4 x 50,000^2 x 4 bytes = 37 GiB), with its bits per step.
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import resource
 import statistics
@@ -126,14 +130,20 @@ def fresh_process_seconds(cache_dir: str | None) -> float:
     return float(done.stdout.strip().splitlines()[-1])
 
 
-def child_run(problem: dict, side: str, dtype: str, iterations: int) -> dict:
+def checkpoints(steps: int) -> int:
+    """The ``checkpoint_every`` that keeps the fewest forward messages, ``ceil(sqrt(T))``."""
+    return math.isqrt(steps - 1) + 1
+
+
+def child_run(problem: dict, side: str, dtype: str, iterations: int, checkpoint_every: int = 1) -> dict:
     """Run ``iterations`` EM iterations of ``problem`` (arrays: ``x``, ``a``, ``n_clones``, ``pseudocount``,
     ``seed``, optionally ``init``) on ``side`` in a fresh process (``cscg_memory_child.py``); its figures."""
     child = Path(__file__).resolve().parent / "cscg_memory_child.py"
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "problem.npz"
         np.savez(path, **problem)
-        done = subprocess.run([sys.executable, str(child), str(path), side, dtype, str(iterations)],
+        done = subprocess.run([sys.executable, str(child), str(path), side, dtype, str(iterations),
+                               str(checkpoint_every)],
                               capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -153,9 +163,12 @@ def speed(args) -> dict:
         ours_history = ours.learn_em(x, a, n_iter=AGREEMENT_ITERATIONS, early_stop=False)
         base_history = [base.em_iteration(x, a) for _ in range(AGREEMENT_ITERATIONS)]
         rng = np.random.default_rng(TIE_SEED)
+        every = checkpoints(x.size)
+        base_em = median_cpu(lambda: base.em_iteration(x, a), args.repeats)
         times = {
-            "em_iteration": (median_cpu(lambda: ours.em_step(x, a), args.repeats),
-                             median_cpu(lambda: base.em_iteration(x, a), args.repeats)),
+            "em_iteration": (median_cpu(lambda: ours.em_step(x, a), args.repeats), base_em),
+            "em_iteration_checkpointed": (median_cpu(lambda: ours.em_step(x, a, checkpoint_every=every), args.repeats),
+                                          base_em),
             "forward": (median_cpu(lambda: ours.step_bits(x, a), args.repeats),
                         median_cpu(lambda: forward_sum(base.T.transpose(0, 2, 1), base.n_clones, x, a), args.repeats)),
             "decode": (median_cpu(lambda: ours.decode(x, a), args.repeats),
@@ -204,7 +217,9 @@ def precision() -> dict:
 def memory() -> dict:
     x, a, n_clones = big_room_walk()
     problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=PSEUDOCOUNT, seed=MODEL_SEED)
-    big = {side: child_run(problem, side, "float32", 1) for side in ("ours", "baseline")}
+    big = {"ours": child_run(problem, "ours", "float32", 1),
+           "ours_checkpointed": child_run(problem, "ours", "float32", 1, checkpoints(x.size)),
+           "baseline": child_run(problem, "baseline", "float32", 1)}
     x, a, n_clones = sparse_walk()
     problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=0.0, seed=MODEL_SEED)
     sparse = child_run(problem, "ours", "float32", SPARSE_ITERATIONS)

@@ -341,11 +341,19 @@ def _forward(chain: _Chain, semiring: Semiring, values: np.ndarray, every: int, 
     """The forward pass, keeping the messages of every ``every``-th step in ``values`` (flat, at ``kept_offsets``)."""
     normalisers = np.empty(chain.num_steps)
     failed = chain_kernels.forward_pass(chain.values, chain.bases, chain.strides, chain.initial, chain.likelihoods,
-                                        chain.blocks, every, kept_offsets, semiring.code, values, normalisers)
+                                        chain.blocks, every, kept_offsets, semiring.code, _accumulator(chain, semiring),
+                                        values, normalisers)
     if failed >= 0:
         raise ValueError(_impossible_step_message(chain, failed))
     kept = BlockVectors(values, chain.blocks[::every], kept_offsets, chain.num_states)
     return ForwardResult(kept, np.log(normalisers), semiring, every, chain)
+
+
+def _accumulator(chain: _Chain, semiring: Semiring) -> np.ndarray:
+    """Scratch for one unnormalised forward message: float64 for sums (float32 sums drop small terms), the
+    messages' type for maxima (exact in either)."""
+    return np.empty(int((chain.blocks[:, 1] - chain.blocks[:, 0]).max()), dtype=np.float64 if semiring == SUM
+                    else chain.dtype)
 
 
 def _kept_offsets(chain: _Chain, every: int) -> np.ndarray:
@@ -365,9 +373,10 @@ def _backward(chain: _Chain, log_normalisers: np.ndarray, semiring: Semiring, me
     empty_index = np.empty(0, dtype=np.int64)
     kept = chain.empty()[:0] if fw is None else fw.checkpoints.values
     every, kept_offsets = (1, empty_index) if fw is None else (fw.checkpoint_every, fw.checkpoints.offsets)
+    accumulator = _accumulator(chain, semiring)[:0 if every == 1 else None]
     chain_kernels.backward_pass(chain.values, chain.bases, chain.strides, chain.likelihoods, chain.blocks,
                                 np.exp(-log_normalisers), semiring.code, messages, chain.offsets, kept, every,
-                                kept_offsets, pair_out, empty_index if pair_bases is None else pair_bases,
+                                kept_offsets, accumulator, pair_out, empty_index if pair_bases is None else pair_bases,
                                 empty_index if pair_strides is None else pair_strides)
 
 

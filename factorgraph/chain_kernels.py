@@ -187,9 +187,9 @@ def _forward_step(values, bases, strides, initial, likelihoods, blocks, t, previ
     """The normalised message of step ``t`` into ``out`` (block ``t``), from ``previous`` (that of step
     ``t - 1``; ``initial`` at step 0); returns its normaliser ``c_t``.
 
-    The unnormalised message is accumulated in float64 (``accumulator``, at least one block long) for
-    messages of either type, and rounded once: a float32 sum of terms of very different sizes (the
-    mass a few likely states send, and the little all the others do) drops the small ones, and a
+    The unnormalised message is accumulated in ``accumulator`` (at least one block long; float64 for
+    sums, whatever the messages' type) and rounded once: a float32 sum of terms of very different sizes
+    (the mass a few likely states send, and the little all the others do) drops the small ones, and a
     sequence that repeats the same computations does not average those losses out (it biased the
     bits per step of a learnt CSCG by ~1e-5 relative).
     """
@@ -219,7 +219,7 @@ def _width(blocks):
 
 @njit(cache=True, fastmath=FASTMATH)
 def forward_pass(values, bases, strides, initial, likelihoods, blocks, every, kept_offsets, semiring_code,
-                 messages, normalisers):
+                 accumulator, messages, normalisers):
     """Normalised forward messages; returns -1, or the first step whose normaliser is 0.
 
     The message of step ``t`` is ``alpha_t / c_t`` with ``c_t`` the sum (or max) of the unnormalised
@@ -227,10 +227,11 @@ def forward_pass(values, bases, strides, initial, likelihoods, blocks, every, ke
     in the loops, which would spill the vector registers at every step). Only the messages of the steps
     ``t = 0, every, 2 * every, ...`` are kept: that of step ``j * every`` in
     ``messages[kept_offsets[j]:kept_offsets[j + 1]]`` (``every = 1`` keeps them all, ``kept_offsets``
-    being then the chain's offsets); the others pass through two vectors of scratch.
+    being then the chain's offsets); the others pass through two vectors of scratch. ``accumulator`` (one
+    block long) holds each unnormalised message: float64 under ``SUM``, whose float32 sums drop small
+    terms, and the messages' type under ``MAX`` (a maximum of products is exact either way).
     """
     width = _width(blocks)
-    accumulator = np.empty(width)
     scratch = np.empty(2 * width, dtype=messages.dtype)
     previous = scratch[:0]
     for t in range(blocks.shape[0]):
@@ -255,7 +256,7 @@ def _refill_segment(values, bases, strides, likelihoods, blocks, first, stop, ke
                     segment, segment_offsets):
     """The forward messages of steps ``first + 1 .. stop - 1`` again, from ``kept`` (the kept message of
     step ``first``), into ``segment`` (step ``first + i`` at ``segment_offsets[i]``): the computation of
-    :func:`forward_pass`, step for step (``accumulator``: float64 scratch of the largest block)."""
+    :func:`forward_pass`, step for step (``accumulator``: as there)."""
     segment_offsets[0] = 0
     segment_offsets[1] = 0
     previous = kept
@@ -263,6 +264,7 @@ def _refill_segment(values, bases, strides, likelihoods, blocks, first, stop, ke
         i = t - first
         segment_offsets[i + 1] = segment_offsets[i] + blocks[t, 1] - blocks[t, 0]
         out = segment[segment_offsets[i]:segment_offsets[i + 1]]
+        # (kept stands in for the initial distribution, which only step 0 reads)
         _forward_step(values, bases, strides, kept, likelihoods, blocks, t, previous, semiring_code, accumulator, out)
         previous = out
 
@@ -339,7 +341,7 @@ def _forward_message(forward, kept_offsets, every, segment, segment_offsets, fir
 
 @njit(cache=True, fastmath=FASTMATH)
 def backward_pass(values, bases, strides, likelihoods, blocks, inverse_normalisers, semiring_code, messages, offsets,
-                  forward, every, kept_offsets, pair_out, pair_bases, pair_strides):
+                  forward, every, kept_offsets, accumulator, pair_out, pair_bases, pair_strides):
     """Backward messages scaled by the forward normalisers (``beta_{T-1} = 1``), and optionally the
     unnormalised pairwise terms.
 
@@ -356,7 +358,8 @@ def backward_pass(values, bases, strides, likelihoods, blocks, inverse_normalise
     counts add numbers of their own size. ``forward`` holds the messages :func:`forward_pass` kept
     (``every``, ``kept_offsets``); the others are computed again, one segment of ``every`` steps at a
     time as the pass reaches it, in ``O(every * max block)`` memory: with ``every > 1``, one more
-    forward pass for memory ``O(T / every + every)`` messages instead of ``O(T)``.
+    forward pass for memory ``O(T / every + every)`` messages instead of ``O(T)`` (``accumulator``: that of
+    :func:`forward_pass`, needed when ``every > 1``).
     """
     num_steps = blocks.shape[0]
     keep_all = messages.size > 0
@@ -365,7 +368,6 @@ def backward_pass(values, bases, strides, likelihoods, blocks, inverse_normalise
     current = np.empty(width, dtype=forward.dtype)
     weighted = np.empty(width, dtype=forward.dtype)
     segment = np.empty(width * (every - 1) if with_pairs else 0, dtype=forward.dtype)
-    accumulator = np.empty(width if with_pairs and every > 1 else 0)
     segment_offsets = np.zeros(every + 1, dtype=np.int64)
     first = num_steps  # the forward messages of steps first .. first + every - 1 are at hand
     beta = current[:blocks[num_steps - 1, 1] - blocks[num_steps - 1, 0]]
