@@ -4,7 +4,8 @@ The baseline is :mod:`cscg_reference` (beside this file): our numba reimplementa
 the CSCG reference implementation (``chmm_actions.py``, George et al.; dense ``(A, N, N)`` counts and
 transitions, a BLAS product per step, float32), written from its description, not copied. Both sides get
 identical inputs (walk, initial counts, pseudocount, precision) in the same process; every ratio is
-baseline CPU time over ours, the median of ``--repeats`` runs after a warm-up, with the machine load
+baseline CPU time over ours, the median of ``--repeats`` runs after a warm-up, the sides taking turns
+(so that a change of the machine's load hits both alike), with the machine load
 (``os.getloadavg()``) recorded before and after. Peak memory is the peak resident set size
 (``VmHWM``) of a fresh subprocess (``cscg_memory_child.py``) that loads one problem and runs it on one side
 only, importing no environment code.
@@ -15,9 +16,10 @@ Commands (each writes ``benchmarks/results/<name>.json``):
   walk in the 6x8 room (``models.cscg.walks.ROOM_6X8``), 4 observations x 70 clones (N = 280), 4 actions,
   pseudocount 2e-3, in float32 and float64: CPU seconds and ratios of one EM iteration (also with
   ``checkpoint_every = ceil(sqrt(T))``, which trades one more forward pass for the memory of the forward
-  messages), the forward pass, decoding and one ``learn_viterbi`` iteration; the bits per step of both sides after three EM
-  iterations; our max-product forward pass against our sum-product one (the same transitions, built
-  once); peak RSS of one EM iteration of each side; the fresh-process time of a first iteration.
+  messages), the forward pass, decoding and one ``learn_viterbi`` iteration; the bits per step of both
+  sides after three EM iterations; our max-product forward pass against our sum-product one (the same
+  transitions, built once; the two take turns, 3 x ``--repeats`` runs each); peak RSS of one EM
+  iteration of each side; the fresh-process time of a first iteration.
 - ``--precision`` (``cscg_em_precision.json``): 100 EM iterations (no early stop) of the 6x8 case in
   float32 and in float64 on our kernel, and the largest relative difference of their bits-per-step
   histories; as a control of how much EM itself amplifies one rounding, the same for a float64 run whose
@@ -117,9 +119,15 @@ def cpu_seconds(call) -> float:
     return time.process_time() - start
 
 
-def median_cpu(call, repeats: int) -> float:
-    call()
-    return statistics.median(cpu_seconds(call) for _ in range(repeats))
+def interleaved_median_cpu(calls: dict, repeats: int) -> dict:
+    """Median CPU seconds of each call, the calls taking turns (so a change of load hits them alike)."""
+    for call in calls.values():
+        call()
+    times = {name: [] for name in calls}
+    for _ in range(repeats):
+        for name, call in calls.items():
+            times[name].append(cpu_seconds(call))
+    return {name: statistics.median(values) for name, values in times.items()}
 
 
 def fresh_process_seconds(cache_dir: str | None) -> float:
@@ -164,21 +172,24 @@ def speed(args) -> dict:
         base_history = [base.em_iteration(x, a) for _ in range(AGREEMENT_ITERATIONS)]
         rng = np.random.default_rng(TIE_SEED)
         every = checkpoints(x.size)
-        base_em = median_cpu(lambda: base.em_iteration(x, a), args.repeats)
-        times = {
-            "em_iteration": (median_cpu(lambda: ours.em_step(x, a), args.repeats), base_em),
-            "em_iteration_checkpointed": (median_cpu(lambda: ours.em_step(x, a, checkpoint_every=every), args.repeats),
-                                          base_em),
-            "forward": (median_cpu(lambda: ours.step_bits(x, a), args.repeats),
-                        median_cpu(lambda: forward_sum(base.T.transpose(0, 2, 1), base.n_clones, x, a), args.repeats)),
-            "decode": (median_cpu(lambda: ours.decode(x, a), args.repeats),
-                       median_cpu(lambda: base.decode(x, a, rng), args.repeats)),
-            "learn_viterbi_iteration": (median_cpu(lambda: ours.learn_viterbi(x, a, n_iter=1), args.repeats),
-                                        median_cpu(lambda: base.viterbi_iteration(x, a, rng), args.repeats)),
+        em = interleaved_median_cpu({"ours": lambda: ours.em_step(x, a),
+                                     "ours_checkpointed": lambda: ours.em_step(x, a, checkpoint_every=every),
+                                     "baseline": lambda: base.em_iteration(x, a)}, args.repeats)
+        times = {"em_iteration": (em["ours"], em["baseline"]),
+                 "em_iteration_checkpointed": (em["ours_checkpointed"], em["baseline"])}
+        pairs = {
+            "forward": (lambda: ours.step_bits(x, a),
+                        lambda: forward_sum(base.T.transpose(0, 2, 1), base.n_clones, x, a)),
+            "decode": (lambda: ours.decode(x, a), lambda: base.decode(x, a, rng)),
+            "learn_viterbi_iteration": (lambda: ours.learn_viterbi(x, a, n_iter=1),
+                                        lambda: base.viterbi_iteration(x, a, rng)),
         }
+        for key, (ours_call, base_call) in pairs.items():
+            taken = interleaved_median_cpu({"ours": ours_call, "baseline": base_call}, args.repeats)
+            times[key] = (taken["ours"], taken["baseline"])
         transitions = ours.transition_blocks(x)
-        passes = {semiring: median_cpu(lambda: learning.forward(transitions, x, a, semiring=semiring), args.repeats)
-                  for semiring in ("sum", "max")}
+        passes = interleaved_median_cpu({semiring: (lambda s=semiring: learning.forward(transitions, x, a, semiring=s))
+                                         for semiring in ("sum", "max")}, 3 * args.repeats)
         results[name] = {
             "cpu_s": {k: {"ours": o, "baseline": b, "ratio": b / o} for k, (o, b) in times.items()},
             "ours_forward_pass_cpu_s": passes,
