@@ -57,7 +57,7 @@ from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
 from aifgraph.experiments.sweep import fingerprint_of
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
-from aifgraph.models.navigation.model import MOVES
+from aifgraph.models.navigation.model import STAY
 from aifgraph.models.navigation.planning import local_view
 from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
@@ -276,6 +276,10 @@ def snapshot_plan(agent: NavigationAgent, step: int) -> PlanSnapshot | None:
                         int(agent.last_action))
 
 
+MAP_EDGE_PROBABILITY = 0.05
+"""The smallest move probability a :class:`MapSnapshot` keeps as an edge (the map figures draw no weaker one)."""
+
+
 @dataclass(frozen=True)
 class MapSnapshot:
     """Our agent's map right after one step, as the map figures draw it (`experiments.figures.map_graph`).
@@ -284,24 +288,33 @@ class MapSnapshot:
         poses: ``(num_states, 2)`` the pose of each state (agent frame, the start at ``(0, 0)``).
         colours: ``(num_states,)`` the colour value each state most probably has (``argmax A_o``).
         colour_probability: ``(num_states,)`` that colour's probability.
-        transitions: ``(num_states, num_states)`` ``[next, prev]``: the largest ``B[next, prev, a]`` over the
-            four moves, 0 on the diagonal.
+        edges: ``(K, 3)`` rows ``(next, prev, probability)``: for each pair of distinct states, the largest
+            ``B[next, prev, a]`` over the four moves, where it is at least :data:`MAP_EDGE_PROBABILITY`
+            (linear in the states, so a snapshot per step stays small).
     """
 
     poses: np.ndarray
     colours: np.ndarray
     colour_probability: np.ndarray
-    transitions: np.ndarray
+    edges: np.ndarray
 
 
 def snapshot_map(agent: NavigationAgent) -> MapSnapshot:
     """The :class:`MapSnapshot` of ``agent``'s map as it stands."""
     model = agent.model
-    strength = model.transition_tensor()[:, :, list(MOVES)].max(axis=2)
-    np.fill_diagonal(strength, 0.0)
+    nxt, prev, action, probability = model.transition_entries(MAP_EDGE_PROBABILITY)
+    keep = (action != STAY) & (nxt != prev)
+    nxt, prev, probability = nxt[keep], prev[keep], probability[keep]
+    edges = np.empty((0, 3))
+    if nxt.size:
+        # the largest probability of each (next, prev) pair: sort by pair, then by probability, keep the last
+        order = np.lexsort((probability, prev, nxt))
+        nxt, prev, probability = nxt[order], prev[order], probability[order]
+        last = np.r_[(nxt[1:] != nxt[:-1]) | (prev[1:] != prev[:-1]), True]
+        edges = np.stack([nxt[last], prev[last], probability[last]], axis=1).astype(float)
     A_o = model.A_o.table
     return MapSnapshot(np.array(model.poses).reshape(-1, 2)[model.state_pose],
-                       np.asarray(model.colours)[A_o.argmax(axis=0)], A_o.max(axis=0), strength)
+                       np.asarray(model.colours)[A_o.argmax(axis=0)], A_o.max(axis=0), edges)
 
 
 class _WatchedAgent:

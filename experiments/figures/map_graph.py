@@ -10,13 +10,11 @@ from matplotlib.patches import FancyArrowPatch, Rectangle
 
 from aifgraph.envs import World, colour_rgb
 from aifgraph.envs.world import Cell
-from aifgraph.experiments.agents import MapSnapshot, snapshot_map
+from aifgraph.experiments.agents import MAP_EDGE_PROBABILITY, MapSnapshot, snapshot_map
 from aifgraph.models.navigation.agent import NavigationAgent
 
 from .canvas import new_figure, save
 
-MIN_PROBABILITY = 0.05
-"""Transitions below this probability are not drawn."""
 CURVE = 0.2
 """Arc of an arrow (``arc3`` radius), so that the two directions between two rooms are both visible."""
 KNOWN_COLOUR = 0.5
@@ -43,17 +41,16 @@ def draw_map(ax, snapshot: MapSnapshot, world: World, start: Cell, limits=None) 
     """Draw ``snapshot`` on ``ax``, its poses placed in the true frame (shifted by the true ``start``).
 
     Nodes: states at their pose; their most likely colour when its probability reaches
-    :data:`KNOWN_COLOUR`, else white with a dashed edge. Arrows: ``snapshot.transitions[next, prev]`` from
-    :data:`MIN_PROBABILITY` on, width and opacity by probability. Grey squares mark the true rooms.
+    :data:`KNOWN_COLOUR`, else white with a dashed edge. Arrows: ``snapshot.edges`` (from
+    :data:`~aifgraph.experiments.agents.MAP_EDGE_PROBABILITY` on), width and opacity by probability. Grey squares mark the true rooms.
     ``limits``: ``(low, high)`` of :func:`map_limits` (default: this snapshot's own).
     """
     xy = _xy(snapshot, start)
     low, high = map_limits([snapshot], world, start) if limits is None else limits
     for row, col in world.rooms:
         ax.add_patch(Rectangle((col - 0.45, -row - 0.45), 0.9, 0.9, facecolor="0.92", edgecolor="0.8", zorder=1))
-    strength = snapshot.transitions
-    for nxt, prev in zip(*np.nonzero(strength >= MIN_PROBABILITY)):
-        p = float(strength[nxt, prev])
+    for nxt, prev, p in snapshot.edges:
+        nxt, prev, p = int(nxt), int(prev), float(p)
         ax.add_patch(FancyArrowPatch(xy[prev], xy[nxt], arrowstyle="-|>", mutation_scale=10,
                                      connectionstyle=f"arc3,rad={CURVE}", linewidth=0.5 + 2.5 * p,
                                      alpha=0.25 + 0.75 * p, color="black", shrinkA=11, shrinkB=11, zorder=2))

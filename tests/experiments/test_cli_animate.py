@@ -123,5 +123,11 @@ def test_the_animation_needs_a_map_per_step(tmp_path):
     final = outcome.maps[-1]
     model = outcome.agent.model
     assert final.poses.shape == (model.num_states, 2)
-    B = model.transition_tensor()
-    assert np.isclose(final.transitions.max(), B[:, :, :4][~np.eye(model.num_states, dtype=bool)].max())
+    # its edges are the dense tensor's largest move probability per pair of distinct states, from 0.05 on
+    strength = model.transition_tensor()[:, :, :4].max(axis=2)
+    np.fill_diagonal(strength, 0.0)
+    expected = {(n, p): strength[n, p] for n, p in zip(*np.nonzero(strength >= agents.MAP_EDGE_PROBABILITY))}
+    assert expected  # the map has moves to draw
+    edges = {(int(n), int(p)): q for n, p, q in final.edges}
+    assert edges.keys() == expected.keys()
+    np.testing.assert_allclose([edges[k] for k in expected], list(expected.values()), atol=1e-12)
