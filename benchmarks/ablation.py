@@ -35,11 +35,11 @@ AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 1
 
 
 CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts", "imagine_at_start",
-              "support_floor", "sparse_transitions", "kidnap_detection")
+              "support_floor", "sparse_transitions", "kidnap_detection", "seek_frontier")
 """The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
-MMP_ONLY = ("mmp_shared_window", "goal_preference")
-"""Switches that change nothing in fixed-point exploration (MMP inference only, goal mode only): they get no
-rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
+MMP_ONLY = ("mmp_shared_window", "goal_preference", "lost_view_limit")
+"""Switches that change nothing in fixed-point exploration of these worlds (MMP inference only, goal mode
+only, steps while lost, which ``IMPROVED`` never is here): they get no rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
 ``PAPER`` and ``IMPROVED`` there)."""
 
 

@@ -59,6 +59,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from aifgraph.models.pomdp.inference import fixed_point_iteration, marginal_message_passing, sequential_message_passing
+from aifgraph.planners.frontier import FrontierPlanner
 from aifgraph.planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner, ViterbiPlanner, corner_policies
 from aifgraph.planners.protocol import Path, Plan
 
@@ -67,7 +68,7 @@ from .localisation import (LOG, belief_margin, displacement_prior, evidence, los
                            tracking_prior)
 from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved
 from .pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, effective_action
-from .planning import ScoreTerms, graph_view, local_view, reachable_states
+from .planning import FrontierView, ScoreTerms, capped_belief, graph_view, local_view, reachable_states
 
 
 def make_planner(config: NavigationConfig):
@@ -586,16 +587,22 @@ class NavigationAgent:
         allowed = np.ones(NUM_ACTIONS, dtype=bool)
         if open_moves is not None:
             allowed[list(MOVES)] = open_moves
-        if isinstance(self.planner, ViterbiPlanner):
+        frontier = self._plan_frontier(allowed)
+        if frontier is not None:
+            plan = frontier
+        elif isinstance(self.planner, ViterbiPlanner):
             plan = self._plan_path(allowed)
         else:
-            view, states = local_view(model, belief, self.config.lookahead, self.score_terms(),
+            planned = belief
+            if self.pose is None and self.config.lost_view_limit:
+                planned = capped_belief(model, belief, self.config.lookahead, self.config.lost_view_limit)
+            view, states = local_view(model, planned, self.config.lookahead, self.score_terms(),
                                       observe_pose=self.pose is not None)
             # the authors' MMP scores policies by q(pi) = softmax(gamma G - F)
             scored = (self._per_policy and self.policy_free_energy is not None
                       and isinstance(self.planner, PolicySetPlanner))
             extra = {"log_prior": -self.policy_free_energy} if scored else {}
-            plan = self.planner.plan(view, belief[states] / belief[states].sum(), allowed, self.rng, **extra)
+            plan = self.planner.plan(view, planned[states] / planned[states].sum(), allowed, self.rng, **extra)
             self._advance_window_prior(plan)
         self.last_plan = plan
         self.last_action = plan.action
@@ -603,6 +610,15 @@ class NavigationAgent:
         if self.config.goal_colour is not None and plan.action == STAY and colour == self.config.goal_colour:
             self.done = True
         return plan.action
+
+    def _plan_frontier(self, allowed: np.ndarray) -> Plan | None:
+        """With ``config.seek_frontier``, exploring with a pose: the first move of a shortest path on the
+        learnt graph to the nearest unvisited state (`planners.frontier`, `models.navigation.planning.
+        FrontierView`); None when the rule does not apply or no unvisited state is reachable."""
+        config = self.config
+        if not config.seek_frontier or config.goal_colour is not None or self.pose is None:
+            return None
+        return FrontierPlanner().plan(FrontierView(self.model), int(np.argmax(self.belief)), allowed, self.rng)
 
     def _advance_window_prior(self, plan: Plan) -> None:
         """Per-policy MMP: once ``mmp_window`` plans were made, the window's first prior becomes the

@@ -156,6 +156,18 @@ class NavigationConfig:
             agent chooses STAY in a room of it.
         goal_preference: log-preference of the goal colour over the others, ``C[goal] = this`` (1, the
             authors': their ``C`` is one-hot on the goal colour; ``IMPROVED``: 4, a sharper preference).
+        seek_frontier: in exploration, while the agent has a pose, the step is the first move of a shortest
+            path on the learnt graph to the nearest unvisited state, among the nearest the one with the fewest
+            neighbouring poses not yet visited (`planners.frontier`, `models.navigation.planning.FrontierView`);
+            the expected-free-energy planner plans only when no unvisited state is reachable and while lost.
+            The policies' information gain never falls to zero in a visited region (every imagined door not
+            yet walked keeps some), so beyond the ``lookahead`` the agent wandered, and within it the policies
+            ran into unknown space, leaving single rooms behind that cost a trip back later: on
+            ``random_world(50, 50, 16)`` it took 1.97x the oracle, with this about 1.0x (False, the authors').
+        lost_view_limit: while lost, the plan is made from the belief's most probable states only, as many as
+            keep the states a plan can reach at most this many (`models.navigation.planning.capped_belief`),
+            so that a lost step costs what that view costs, not the whole visited map; 0: the whole belief
+            (the authors'; ``IMPROVED``: 256).
 
     Senses:
 
@@ -210,6 +222,8 @@ class NavigationConfig:
     goal_preference: float = 1.0
 
     door_sense: bool = True
+    seek_frontier: bool = False
+    lost_view_limit: int = 0
 
     def __post_init__(self):
         for name in ("lr_move", "lr_move_reverse", "lr_wall", "lr_imagined", "lr_imagined_reverse",
@@ -222,11 +236,14 @@ class NavigationConfig:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got {self.inference!r}")
         if self.unlearnt_moves not in UNLEARNT_MOVES:
             raise ValueError(f"unlearnt_moves must be one of {UNLEARNT_MOVES}, got {self.unlearnt_moves!r}")
+        if isinstance(self.lost_view_limit, bool) or not isinstance(self.lost_view_limit, int) \
+                or self.lost_view_limit < 0:
+            raise ValueError(f"lost_view_limit must be an int >= 0, got {self.lost_view_limit!r}")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         for name in ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
                      "imagine_at_start", "kidnap_detection", "mmp_shared_window", "use_param_info_gain",
-                     "door_sense", "pose_tracking"):
+                     "door_sense", "pose_tracking", "seek_frontier"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget",
@@ -264,7 +281,8 @@ class NavigationConfig:
 
 
 SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
-            "imagine_at_start", "kidnap_detection", "support_floor", "mmp_shared_window", "goal_preference")
+            "imagine_at_start", "kidnap_detection", "support_floor", "seek_frontier", "mmp_shared_window",
+            "goal_preference", "lost_view_limit")
 """The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
 MAP_SWITCHES = ("sparse_transitions", "accumulate_colour_counts", "certain_pose")
@@ -277,7 +295,7 @@ PAPER = NavigationConfig()
 
 IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
                             certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
-                            mmp_shared_window=True, goal_preference=4.0)
+                            mmp_shared_window=True, goal_preference=4.0, seek_frontier=True, lost_view_limit=256)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
 ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05, door_forgetting=0.1)

@@ -34,7 +34,7 @@ from scipy.special import entr
 
 from aifgraph.factorgraph.sparse import EMPTY
 
-from .model import MOVES, NUM_ACTIONS, REVERSE, STAY, PoseStateModel
+from .model import MOVES, NUM_ACTIONS, REVERSE, STAY, PoseStateModel, moved
 
 
 def _log_softmax(c: np.ndarray) -> np.ndarray:
@@ -150,6 +150,29 @@ def reachable_states(model: PoseStateModel, support: np.ndarray, depth: int) -> 
     return np.flatnonzero(reached)
 
 
+def capped_belief(model: PoseStateModel, belief: np.ndarray, depth: int, limit: int) -> np.ndarray:
+    """``belief`` kept on its most probable states, in decreasing order, as long as the states within ``depth``
+    transitions of those kept number at most ``limit`` (the most probable state is always kept), renormalised.
+
+    So that a plan from a belief spread over much of the map (while lost) is made on a view of at most about
+    ``limit`` states: the cost is that of the states looked at, not of the map.
+    """
+    support = np.flatnonzero(belief)
+    order = support[np.argsort(-belief[support], kind="stable")]
+    reached = np.zeros(model.num_states, dtype=bool)
+    kept = []
+    for state in order[:limit]:
+        around = reachable_states(model, np.array([state]), depth)
+        fresh = around[~reached[around]]
+        if kept and reached.sum() + fresh.size > limit:
+            break
+        reached[fresh] = True
+        kept.append(state)
+    capped = np.zeros_like(belief)
+    capped[kept] = belief[kept]
+    return capped / capped.sum()
+
+
 def local_view(model: PoseStateModel, belief: np.ndarray, depth: int, terms: ScoreTerms,
                observe_pose: bool = True) -> tuple[DensePlanningModel, np.ndarray]:
     """``model`` restricted to the states a ``depth``-step plan from ``belief`` can reach.
@@ -248,3 +271,46 @@ def graph_view(model: PoseStateModel, belief: np.ndarray, max_steps: int,
     goals = np.asarray(goals, dtype=np.int64)
     goals = local[goals[local[goals] != EMPTY]] if goals.size else goals
     return GraphView(learnt, np.ascontiguousarray(full), goals), states
+
+
+class FrontierView:
+    """The model as the breadth-first planner sees it (:class:`~planners.frontier.SparseGraph`): each move of
+    a state leads to its most probable successor under the counts learnt or imagined (no prior), or nowhere
+    (-1) when that successor is the state itself (a wall) or nothing is learnt of the move. The targets are
+    the unvisited states; the preference of a target is minus the number of its four neighbouring poses that
+    hold no visited state (the rooms that may still be unknown around it), so that among the nearest
+    unvisited rooms the one most closed in by visited rooms is entered first (Warnsdorff's rule for paths
+    that visit every cell once: a room left behind with no unvisited neighbour costs a trip back later).
+    """
+
+    moves = tuple(MOVES)
+
+    def __init__(self, model: PoseStateModel):
+        self.model = model
+        self.num_states = model.num_states
+        self.num_actions = NUM_ACTIONS
+
+    def successors(self, states: np.ndarray) -> np.ndarray:
+        states = np.asarray(states, dtype=np.int64)
+        rows, counts = learnt_counts(self.model, states)
+        rows, counts = rows[:, list(MOVES), :], counts[:, list(MOVES), :]
+        best = counts.argmax(axis=2)
+        target = np.take_along_axis(rows, best[:, :, None], axis=2)[:, :, 0]
+        known = np.take_along_axis(counts, best[:, :, None], axis=2)[:, :, 0] > 0
+        return np.where(known & (target != states[:, None]), target, EMPTY)
+
+    def is_target(self, states: np.ndarray) -> np.ndarray:
+        return ~self.model.visited[np.asarray(states, dtype=np.int64)]
+
+    def preference(self, states: np.ndarray) -> np.ndarray:
+        model = self.model
+        visited = model.visited
+        result = np.empty(len(states))
+        for k, state in enumerate(np.asarray(states, dtype=np.int64)):
+            pose = model.poses[int(model.state_pose[state])]
+            open_around = 0
+            for move in MOVES:
+                neighbour = model.state_at(moved(pose, move))
+                open_around += neighbour is None or not visited[neighbour]
+            result[k] = -open_around
+        return result

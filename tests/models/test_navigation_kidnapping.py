@@ -6,7 +6,9 @@ mostly built: from a run without kidnapping (the same seed gives the same run up
 first step at which the agent is back in a room it has visited, with at least two thirds of the rooms
 discovered and not all; it is carried to the visited room farthest from there. Such a step exists only for
 an agent that goes back over its tracks while exploring, so the scenarios use the agent that plans unlearnt
-moves as self-loops (``unlearnt_moves="self-loop"``), which does; kidnapping itself does not depend on it.
+moves as self-loops (``unlearnt_moves="self-loop"``) by its policies alone (``seek_frontier=False``: the frontier
+rule never goes back before every room is visited), which does; kidnapping itself does not depend on it.
+``tests/models/test_navigation_scale.py`` kidnaps the default ``IMPROVED``.
 """
 
 from dataclasses import dataclass, replace
@@ -20,8 +22,8 @@ from aifgraph.models.navigation.agent import LOST, RELOCALISED, TRACKING, Naviga
 from aifgraph.models.navigation.config import EXPLORER as EXPLORER_DEFAULT
 from aifgraph.models.navigation.config import IMPROVED as IMPROVED_BASE
 
-IMPROVED = replace(IMPROVED_BASE, unlearnt_moves="self-loop")
-EXPLORER = replace(EXPLORER_DEFAULT, unlearnt_moves="self-loop")
+IMPROVED = replace(IMPROVED_BASE, unlearnt_moves="self-loop", seek_frontier=False)
+EXPLORER = replace(EXPLORER_DEFAULT, unlearnt_moves="self-loop", seek_frontier=False)
 
 WORLDS = ("grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze", "grid_t_maze_alias",
           "grid_donut")

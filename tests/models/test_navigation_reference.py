@@ -27,7 +27,8 @@ def snapshot(steps=4, seed=0, unlearnt_moves="self-loop"):
     """The agent after ``steps`` steps on grid_3x3 from (0, 0). With ``unlearnt_moves="self-loop"`` the
     planner's view holds the model's own ``B_s``, so it can be compared with a POMDP built from it."""
     world = named_world("grid_3x3")
-    agent = NavigationAgent(replace(IMPROVED, unlearnt_moves=unlearnt_moves), seed=seed)
+    # the policies plan every step (seek_frontier off), so the snapshot is of the path they take
+    agent = NavigationAgent(replace(IMPROVED, unlearnt_moves=unlearnt_moves, seek_frontier=False), seed=seed)
     cell = (0, 0)
     for _ in range(steps):
         cell = world.move(cell, agent.step({"colour": world.colour(cell), "doors": world.open_moves(cell)}))
