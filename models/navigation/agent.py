@@ -612,11 +612,12 @@ class NavigationAgent:
         return plan.action
 
     def _plan_frontier(self, allowed: np.ndarray) -> Plan | None:
-        """With ``config.seek_frontier``, exploring with a pose: the first move of a shortest path on the
+        """With ``config.seek_frontier`` and the policy planner, exploring with a pose: the first move of a shortest path on the
         learnt graph to the nearest unvisited state (`planners.frontier`, `models.navigation.planning.
         FrontierView`); None when the rule does not apply or no unvisited state is reachable."""
         config = self.config
-        if not config.seek_frontier or config.goal_colour is not None or self.pose is None:
+        if not config.seek_frontier or config.planner != "policies" or config.goal_colour is not None \
+                or self.pose is None:
             return None
         return FrontierPlanner().plan(FrontierView(self.model), int(np.argmax(self.belief)), allowed, self.rng)
 
