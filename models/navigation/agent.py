@@ -202,7 +202,8 @@ class NavigationAgent:
         if state is None:
             raise ValueError(f"pose {pose} has no state in the model (its poses: {model.poses[:8]}...)")
         self.pose = pose
-        self.belief = np.eye(model.num_states)[state]
+        self.belief = np.zeros(model.num_states)
+        self.belief[state] = 1.0
         if self.config.pose_tracking:
             self._tracker = PoseTracker(pose, None, self._noise, self._record, self.config.pose_window)
 
@@ -452,7 +453,8 @@ class NavigationAgent:
         model = self.model
         self.status = RELOCALISED
         self.pose = model.poses[int(model.state_pose[state])]
-        self.belief = np.eye(model.num_states)[state]
+        self.belief = np.zeros(model.num_states)
+        self.belief[state] = 1.0
         self._history.clear()
         self._window_prior.clear()
         self._history.append(_Step(colour, self.pose, None))

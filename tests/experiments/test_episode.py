@@ -37,7 +37,8 @@ class Recorder(NavigationAgent):
 @pytest.fixture(scope="module")
 def episode():
     world = named_world("grid_4x4_alias")
-    agent = Recorder(EXPLORER, seed=4)
+    # the policies plan every step (seek_frontier off), so that every step has first-action scores
+    agent = Recorder(replace(EXPLORER, seek_frontier=False), seed=4)
     start = (2, 1)
     trace = run_episode(RoomsEnv(world), agent, max_steps=100, start=start, stop_when_learned=False)
     return world, start, agent, trace
