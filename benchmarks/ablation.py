@@ -122,9 +122,9 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
              "added one after another from `PAPER + certain_pose` (`... + name` keeps it and every switch above "
              "it), the last of which is "
              "`IMPROVED`, all of them.", "",
-             f"`{'`, `'.join(MMP_ONLY)}` change nothing in fixed-point exploration (MMP inference only, goal mode "
-             "only), so they have no rung of their own: they are set with the last rung; the MMP rows of "
-             "`summary.md` compare `PAPER` and `IMPROVED` there.", "",
+             f"`{'`, `'.join(MMP_ONLY)}` change nothing in fixed-point exploration of these worlds (MMP inference "
+             "only, goal mode only, steps while lost), so they have no rung of their own: they are set with the "
+             "last rung; the MMP rows of `summary.md` compare `PAPER` and `IMPROVED` there.", "",
              f"`PAPER`'s CPU per step on grid_3x3: {paper_3x3:.1f} ms (median over its runs).", "",
              "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]
     for rung in ladder():
