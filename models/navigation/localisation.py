@@ -63,8 +63,10 @@ def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, confi
     if doors is None:
         return likelihood
     states = np.flatnonzero(likelihood)  # the doors of the others do not matter: their evidence is 0
-    open_probability = np.where(model.visited[states, None], 1.0 - model.blocked_probabilities(states),
-                                UNKNOWN_DOOR)
+    open_probability = np.full((states.size, doors.size), UNKNOWN_DOOR)
+    seen = model.visited[states]  # only the visited states' doors are known (read from B)
+    if seen.any():
+        open_probability[seen] = 1.0 - model.blocked_probabilities(states[seen])
     noise = config.door_noise
     read_open = noise + (1.0 - 2.0 * noise) * open_probability
     likelihood[states] *= np.where(doors[None, :], read_open, 1.0 - read_open).prod(axis=1)
