@@ -66,7 +66,7 @@ from aifgraph.planners.protocol import Path, Plan
 from .config import MAP_SWITCHES, NavigationConfig
 from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
                            tracking_prior)
-from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved
+from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved, one_hot
 from .pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, effective_action
 from .planning import FrontierView, ScoreTerms, capped_belief, graph_view, local_view, reachable_states
 
@@ -202,8 +202,7 @@ class NavigationAgent:
         if state is None:
             raise ValueError(f"pose {pose} has no state in the model (its poses: {model.poses[:8]}...)")
         self.pose = pose
-        self.belief = np.zeros(model.num_states)
-        self.belief[state] = 1.0
+        self.belief = one_hot(state, model.num_states)
         if self.config.pose_tracking:
             self._tracker = PoseTracker(pose, None, self._noise, self._record, self.config.pose_window)
 
@@ -453,8 +452,7 @@ class NavigationAgent:
         model = self.model
         self.status = RELOCALISED
         self.pose = model.poses[int(model.state_pose[state])]
-        self.belief = np.zeros(model.num_states)
-        self.belief[state] = 1.0
+        self.belief = one_hot(state, model.num_states)
         self._history.clear()
         self._window_prior.clear()
         self._history.append(_Step(colour, self.pose, None))
@@ -638,8 +636,7 @@ class NavigationAgent:
     def _plan_path(self, allowed: np.ndarray) -> Plan:
         """The Viterbi planner's step (module docstring), its path in model state indices."""
         model = self.model
-        start = np.zeros(model.num_states)
-        start[int(np.argmax(self.belief))] = 1.0
+        start = one_hot(int(np.argmax(self.belief)), model.num_states)
         view, states = graph_view(model, start, self.config.viterbi_max_steps, self.path_targets())
         plan = self.planner.plan(view, start[states], allowed, self.rng)
         if plan.path is None:
