@@ -37,9 +37,9 @@ AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 1
 CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts", "imagine_at_start",
               "support_floor", "sparse_transitions", "kidnap_detection", "seek_frontier")
 """The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
-MMP_ONLY = ("mmp_shared_window", "goal_preference", "lost_view_limit")
+NO_RUNG = ("mmp_shared_window", "goal_preference", "lost_view_limit", "displacement_filter")
 """Switches that change nothing in fixed-point exploration of these worlds (MMP inference only, goal mode
-only, steps while lost, which ``IMPROVED`` never is here): they get no rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
+only, steps while lost, which ``IMPROVED`` never is here, and displacements, of which there are none): they get no rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
 ``PAPER`` and ``IMPROVED`` there)."""
 
 
@@ -53,9 +53,9 @@ def ladder() -> dict[str, object]:
     for k, name in enumerate(CUMULATIVE):
         config = replace(config, **{name: getattr(IMPROVED, name)})
         if k == len(CUMULATIVE) - 1:
-            config = replace(config, **{other: getattr(IMPROVED, other) for other in MMP_ONLY})
+            config = replace(config, **{other: getattr(IMPROVED, other) for other in NO_RUNG})
         rungs[f"{'PAPER' if k == 0 else '...'} + {name}" + (" = IMPROVED" if k == len(CUMULATIVE) - 1 else "")] = config
-    if config != IMPROVED or set(CUMULATIVE) | set(MMP_ONLY) != set(SWITCHES):
+    if config != IMPROVED or set(CUMULATIVE) | set(NO_RUNG) != set(SWITCHES):
         raise AssertionError("the ladder must end at IMPROVED and name every switch")
     return rungs
 
@@ -122,8 +122,8 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
              "added one after another from `PAPER + certain_pose` (`... + name` keeps it and every switch above "
              "it), the last of which is "
              "`IMPROVED`, all of them.", "",
-             f"`{'`, `'.join(MMP_ONLY)}` change nothing in fixed-point exploration of these worlds (MMP inference "
-             "only, goal mode only, steps while lost), so they have no rung of their own: they are set with the "
+             f"`{'`, `'.join(NO_RUNG)}` change nothing in fixed-point exploration of these worlds (MMP inference "
+             "only, goal mode only, steps while lost, displacements), so they have no rung of their own: they are set with the "
              "last rung; the MMP rows of `summary.md` compare `PAPER` and `IMPROVED` there.", "",
              f"`PAPER`'s CPU per step on grid_3x3: {paper_3x3:.1f} ms (median over its runs).", "",
              "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]

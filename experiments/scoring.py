@@ -167,7 +167,8 @@ def map_errors(model, cells, states, successors, config: ScoringConfig = Scoring
     Args:
         model: the agent's ``B[next, prev, action]``, anything :func:`believed_transitions` reads.
         cells: ``(T,)`` the true cell index at each step.
-        states: ``(T,)`` the agent's most probable state at each step.
+        states: ``(T,)`` the agent's most probable state at each step, or ``UNMAPPED`` at a step it now
+            places in no state of its map (an agent that undid a displacement, in a room it has not mapped).
         successors: the world's ``(n_cells, n_actions)`` successor table (as it stands at the end).
     """
     believed = believed_transitions(model, config.threshold)
@@ -175,9 +176,11 @@ def map_errors(model, cells, states, successors, config: ScoringConfig = Scoring
     cells, states = np.asarray(cells), np.asarray(states)
     if cells.ndim != 1 or cells.shape != states.shape:
         raise ValueError(f"cells and states must be 1-D of the same length, got {cells.shape} and {states.shape}")
-    if states.size and (states.min() < 0 or states.max() >= believed.n_states):
-        raise ValueError(f"states must be in [0, {believed.n_states}), got {states.min()}..{states.max()}")
-    room = most_frequent_state(states, cells, believed.n_states)  # state -> the cell it stands for
+    if states.size and (states.min() < UNMAPPED or states.max() >= believed.n_states):
+        raise ValueError(f"states must be in [0, {believed.n_states}) or {UNMAPPED}, got "
+                         f"{states.min()}..{states.max()}")
+    mapped = states != UNMAPPED
+    room = most_frequent_state(states[mapped], cells[mapped], believed.n_states)  # state -> the cell it stands for
     placed = room != UNMAPPED
     twice = int((np.bincount(room[placed], minlength=table.shape[0]) >= 2).sum())
     edge = placed[believed.next] & placed[believed.prev]

@@ -34,6 +34,17 @@ class GrowableArray:
         array._view = values
         return array
 
+    def __getstate__(self) -> dict:
+        """The buffer and the logical shape: ``array`` is made again as a view of the buffer on unpickling
+        and ``copy.deepcopy`` (copied on its own, it would stop being one, and writes through it would be
+        lost at the next growth)."""
+        return {"buffer": self._buffer, "shape": self._shape}
+
+    def __setstate__(self, state: dict) -> None:
+        self._buffer = state["buffer"]
+        self._shape = tuple(state["shape"])
+        self._view = self._buffer[tuple(slice(0, n) for n in self._shape)]
+
     @property
     def shape(self) -> tuple[int, ...]:
         return self._shape

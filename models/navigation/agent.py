@@ -64,6 +64,7 @@ from aifgraph.planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner
 from aifgraph.planners.protocol import Path, Plan
 
 from .config import MAP_SWITCHES, NavigationConfig
+from .displacement import DisplacementFilter
 from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
                            tracking_prior)
 from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved, one_hot
@@ -95,6 +96,15 @@ class _WindowEntry:
 
 
 @dataclass(frozen=True)
+class _Checkpoint:
+    """The agent as it stood before step ``index`` (``config.displacement_filter``: a displacement found
+    later is undone back to a checkpoint, then the steps up to its onset are replayed)."""
+
+    index: int
+    snapshot: dict
+
+
+@dataclass(frozen=True)
 class _Step:
     """What MMP needs of a past tracked step: its outcomes and the action that led to it (None at the
     window's first step when nothing led to it: the start, or a re-localisation)."""
@@ -106,6 +116,11 @@ class _Step:
 
 TRACKING, LOST, RELOCALISED = "tracking", "lost", "relocalised"
 """The values of ``NavigationAgent.status`` (see the module docstring)."""
+
+CHECKPOINT_EVERY = 64
+"""With ``displacement_filter``: the fewest steps between two snapshots the agent can be set back to."""
+CHECKPOINTS = 3
+"""With ``displacement_filter``: the snapshots kept (the onset of a displacement is undone back to one)."""
 
 
 class NavigationAgent:
@@ -138,6 +153,8 @@ class NavigationAgent:
             marginal, `models.navigation.pose_tracking`); else None.
         revisions: with ``pose_tracking``, how many times an earlier step's pose was revised (and the model
             set back and relearnt).
+        displacements: with ``displacement_filter``, the displacements found (each undone back to its onset,
+            :meth:`NavigationAgent._undo_displacement`), as ``(step found, onset, offset)``.
     """
 
     def __init__(self, config: NavigationConfig = NavigationConfig(), seed=None, *,
@@ -176,6 +193,16 @@ class NavigationAgent:
         self.pose_belief: dict | None = None
         self.revisions = 0
         self.believed_states: list[int] = []
+        # displacement filter (config.displacement_filter): the filter, snapshots to undo to, the steps since
+        # the oldest snapshot
+        self._filter: DisplacementFilter | None = None
+        if config.displacement_filter:
+            self._filter = DisplacementFilter(config.displacement_filter_weight, config.displacement_filter_recent,
+                                              config.colour_noise, config.door_noise)
+        self._checkpoints: deque[_Checkpoint] = deque(maxlen=CHECKPOINTS)
+        self._replay: deque[tuple[int, WindowStep]] = deque()
+        self._reckoned: tuple[int, int] = (0, 0) if pose is None else tuple(int(v) for v in pose)
+        self.displacements: list[tuple[int, int, tuple[int, int]]] = []
         if model is not None:
             self._start_from(model, pose)
         elif pose is not None:
@@ -213,6 +240,8 @@ class NavigationAgent:
         colour, open_moves, moved_flag = self._parse(observation)
         if self.model is None:
             self._begin(colour, open_moves)
+            if self._filter is not None:
+                self._filter.record(self.pose, colour, open_moves, 0)
             return self._act(colour, open_moves)
         config = self.config
         action = self.last_action
@@ -224,7 +253,14 @@ class NavigationAgent:
         if config.pose_tracking and self.pose is not None:
             self._step_on_window(step)
             return self._act(colour, open_moves)
+        index = len(self.believed_states)
+        if self._filter is not None:
+            self._keep_checkpoint(index, step)
+            if self._watch_before(index, step):
+                return self._act(colour, open_moves)
         self._dead_reckoned_step(step)
+        if self._filter is not None:
+            self._watch_after(index, step)
         if config.pose_tracking and self.pose is not None:  # re-localised after being lost
             self._restart_window(step)
         return self._act(colour, open_moves)
@@ -251,6 +287,83 @@ class NavigationAgent:
             self._relocalise(state, colour)
         else:
             self._lose(belief)
+
+    # --- a displacement carried over the steps (config.displacement_filter) ------------------------------
+
+    def _keep_checkpoint(self, index: int, step: WindowStep) -> None:
+        """Before step ``index``: a snapshot every ``max(CHECKPOINT_EVERY, num_states // 32)`` tracked steps
+        (so that their cost per step does not grow with the map), the last :data:`CHECKPOINTS` kept, and
+        the steps since the oldest."""
+        every = max(CHECKPOINT_EVERY, self.model.num_states // 32)
+        if self.pose is not None and (not self._checkpoints or index - self._checkpoints[-1].index >= every):
+            self._checkpoints.append(_Checkpoint(index, self._snapshot()))
+            while self._replay and self._replay[0][0] < self._checkpoints[0].index:
+                self._replay.popleft()
+        if self._checkpoints:
+            self._replay.append((index, step))
+
+    def _watch_before(self, index: int, step: WindowStep) -> bool:
+        """Step ``index`` seen from the dead-reckoned pose, which moves by every felt move, lost or not:
+        the filter's update (`models.navigation.displacement`); True if it found a displacement and undid
+        it (the agent is then re-localised: nothing else happens at this step)."""
+        if step.action != STAY and step.moved:
+            self._reckoned = moved(self._reckoned, step.action)
+        watch = self._filter
+        watch.observe(index, self._reckoned, step.colour, step.doors)
+        found = watch.detection()
+        if found is None or found.margin < self.config.confidence_margin:
+            return False
+        return self._undo_displacement(index, step, found.offset)
+
+    def _watch_after(self, index: int, step: WindowStep) -> None:
+        """After the one-step localisation: a tracked room is recorded; a re-localisation away from the
+        dead-reckoned pose is a displacement by the difference, undone back to its most probable onset."""
+        if self.status == TRACKING:
+            self._filter.record(self.pose, step.colour, step.doors, index)
+        elif self.status == RELOCALISED:
+            offset = (self.pose[0] - self._reckoned[0], self.pose[1] - self._reckoned[1])
+            if offset == (0, 0) or not self._undo_displacement(index, step, offset):
+                self._reckoned = self.pose
+                self._filter.reset()
+
+    def _undo_displacement(self, index: int, step: WindowStep, offset: tuple[int, int]) -> bool:
+        """The agent was carried by ``offset`` (true pose = dead-reckoned pose + offset) at one of the
+        filter's most probable onsets (`DisplacementFilter.onset`, from the oldest checkpoint on). If the
+        room it is in was recorded before the earliest of them: set the agent back to its last checkpoint
+        before that onset, replay the steps up to it, re-localise the agent in that room (nothing learnt at
+        this step) and return True. Everything learnt since the earliest onset is undone, since it may have
+        been learnt in the displaced frame. Its states at the steps from the latest onset on are the states
+        of their dead-reckoned poses plus ``offset`` where the map has one; at the steps between the two
+        onsets, and where the map has none, ``-1`` (a step it cannot place in a mapped room). Else change
+        nothing and return False."""
+        watch = self._filter
+        if not self._checkpoints:
+            return False
+        target = (self._reckoned[0] + offset[0], self._reckoned[1] + offset[1])
+        earliest, latest = watch.onset(offset, self._checkpoints[0].index)
+        room = watch.rooms.get(target)
+        if room is None or room.step >= earliest:
+            return False
+        reckoned = {past: pose for past, pose, _, _ in watch.log}
+        checkpoint = next(c for c in reversed(self._checkpoints) if c.index <= earliest)
+        self._restore(checkpoint.snapshot)
+        for replayed, logged in self._replay:
+            if checkpoint.index <= replayed < earliest:
+                self._dead_reckoned_step(logged)
+        model = self.model
+        for past in range(earliest, index):
+            pose = reckoned.get(past)
+            state = None if pose is None or past < latest else model.state_at((pose[0] + offset[0],
+                                                                                pose[1] + offset[1]))
+            self.believed_states[past] = -1 if state is None else state
+        self._relocalise(model.state_at(target), step.colour)
+        self._reckoned = target
+        watch.forget_since(earliest)
+        watch.reset()
+        self._checkpoints.clear()
+        self._replay.clear()
+        self.displacements.append((index, earliest, offset))
+        return True
 
     # --- the pose as a hidden variable (config.pose_tracking) ---------------------------------------------
 

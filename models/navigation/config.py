@@ -110,6 +110,23 @@ class NavigationConfig:
             enough that
             being carried into a visited room of another colour or other doors than the dead-reckoned
             room, itself visited, is noticed (on grid_3x3 and grid_4x4, every such kidnapping tried).
+        displacement_filter: carry the hypothesis of a displacement over the steps
+            (`models.navigation.displacement`): the posterior odds of every offset between the dead-reckoned
+            frame and the true one, with the onset summed over, from the colours and doors of the rooms
+            recorded before it. When one offset's posterior beats every other hypothesis (no displacement
+            included) by ``confidence_margin`` and the room it puts the agent in is known, the agent is set
+            back to before the most probable onset (the steps since are unlearnt: a snapshot, then the steps
+            up to the onset replayed), re-localised there, and its past states since the onset are those of
+            the offset's poses. Being carried into a visited room while the dead-reckoned room is a new one
+            (the usual case while exploring) is noticed within a few steps instead of not at all. Needs
+            ``kidnap_detection`` and ``certain_pose``; not with ``pose_tracking`` (a slip changes the offset).
+            False (the authors', who never notice a displacement).
+        displacement_filter_weight: the filter's prior probability, each step, of a displacement (1e-6):
+            under no displacement its odds are a martingale, so a false alarm (odds 5.7 to 1 for one offset)
+            comes about once in ``5.7 / this`` steps; detection needs about ``log16(5.7 rooms / this)`` steps in
+            rooms of 16 colours.
+        displacement_filter_recent: a room first visited within this many steps (10) counts, for the filter,
+            as learnt after any onset (in the displaced frame).
         door_noise: probability that the door sense misreads one door, in the evidence the doors give
             about the state (0.05). It bounds how strongly one door mask can contradict a state.
 
@@ -202,6 +219,9 @@ class NavigationConfig:
     confidence_margin: float = 0.7
     relocalise_margin: float = 0.5
     displacement_weight: float = 5e-3
+    displacement_filter: bool = False
+    displacement_filter_weight: float = 1e-6
+    displacement_filter_recent: int = 10
     door_noise: float = 0.05
     pose_tracking: bool = False
     pose_window: int = 24
@@ -243,7 +263,7 @@ class NavigationConfig:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         for name in ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
                      "imagine_at_start", "kidnap_detection", "mmp_shared_window", "use_param_info_gain",
-                     "door_sense", "pose_tracking", "seek_frontier"):
+                     "door_sense", "pose_tracking", "seek_frontier", "displacement_filter"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget",
@@ -260,6 +280,15 @@ class NavigationConfig:
                 raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)!r}")
         if not 0 <= self.displacement_weight < 1:
             raise ValueError(f"displacement_weight must be in [0, 1), got {self.displacement_weight!r}")
+        if not 0 < self.displacement_filter_weight < 1:
+            raise ValueError(f"displacement_filter_weight must be in (0, 1), got {self.displacement_filter_weight!r}")
+        if isinstance(self.displacement_filter_recent, bool) or not isinstance(self.displacement_filter_recent, int) \
+                or self.displacement_filter_recent < 0:
+            raise ValueError(f"displacement_filter_recent must be an int >= 0, got {self.displacement_filter_recent!r}")
+        if self.displacement_filter and not (self.kidnap_detection and self.certain_pose) or \
+                self.displacement_filter and self.pose_tracking:
+            raise ValueError("displacement_filter needs kidnap_detection and certain_pose (one state per pose), and "
+                             "not pose_tracking (a slip changes the offset it tracks)")
         if not 0 < self.door_noise < 0.5:
             raise ValueError(f"door_noise must be in (0, 0.5), got {self.door_noise!r}")
         for name in ("slip", "colour_noise"):
@@ -282,7 +311,7 @@ class NavigationConfig:
 
 SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
             "imagine_at_start", "kidnap_detection", "support_floor", "seek_frontier", "mmp_shared_window",
-            "goal_preference", "lost_view_limit")
+            "goal_preference", "lost_view_limit", "displacement_filter")
 """The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
 MAP_SWITCHES = ("sparse_transitions", "accumulate_colour_counts", "certain_pose")
@@ -295,13 +324,16 @@ PAPER = NavigationConfig()
 
 IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
                             certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
-                            mmp_shared_window=True, goal_preference=4.0, seek_frontier=True, lost_view_limit=256)
+                            mmp_shared_window=True, goal_preference=4.0, seek_frontier=True, lost_view_limit=256,
+                            displacement_filter=True)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
-ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05, door_forgetting=0.1)
+ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05, door_forgetting=0.1,
+                 displacement_filter=False)
 """``IMPROVED`` with the pose a hidden variable (``pose_tracking``), assuming moves slip with probability 0.1
 and colours are misread with probability 0.05, and forgetting a door the door sense contradicts
-(``door_forgetting``): the agent for worlds with uncertainty (`benchmarks/noise.py`
+(``door_forgetting``), without the ``displacement_filter`` (its offset is rigid, a slip breaks it): the
+agent for worlds with uncertainty (`benchmarks/noise.py`
 measures it beside ``IMPROVED`` and ``PAPER``, in noiseless worlds too)."""
 
 EXPLORER = replace(IMPROVED, use_param_info_gain=True)

@@ -1,0 +1,311 @@
+"""Was I carried? The hypothesis of a past displacement, carried over the steps, on the poses of the map.
+
+Beyond the authors' code (``config.displacement_filter``). `models.navigation.localisation` weighs, at each
+step alone, a displacement to a visited room against dead reckoning; it notices being carried only when the
+dead-reckoned room is a visited one whose colour or doors the agent does not see. While the agent explores,
+its dead-reckoned room is usually one it has never seen, which predicts nothing: carried into rooms it knows,
+it would learn them a second time at the wrong poses. This filter keeps the evidence of every step since.
+
+Without slips, a displacement changes the agent's frame by a constant: if it was carried at step ``t0``, its
+true pose at every later step ``t`` is its dead-reckoned pose ``p_t`` plus one offset ``d``. The hypotheses are
+``H0`` (never carried) and ``H(d, t0)`` for every offset ``d != 0`` and onset ``t0``. What each predicts at
+step ``t`` (the rooms are the poses the agent has recorded, each with the colour and doors seen at its first
+visit):
+
+- ``H0``: the room recorded at ``p_t`` (any time before ``t``), or an unknown room;
+- ``H(d, t0)``: the room recorded at ``p_t + d`` before ``t0``. A room recorded within the last ``recent``
+  steps counts as recorded after the onset (the agent does not know ``t0``; a room seen in the last few steps
+  is treated as learnt in the displaced frame, as it would be if the onset were older). When ``p_t + d``
+  holds no such room, the room is unknown if ``p_t`` is an old room (one ``H0`` knows from before the
+  onset), and otherwise whatever ``H0`` predicts (both frames then walk rooms learnt since the onset).
+
+Likelihoods: a known room of colour ``c`` and door mask ``m`` gives ``P(o, doors) = ((1 - eps)[o = c] +
+eps / C) prod_k (1 - eta if doors[k] = m[k] else eta)``; an unknown room ``(1 / C) prod_k q^doors[k] (1 -
+q)^(1 - doors[k])``, where ``C`` is the number of colours seen, ``eps`` the assumed colour misreading (never
+0: one misread does not end a hypothesis), ``eta`` the door noise and ``q`` the share of open doors seen
+(Laplace's rule).
+
+The onset is summed over (the Shiryaev-Roberts statistic): with ``LR_t(d) = P_d(o_t) / P_0(o_t)`` and a
+prior ``w`` per step and offset (``weight`` divided by the number of rooms recorded),
+``R_t(d) = (R_t-1(d) + w) LR_t(d)`` is the posterior odds of ``H(d, .)`` against ``H0``; the posterior of
+``d`` is ``R(d) / (1 + sum R)``. The offsets are those that put some pose of the map on another (a box of
+``(2H - 1) x (2W - 1)`` for an ``H x W`` map), held densely: a step costs a few passes over that box.
+``onset(d, since)`` computes, for one offset, the most probable onsets exactly from the logged steps.
+
+Everything here is in the agent's own frame (``(row, col)`` poses); the filter knows nothing of the model.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Pose
+
+COLOUR_FLOOR = 1e-3
+"""The least colour misreading assumed (``eps``), so that no hypothesis is ever given probability 0."""
+
+UNKNOWN = 0
+"""Code of a pose with no (old enough) room."""
+DOOR_PATTERNS = 17
+"""Door masks of a room: 16 patterns of the four doors, and one for a room seen without the door sense."""
+NO_DOORS = 16
+
+
+@dataclass(frozen=True)
+class Room:
+    """A room as first seen: its colour, its doors (``(4,)`` bools LEFT, RIGHT, UP, DOWN, or None without
+    the door sense) and the step of that first visit."""
+
+    colour: int
+    doors: tuple[bool, ...] | None
+    step: int
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The displacement the filter believes in: the ``offset`` (true pose = dead-reckoned pose + offset),
+    its posterior ``probability`` and the ``margin`` over the next most probable hypothesis (``H0``
+    included)."""
+
+    offset: Pose
+    probability: float
+    margin: float
+
+
+def door_mask(doors) -> int:
+    """The 4-bit pattern of a door observation (bit ``k`` set when door ``k`` is open), NO_DOORS for None."""
+    if doors is None:
+        return NO_DOORS
+    return int(sum(1 << k for k, is_open in enumerate(doors) if is_open))
+
+
+class DisplacementFilter:
+    """The posterior odds of every displacement offset against none (module docstring).
+
+    Args:
+        weight: prior probability, each step, of being carried (``mu``).
+        recent: steps after its first visit before a room counts as recorded before any onset.
+        colour_noise: the colour misreading assumed (at least :data:`COLOUR_FLOOR`).
+        door_noise: the door misreading assumed, in (0, 0.5).
+    """
+
+    def __init__(self, weight: float, recent: int, colour_noise: float, door_noise: float):
+        if not 0 < weight < 1:
+            raise ValueError(f"weight must be in (0, 1), got {weight!r}")
+        if isinstance(recent, bool) or not isinstance(recent, int) or recent < 0:
+            raise ValueError(f"recent must be an int >= 0, got {recent!r}")
+        if not 0 < door_noise < 0.5:
+            raise ValueError(f"door_noise must be in (0, 0.5), got {door_noise!r}")
+        self.weight = float(weight)
+        self.recent = recent
+        self.colour_noise = max(float(colour_noise), COLOUR_FLOOR)
+        self.door_noise = float(door_noise)
+        self.rooms: dict[Pose, Room] = {}
+        self._colour_index: dict[int, int] = {}
+        self._doors_seen = 0
+        self._doors_open = 0
+        self._young: deque[Pose] = deque()  # rooms not yet old, in order of first visit
+        self._origin = (0, 0)  # the pose of the grid's first cell
+        self._codes = np.zeros((0, 0), dtype=np.int32)  # padded grid of old rooms' codes (see _place)
+        self._odds = np.zeros((0, 0))  # R over the offsets, (2H - 1, 2W - 1), offset 0 at (H - 1, W - 1)
+        self._shape = (0, 0)  # H, W
+        self.log: list[tuple[int, Pose, int, tuple[bool, ...] | None]] = []
+        """The steps observed since the last :meth:`reset`: ``(step, pose, colour, doors)``."""
+
+    # --- what the filter holds -----------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget the odds and the log (after a re-localisation: a new frame, no displacement yet)."""
+        self._odds[:] = 0.0
+        self.log.clear()
+
+    def forget_since(self, step: int) -> None:
+        """Drop the rooms first visited at ``step`` or later (learnt in a frame now known to be wrong)."""
+        self.rooms = {pose: room for pose, room in self.rooms.items() if room.step < step}
+        self._young = deque(pose for pose in self._young if pose in self.rooms)
+        self._codes[:] = UNKNOWN
+        for pose, room in self.rooms.items():
+            if pose not in self._young:
+                self._place(pose, room)
+
+    def record(self, pose: Pose, colour: int, doors, step: int) -> None:
+        """The room at ``pose`` as the agent saw it at ``step``, if it is its first visit."""
+        if pose in self.rooms:
+            return
+        doors = None if doors is None else tuple(bool(v) for v in doors)
+        self.rooms[pose] = Room(int(colour), doors, int(step))
+        self._colour_of(int(colour))
+        if doors is not None:
+            self._doors_seen += len(doors)
+            self._doors_open += sum(doors)
+        self._cover(pose)
+        self._young.append(pose)
+
+    # --- one step ------------------------------------------------------------------------------------
+
+    def observe(self, step: int, pose: Pose, colour: int, doors) -> None:
+        """Update the odds with what is seen at ``step`` from the dead-reckoned ``pose`` (before the room
+        there is recorded)."""
+        doors = None if doors is None else tuple(bool(v) for v in doors)
+        self.log.append((int(step), pose, int(colour), doors))
+        while self._young and self.rooms[self._young[0]].step < step - self.recent:
+            old = self._young.popleft()
+            self._place(old, self.rooms[old])
+        if not self.rooms:
+            return
+        self._cover(pose)
+        ratio = self._ratio_table(pose, int(colour), doors)
+        H, W = self._shape
+        row, col = pose[0] - self._origin[0], pose[1] - self._origin[1]
+        window = self._codes[row:row + 2 * H - 1, col:col + 2 * W - 1]
+        odds = self._odds
+        odds += self.weight / len(self.rooms)
+        odds *= ratio[window]
+        odds[H - 1, W - 1] = 0.0  # offset 0 is H0
+
+    def detection(self) -> Detection | None:
+        """The most probable offset, or None while no offset is more probable than ``H0``."""
+        odds = self._odds
+        if not odds.size:
+            return None
+        top = int(np.argmax(odds))
+        best = float(odds.flat[top])
+        if best <= 1.0:
+            return None
+        total = 1.0 + float(odds.sum())
+        second = max(1.0, float(np.partition(odds.ravel(), odds.size - 2)[-2]) if odds.size > 1 else 0.0)
+        H, W = self._shape
+        offset = (top // (2 * W - 1) - (H - 1), top % (2 * W - 1) - (W - 1))
+        return Detection(offset, best / total, (best - second) / total)
+
+    def odds(self, offset: Pose) -> float:
+        """``R(offset)`` (0 for an offset that puts no pose of the map on another)."""
+        H, W = self._shape
+        i, j = offset[0] + H - 1, offset[1] + W - 1
+        if not (0 <= i < 2 * H - 1 and 0 <= j < 2 * W - 1) or offset == (0, 0):
+            return 0.0
+        return float(self._odds[i, j])
+
+    def onset(self, offset: Pose, since: int) -> tuple[int, int]:
+        """The most probable onsets, from ``since`` on, of a displacement by ``offset``: the logged steps
+        ``t0`` maximising ``prod_{t >= t0} LR_t(offset; t0)`` (the earliest and the latest of them).
+
+        Unlike the odds, this is exact in the onset: ``H(offset, t0)`` predicts from the rooms recorded
+        before ``t0`` (not from those older than ``recent`` steps), so a room learnt in the displaced
+        frame never counts against its own onset. Between the two returned steps the evidence cannot
+        tell when the agent was carried (a walk through rooms neither frame knew)."""
+        entries = [entry for entry in self.log if entry[0] >= since]
+        if not entries:
+            raise ValueError(f"no step logged since {since}")
+        steps = np.array([entry[0] for entry in entries])
+        never = np.iinfo(np.int64).max
+        here, there, null, known, unknown = [], [], [], [], []
+        for step, pose, colour, doors in entries:
+            home = self.rooms.get(pose)
+            away = self.rooms.get((pose[0] + offset[0], pose[1] + offset[1]))
+            blank = self._unknown_likelihood(colour, doors)
+            here.append(home.step if home is not None and home.step < step else never)
+            null.append(self._room_likelihood(home, colour, doors) if here[-1] < step else blank)
+            there.append(away.step if away is not None else never)
+            known.append(self._room_likelihood(away, colour, doors) if away is not None else 1.0)
+            unknown.append(blank)
+        here, there = np.array(here), np.array(there)
+        null, known, unknown = np.array(null), np.array(known), np.array(unknown)
+        log_known, log_unknown = np.log(known / null), np.log(unknown / null)
+        totals = np.empty(steps.size)
+        for k, t0 in enumerate(steps):
+            ratio = np.where(there[k:] < t0, log_known[k:], np.where(here[k:] < t0, log_unknown[k:], 0.0))
+            totals[k] = ratio.sum()
+        best = np.flatnonzero(totals >= totals.max() - 1e-9)
+        return int(steps[best[0]]), int(steps[best[-1]])
+
+    # --- likelihoods ---------------------------------------------------------------------------------
+
+    def _colour_of(self, colour: int) -> int:
+        if colour not in self._colour_index:
+            self._colour_index[colour] = len(self._colour_index)
+        return self._colour_index[colour]
+
+    def _unknown_likelihood(self, colour: int, doors) -> float:
+        """``(1 / C) prod q^d (1 - q)^(1 - d)``."""
+        known = len(self._colour_index) + (colour not in self._colour_index)
+        likelihood = 1.0 / known
+        if doors is not None:
+            q = (self._doors_open + 1.0) / (self._doors_seen + 2.0)
+            likelihood *= float(np.prod([q if is_open else 1.0 - q for is_open in doors]))
+        return likelihood
+
+    def _room_likelihood(self, room: Room, colour: int, doors) -> float:
+        known = len(self._colour_index) + (colour not in self._colour_index)
+        eps = self.colour_noise
+        likelihood = (1.0 - eps) * (room.colour == colour) + eps / known
+        if doors is not None and room.doors is not None:
+            eta = self.door_noise
+            likelihood *= float(np.prod([1.0 - eta if a == b else eta for a, b in zip(doors, room.doors)]))
+        return likelihood
+
+    def _ratio_table(self, pose: Pose, colour: int, doors) -> np.ndarray:
+        """``LR`` of every code at this step (index :data:`UNKNOWN` and ``1 + colour * 17 + mask``)."""
+        known = len(self._colour_index) + (colour not in self._colour_index)
+        here = self.rooms.get(pose)
+        null = self._unknown_likelihood(colour, doors) if here is None else self._room_likelihood(here, colour, doors)
+        eps = self.colour_noise
+        colour_part = np.full(len(self._colour_index), eps / known)
+        if colour in self._colour_index:
+            colour_part[self._colour_index[colour]] += 1.0 - eps
+        door_part = np.ones(DOOR_PATTERNS)
+        if doors is not None:
+            eta = self.door_noise
+            seen = door_mask(doors)
+            for mask in range(16):
+                differ = bin(mask ^ seen).count("1")
+                door_part[mask] = (1.0 - eta) ** (4 - differ) * eta ** differ
+        table = np.empty(1 + colour_part.size * DOOR_PATTERNS)
+        table[1:] = (colour_part[:, None] * door_part[None, :]).ravel() / null
+        old_here = here is not None and here.step < self.log[-1][0] - self.recent if self.log else False
+        table[UNKNOWN] = self._unknown_likelihood(colour, doors) / null if old_here else 1.0
+        return table
+
+    # --- the grid ------------------------------------------------------------------------------------
+
+    def _code(self, room: Room) -> int:
+        return 1 + self._colour_index[room.colour] * DOOR_PATTERNS + door_mask(room.doors)
+
+    def _place(self, pose: Pose, room: Room) -> None:
+        """Write an old room's code in the padded grid (the map at ``(H - 1, W - 1)`` of it)."""
+        H, W = self._shape
+        self._codes[pose[0] - self._origin[0] + H - 1, pose[1] - self._origin[1] + W - 1] = self._code(room)
+
+    def _cover(self, pose: Pose) -> None:
+        """Grow the grid so that it covers ``pose`` (each axis that grows at least doubles, towards the
+        pose); the odds keep their offsets."""
+        H, W = self._shape
+        if H and 0 <= pose[0] - self._origin[0] < H and 0 <= pose[1] - self._origin[1] < W:
+            return
+        if H:
+            (r0, Hn), (c0, Wn) = (_grown(self._origin[k], (H, W)[k], pose[k]) for k in (0, 1))
+        else:
+            (r0, Hn), (c0, Wn) = (pose[0], 1), (pose[1], 1)
+        odds = np.zeros((2 * Hn - 1, 2 * Wn - 1))
+        if H:
+            odds[Hn - H:Hn + H - 1, Wn - W:Wn + W - 1] = self._odds
+        self._odds = odds
+        self._origin, self._shape = (r0, c0), (Hn, Wn)
+        self._codes = np.zeros((3 * Hn - 2, 3 * Wn - 2), dtype=np.int32)
+        for where, room in self.rooms.items():
+            if where not in self._young:
+                self._place(where, room)
+
+
+def _grown(low: int, size: int, value: int) -> tuple[int, int]:
+    """``(low, size)`` of an axis covering ``[low, low + size)`` grown to cover ``value``: unchanged if it
+    does, else at least doubled, the new part on the side of ``value``."""
+    if low <= value < low + size:
+        return low, size
+    if value < low:
+        new_size = max(2 * size, low + size - value)
+        return low + size - new_size, new_size
+    return low, max(2 * size, value - low + 1)
