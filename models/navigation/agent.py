@@ -230,6 +230,13 @@ class NavigationAgent:
             raise ValueError(f"pose {pose} has no state in the model (its poses: {model.poses[:8]}...)")
         self.pose = pose
         self.belief = one_hot(state, model.num_states)
+        if self._filter is not None:  # the map's visited rooms, as known before any step
+            visited = np.flatnonzero(model.visited)
+            colours = model.colour_table()[:, visited].argmax(axis=0)
+            doors = model.blocked_probabilities(visited) < 0.5 if self.config.door_sense else [None] * visited.size
+            for known, colour, open_doors in zip(visited, colours, doors):
+                self._filter.record(model.poses[int(model.state_pose[known])], model.colours[int(colour)],
+                                    open_doors, -1)
         if self.config.pose_tracking:
             self._tracker = PoseTracker(pose, None, self._noise, self._record, self.config.pose_window)
 
@@ -327,42 +334,34 @@ class NavigationAgent:
                 self._filter.reset()
 
     def _undo_displacement(self, index: int, step: WindowStep, offset: tuple[int, int]) -> bool:
-        """The agent was carried by ``offset`` (true pose = dead-reckoned pose + offset) at one of the
-        filter's most probable onsets (`DisplacementFilter.onset`, from the oldest checkpoint on). If the
-        room it is in was recorded before the earliest of them: set the agent back to its last checkpoint
-        before that onset, replay the steps up to it, re-localise the agent in that room (nothing learnt at
-        this step) and return True. Everything learnt since the earliest onset is undone, since it may have
-        been learnt in the displaced frame. Its states at the steps from the latest onset on are the states
-        of their dead-reckoned poses plus ``offset`` where the map has one; at the steps between the two
-        onsets, and where the map has none, ``-1`` (a step it cannot place in a mapped room). Else change
-        nothing and return False."""
+        """The agent was carried by ``offset`` (true pose = dead-reckoned pose + offset) at some step since
+        its oldest checkpoint, ``onset`` the first by which it may have happened (`DisplacementFilter.onset`).
+        If the room it is in was recorded before ``onset``: set the agent back to its last checkpoint before
+        ``onset``, replay the steps up to it, re-localise the agent in that room (nothing learnt at this
+        step) and return True. Everything learnt from ``onset`` on is undone, since it may have been learnt
+        in the displaced frame, and the agent places those steps in no room of its map (its believed state
+        ``-1``). Else change nothing and return False."""
         watch = self._filter
         if not self._checkpoints:
             return False
         target = (self._reckoned[0] + offset[0], self._reckoned[1] + offset[1])
-        earliest, latest = watch.onset(offset, self._checkpoints[0].index)
+        onset = watch.onset(offset, self._checkpoints[0].index)
         room = watch.rooms.get(target)
-        if room is None or room.step >= earliest:
+        if room is None or room.step >= onset:
             return False
-        reckoned = {past: pose for past, pose, _, _ in watch.log}
-        checkpoint = next(c for c in reversed(self._checkpoints) if c.index <= earliest)
+        checkpoint = next(c for c in reversed(self._checkpoints) if c.index <= onset)
         self._restore(checkpoint.snapshot)
         for replayed, logged in self._replay:
-            if checkpoint.index <= replayed < earliest:
+            if checkpoint.index <= replayed < onset:
                 self._dead_reckoned_step(logged)
-        model = self.model
-        for past in range(earliest, index):
-            pose = reckoned.get(past)
-            state = None if pose is None or past < latest else model.state_at((pose[0] + offset[0],
-                                                                                pose[1] + offset[1]))
-            self.believed_states[past] = -1 if state is None else state
-        self._relocalise(model.state_at(target), step.colour)
+        self.believed_states[onset:index] = [-1] * (index - onset)
+        self._relocalise(self.model.state_at(target), step.colour)
         self._reckoned = target
-        watch.forget_since(earliest)
+        watch.forget_since(onset)
         watch.reset()
         self._checkpoints.clear()
         self._replay.clear()
-        self.displacements.append((index, earliest, offset))
+        self.displacements.append((index, onset, offset))
         return True
 
     # --- the pose as a hidden variable (config.pose_tracking) ---------------------------------------------

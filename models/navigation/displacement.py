@@ -19,17 +19,24 @@ visit):
   holds no such room, the room is unknown if ``p_t`` is an old room (one ``H0`` knows from before the
   onset), and otherwise whatever ``H0`` predicts (both frames then walk rooms learnt since the onset).
 
-Likelihoods: a known room of colour ``c`` and door mask ``m`` gives ``P(o, doors) = ((1 - eps)[o = c] +
-eps / C) prod_k (1 - eta if doors[k] = m[k] else eta)``; an unknown room ``(1 / C) prod_k q^doors[k] (1 -
-q)^(1 - doors[k])``, where ``C`` is the number of colours seen, ``eps`` the assumed colour misreading (never
-0: one misread does not end a hypothesis), ``eta`` the door noise and ``q`` the share of open doors seen
-(Laplace's rule).
+Likelihoods: a known room of colour ``c`` and door mask ``m`` gives ``((1 - eps)[o = c] + eps / C)
+(eta / (1 - eta))^k``, with ``k`` the doors seen otherwise than ``m``; an unknown room ``1 / C``. ``C`` is the
+number of colours seen, ``eps`` the assumed colour misreading (never 0: one misread does not end a
+hypothesis), ``eta`` the door noise. The doors only count against a hypothesis: a proper model of an unknown
+room's doors would have to know that walls run on (walking along the world's edge, every room has the same
+wall), and one that does not (each door open with the share of open doors seen) makes every hypothesis that
+puts the agent along a known wall gain on ``H0`` at every step, which raised false alarms. As it is, under
+``H0`` the expected ratio of a step is at most 1 (the colours of unknown rooms are as likely as ``1 / C``
+says), so the odds are a supermartingale and a false alarm at odds ``A`` comes about once in ``A / weight``
+steps.
 
 The onset is summed over (the Shiryaev-Roberts statistic): with ``LR_t(d) = P_d(o_t) / P_0(o_t)`` and a
 prior ``w`` per step and offset (``weight`` divided by the number of rooms recorded),
 ``R_t(d) = (R_t-1(d) + w) LR_t(d)`` is the posterior odds of ``H(d, .)`` against ``H0``; the posterior of
 ``d`` is ``R(d) / (1 + sum R)``. The offsets are those that put some pose of the map on another (a box of
-``(2H - 1) x (2W - 1)`` for an ``H x W`` map), held densely: a step costs a few passes over that box.
+``(2H - 1) x (2W - 1)`` for an ``H x W`` map), held densely: a step costs a few passes over that box. The
+offsets outside it share one value (every pose they give is off the map), which a new part of the box
+takes when the map grows.
 ``onset(d, since)`` computes, for one offset, the most probable onsets exactly from the logged steps.
 
 Everything here is in the agent's own frame (``(row, col)`` poses); the filter knows nothing of the model.
@@ -47,6 +54,9 @@ from .model import Pose
 COLOUR_FLOOR = 1e-3
 """The least colour misreading assumed (``eps``), so that no hypothesis is ever given probability 0."""
 
+POSSIBLE = 0.01
+"""The posterior that the displacement had happened by a step above which what was learnt then is undone."""
+
 UNKNOWN = 0
 """Code of a pose with no (old enough) room."""
 DOOR_PATTERNS = 17
@@ -62,6 +72,29 @@ class Room:
     colour: int
     doors: tuple[bool, ...] | None
     step: int
+
+
+@dataclass(frozen=True)
+class Seen:
+    """A step as the filter saw it: the dead-reckoned ``pose``, the ``colour`` and ``doors`` seen, and
+    ``colours``, the number of colours known then (this one included): ``C``."""
+
+    step: int
+    pose: Pose
+    colour: int
+    doors: tuple[bool, ...] | None
+    colours: int
+
+    def unknown_likelihood(self) -> float:
+        """``1 / C``."""
+        return 1.0 / self.colours
+
+    def room_likelihood(self, room: Room, eps: float, eta: float) -> float:
+        """``((1 - eps)[o = c] + eps / C) (eta / (1 - eta))^k``, ``k`` the doors seen otherwise."""
+        likelihood = (1.0 - eps) * (room.colour == self.colour) + eps / self.colours
+        if self.doors is not None and room.doors is not None:
+            likelihood *= (eta / (1.0 - eta)) ** sum(a != b for a, b in zip(self.doors, room.doors))
+        return likelihood
 
 
 @dataclass(frozen=True)
@@ -105,21 +138,21 @@ class DisplacementFilter:
         self.door_noise = float(door_noise)
         self.rooms: dict[Pose, Room] = {}
         self._colour_index: dict[int, int] = {}
-        self._doors_seen = 0
-        self._doors_open = 0
         self._young: deque[Pose] = deque()  # rooms not yet old, in order of first visit
         self._origin = (0, 0)  # the pose of the grid's first cell
         self._codes = np.zeros((0, 0), dtype=np.int32)  # padded grid of old rooms' codes (see _place)
         self._odds = np.zeros((0, 0))  # R over the offsets, (2H - 1, 2W - 1), offset 0 at (H - 1, W - 1)
         self._shape = (0, 0)  # H, W
-        self.log: list[tuple[int, Pose, int, tuple[bool, ...] | None]] = []
-        """The steps observed since the last :meth:`reset`: ``(step, pose, colour, doors)``."""
+        self._outside = 0.0  # R of an offset outside the box: its poses all fell outside the map, so far
+        self.log: list[Seen] = []
+        """The steps observed since the last :meth:`reset`."""
 
     # --- what the filter holds -----------------------------------------------------------------------
 
     def reset(self) -> None:
         """Forget the odds and the log (after a re-localisation: a new frame, no displacement yet)."""
         self._odds[:] = 0.0
+        self._outside = 0.0
         self.log.clear()
 
     def forget_since(self, step: int) -> None:
@@ -138,9 +171,6 @@ class DisplacementFilter:
         doors = None if doors is None else tuple(bool(v) for v in doors)
         self.rooms[pose] = Room(int(colour), doors, int(step))
         self._colour_of(int(colour))
-        if doors is not None:
-            self._doors_seen += len(doors)
-            self._doors_open += sum(doors)
         self._cover(pose)
         self._young.append(pose)
 
@@ -150,21 +180,24 @@ class DisplacementFilter:
         """Update the odds with what is seen at ``step`` from the dead-reckoned ``pose`` (before the room
         there is recorded)."""
         doors = None if doors is None else tuple(bool(v) for v in doors)
-        self.log.append((int(step), pose, int(colour), doors))
+        seen = Seen(int(step), pose, int(colour), doors,
+                    len(self._colour_index) + (int(colour) not in self._colour_index))
+        self.log.append(seen)
         while self._young and self.rooms[self._young[0]].step < step - self.recent:
             old = self._young.popleft()
             self._place(old, self.rooms[old])
         if not self.rooms:
             return
         self._cover(pose)
-        ratio = self._ratio_table(pose, int(colour), doors)
+        ratio = self._ratio_table(seen)
         H, W = self._shape
         row, col = pose[0] - self._origin[0], pose[1] - self._origin[1]
         window = self._codes[row:row + 2 * H - 1, col:col + 2 * W - 1]
-        odds = self._odds
-        odds += self.weight / len(self.rooms)
+        odds, prior = self._odds, self.weight / len(self.rooms)
+        odds += prior
         odds *= ratio[window]
         odds[H - 1, W - 1] = 0.0  # offset 0 is H0
+        self._outside = (self._outside + prior) * ratio[UNKNOWN]
 
     def detection(self) -> Detection | None:
         """The most probable offset, or None while no offset is more probable than ``H0``."""
@@ -182,35 +215,41 @@ class DisplacementFilter:
         return Detection(offset, best / total, (best - second) / total)
 
     def odds(self, offset: Pose) -> float:
-        """``R(offset)`` (0 for an offset that puts no pose of the map on another)."""
+        """``R(offset)`` (0 for offset 0, which is ``H0``)."""
         H, W = self._shape
         i, j = offset[0] + H - 1, offset[1] + W - 1
-        if not (0 <= i < 2 * H - 1 and 0 <= j < 2 * W - 1) or offset == (0, 0):
+        if offset == (0, 0):
             return 0.0
+        if not (0 <= i < 2 * H - 1 and 0 <= j < 2 * W - 1):
+            return self._outside
         return float(self._odds[i, j])
 
-    def onset(self, offset: Pose, since: int) -> tuple[int, int]:
-        """The most probable onsets, from ``since`` on, of a displacement by ``offset``: the logged steps
-        ``t0`` maximising ``prod_{t >= t0} LR_t(offset; t0)`` (the earliest and the latest of them).
+    def onset(self, offset: Pose, since: int) -> int:
+        """The first logged step ``t >= since`` by which the displacement by ``offset`` may have happened: at
+        which the posterior ``P(onset <= t)`` reaches :data:`POSSIBLE`. The posterior of an onset ``t0`` is
+        proportional to ``prod_{t >= t0} LR_t(offset; t0)`` (the prior is all but flat over a few hundred
+        steps).
 
         Unlike the odds, this is exact in the onset: ``H(offset, t0)`` predicts from the rooms recorded
-        before ``t0`` (not from those older than ``recent`` steps), so a room learnt in the displaced
-        frame never counts against its own onset. Between the two returned steps the evidence cannot
-        tell when the agent was carried (a walk through rooms neither frame knew)."""
-        entries = [entry for entry in self.log if entry[0] >= since]
+        before ``t0`` (not from those older than ``recent`` steps), so a room learnt in the displaced frame
+        never counts against its own onset. Where the evidence cannot tell when the agent was carried (a
+        walk through rooms neither frame knew, a colour that matched by chance), the onset may be much
+        earlier than the displacement."""
+        entries = [seen for seen in self.log if seen.step >= since]
         if not entries:
             raise ValueError(f"no step logged since {since}")
-        steps = np.array([entry[0] for entry in entries])
+        steps = np.array([seen.step for seen in entries])
         never = np.iinfo(np.int64).max
+        eps, eta = self.colour_noise, self.door_noise
         here, there, null, known, unknown = [], [], [], [], []
-        for step, pose, colour, doors in entries:
-            home = self.rooms.get(pose)
-            away = self.rooms.get((pose[0] + offset[0], pose[1] + offset[1]))
-            blank = self._unknown_likelihood(colour, doors)
-            here.append(home.step if home is not None and home.step < step else never)
-            null.append(self._room_likelihood(home, colour, doors) if here[-1] < step else blank)
+        for seen in entries:
+            home = self.rooms.get(seen.pose)
+            away = self.rooms.get((seen.pose[0] + offset[0], seen.pose[1] + offset[1]))
+            blank = seen.unknown_likelihood()
+            here.append(home.step if home is not None and home.step < seen.step else never)
+            null.append(seen.room_likelihood(home, eps, eta) if here[-1] < seen.step else blank)
             there.append(away.step if away is not None else never)
-            known.append(self._room_likelihood(away, colour, doors) if away is not None else 1.0)
+            known.append(seen.room_likelihood(away, eps, eta) if away is not None else 1.0)
             unknown.append(blank)
         here, there = np.array(here), np.array(there)
         null, known, unknown = np.array(null), np.array(known), np.array(unknown)
@@ -219,8 +258,9 @@ class DisplacementFilter:
         for k, t0 in enumerate(steps):
             ratio = np.where(there[k:] < t0, log_known[k:], np.where(here[k:] < t0, log_unknown[k:], 0.0))
             totals[k] = ratio.sum()
-        best = np.flatnonzero(totals >= totals.max() - 1e-9)
-        return int(steps[best[0]]), int(steps[best[-1]])
+        posterior = np.exp(totals - totals.max())
+        cumulative = np.cumsum(posterior / posterior.sum())
+        return int(steps[min(int(np.searchsorted(cumulative, POSSIBLE)), steps.size - 1)])
 
     # --- likelihoods ---------------------------------------------------------------------------------
 
@@ -229,44 +269,23 @@ class DisplacementFilter:
             self._colour_index[colour] = len(self._colour_index)
         return self._colour_index[colour]
 
-    def _unknown_likelihood(self, colour: int, doors) -> float:
-        """``(1 / C) prod q^d (1 - q)^(1 - d)``."""
-        known = len(self._colour_index) + (colour not in self._colour_index)
-        likelihood = 1.0 / known
-        if doors is not None:
-            q = (self._doors_open + 1.0) / (self._doors_seen + 2.0)
-            likelihood *= float(np.prod([q if is_open else 1.0 - q for is_open in doors]))
-        return likelihood
-
-    def _room_likelihood(self, room: Room, colour: int, doors) -> float:
-        known = len(self._colour_index) + (colour not in self._colour_index)
-        eps = self.colour_noise
-        likelihood = (1.0 - eps) * (room.colour == colour) + eps / known
-        if doors is not None and room.doors is not None:
-            eta = self.door_noise
-            likelihood *= float(np.prod([1.0 - eta if a == b else eta for a, b in zip(doors, room.doors)]))
-        return likelihood
-
-    def _ratio_table(self, pose: Pose, colour: int, doors) -> np.ndarray:
+    def _ratio_table(self, seen: Seen) -> np.ndarray:
         """``LR`` of every code at this step (index :data:`UNKNOWN` and ``1 + colour * 17 + mask``)."""
-        known = len(self._colour_index) + (colour not in self._colour_index)
-        here = self.rooms.get(pose)
-        null = self._unknown_likelihood(colour, doors) if here is None else self._room_likelihood(here, colour, doors)
-        eps = self.colour_noise
-        colour_part = np.full(len(self._colour_index), eps / known)
-        if colour in self._colour_index:
-            colour_part[self._colour_index[colour]] += 1.0 - eps
+        here = self.rooms.get(seen.pose)
+        eps, eta = self.colour_noise, self.door_noise
+        null = seen.unknown_likelihood() if here is None else seen.room_likelihood(here, eps, eta)
+        colour_part = np.full(len(self._colour_index), eps / seen.colours)
+        if seen.colour in self._colour_index:
+            colour_part[self._colour_index[seen.colour]] += 1.0 - eps
         door_part = np.ones(DOOR_PATTERNS)
-        if doors is not None:
-            eta = self.door_noise
-            seen = door_mask(doors)
+        if seen.doors is not None:
+            observed = door_mask(seen.doors)
             for mask in range(16):
-                differ = bin(mask ^ seen).count("1")
-                door_part[mask] = (1.0 - eta) ** (4 - differ) * eta ** differ
+                door_part[mask] = (eta / (1.0 - eta)) ** bin(mask ^ observed).count("1")
         table = np.empty(1 + colour_part.size * DOOR_PATTERNS)
         table[1:] = (colour_part[:, None] * door_part[None, :]).ravel() / null
-        old_here = here is not None and here.step < self.log[-1][0] - self.recent if self.log else False
-        table[UNKNOWN] = self._unknown_likelihood(colour, doors) / null if old_here else 1.0
+        old_here = here is not None and here.step < seen.step - self.recent
+        table[UNKNOWN] = seen.unknown_likelihood() / null if old_here else 1.0
         return table
 
     # --- the grid ------------------------------------------------------------------------------------
@@ -289,7 +308,8 @@ class DisplacementFilter:
             (r0, Hn), (c0, Wn) = (_grown(self._origin[k], (H, W)[k], pose[k]) for k in (0, 1))
         else:
             (r0, Hn), (c0, Wn) = (pose[0], 1), (pose[1], 1)
-        odds = np.zeros((2 * Hn - 1, 2 * Wn - 1))
+        odds = np.full((2 * Hn - 1, 2 * Wn - 1), self._outside)
+        odds[Hn - 1, Wn - 1] = 0.0
         if H:
             odds[Hn - H:Hn + H - 1, Wn - W:Wn + W - 1] = self._odds
         self._odds = odds

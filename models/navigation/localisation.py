@@ -33,6 +33,8 @@ the agent expects to see there (its colour, its doors) and is noticed. Being car
 room never visited is not, at first: the agent expects nothing of that room, and seeing there the colour and
 doors of a room it knows is also what a world with repeated colours shows. It is noticed once the
 dead-reckoned path enters a visited room (by then it has learnt the wrong room for one or more steps).
+``config.displacement_filter`` (`models.navigation.displacement`) keeps that hypothesis over the steps: carried
+into rooms it knows, the agent notices within a few steps, and what it learnt since is undone.
 Between two visited rooms of the same colour whose doors differ by one, the evidence (one misread door,
 ``door_noise``) may not outweigh the displacement prior: in worlds with repeated colours such a kidnapping can
 go unnoticed.

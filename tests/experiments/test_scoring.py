@@ -121,3 +121,18 @@ def test_map_errors_count_a_room_mapped_twice_and_the_false_edge_it_makes():
     # state 1 LEFT, state 2 LEFT (state 1's RIGHT and state 3's LEFT are not self-loops)
     open_self_loops = 3
     assert errors["false_edges"] == 1 + open_self_loops
+
+
+def test_map_errors_leave_out_the_steps_placed_in_no_state():
+    """``-1`` (UNMAPPED) at a step: the agent places it in no room of its map. The errors are those of the
+    other steps alone; here the steps left out are the only ones that would map cell 2 twice."""
+    world = parse_layout("0 1 2")
+    n = 3
+    B = np.zeros((n, n, 5))
+    B[np.arange(n), np.arange(n), :] = 1.0
+    cells = [0, 1, 2, 2, 2]
+    with_unmapped = map_errors(B, cells, [0, 1, 2, -1, -1], world.successors)
+    assert with_unmapped == map_errors(B, cells[:3], [0, 1, 2], world.successors)
+    assert map_errors(B, cells, [0, 1, 2, 1, 1], world.successors)["rooms_mapped_twice"] == 1
+    with pytest.raises(ValueError, match="states must be"):
+        map_errors(B, cells, [0, 1, 2, -2, 0], world.successors)

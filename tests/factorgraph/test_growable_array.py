@@ -1,5 +1,8 @@
 """``GrowableArray``: growth keeps contents, fills the new entries, and amortises reallocation."""
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 
@@ -56,3 +59,16 @@ def test_growth_within_capacity_writes_into_the_same_memory():
 def test_growth_on_a_missing_axis_is_refused():
     with pytest.raises(ValueError, match="axis must be in"):
         GrowableArray(np.zeros((2, 2))).grow(2, 1)
+
+
+@pytest.mark.parametrize("clone", [copy.deepcopy, lambda a: pickle.loads(pickle.dumps(a))])
+def test_a_copy_stays_a_view_of_its_own_buffer(clone):
+    """Copied whole (``copy.deepcopy``, pickling), the array and its buffer stay one: a write through the
+    copy's ``array`` survives its next growth, and the original is not touched."""
+    original = GrowableArray(np.arange(3.0))
+    original.grow(0, 1, 9.0)  # capacity 6, shape 4: room to grow in place
+    copied = clone(original)
+    copied.array[0] = -1.0
+    copied.grow(0, 1, 7.0)
+    np.testing.assert_array_equal(copied.array, [-1.0, 1.0, 2.0, 9.0, 7.0])
+    np.testing.assert_array_equal(original.array, [0.0, 1.0, 2.0, 9.0])

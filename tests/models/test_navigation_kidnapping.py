@@ -87,12 +87,17 @@ def test_the_kidnapping_is_noticed_at_once(kidnapped):
 
 
 def test_nothing_is_learnt_or_grown_until_relocalised(kidnapped):
-    _, _, step, _, record = kidnapped
+    """While lost the map stays as it was before the kidnapping. On re-localising, the displacement filter
+    may set it back to what it was before the first step by which the displacement may have happened (the
+    kidnapping step, or earlier where the evidence cannot tell: everything since may have been learnt in the
+    wrong frame); it does not when the room it re-localised in was first seen after that step."""
+    _, _, step, agent, record = kidnapped
     back = next(t for t in range(step, len(record)) if record[t].status == RELOCALISED)
-    before = record[step - 1].arrays
-    for r in record[step:back + 1]:
-        for name, value in r.arrays.items():
-            assert np.array_equal(value, before[name]), name
+    undone = [onset for found, onset, _ in agent.displacements if found == back]
+    assert len(undone) <= 1 and all(onset <= step for onset in undone)
+    for t, reference in [*((t, step - 1) for t in range(step, back)), (back, (undone or [step])[0] - 1)]:
+        for name, value in record[t].arrays.items():
+            assert np.array_equal(value, record[reference].arrays[name]), (t, name)
 
 
 def test_relocalisation_lands_on_the_true_room_and_tracking_stays_true(kidnapped):
@@ -121,10 +126,11 @@ def test_after_a_kidnapping_the_map_is_intact_and_exploration_finishes(name, see
 @pytest.mark.parametrize("name, seed, start", [SCENARIOS[1], SCENARIOS[2], SCENARIOS[3]],
                          ids=["grid_3x3-seed1", "grid_3x3-seed2", "grid_4x4-seed0"])
 def test_without_the_displacement_prior_the_kidnapping_goes_unnoticed_and_corrupts_the_map(name, seed, start):
-    """The paper's model (weight 0) in three of the scenarios: the belief stays on the dead-reckoned state,
-    so the agent learns the room it was carried to at the wrong pose and grows rooms that do not exist."""
+    """The paper's model (weight 0, and no displacement filter) in three of the scenarios: the belief stays on
+    the dead-reckoned state, so the agent learns the room it was carried to at the wrong pose and grows rooms
+    that do not exist."""
     world = named_world(name)
-    config = replace(IMPROVED, displacement_weight=0.0)
+    config = replace(IMPROVED, displacement_weight=0.0, displacement_filter=False)
     step, room = kidnapping_once_mostly_built(world, config, seed, start)
     agent, record = run_kidnapped(world, config, seed, start, {"step": step, "to": room}, step + 40)
     assert all(r.status == TRACKING for r in record)
