@@ -91,7 +91,8 @@ def test_a_loaded_agent_placed_anywhere_localises_and_goes_straight_to_the_goal(
 def test_a_map_is_refused_under_other_rules_for_its_tables(saved, switch):
     """A map made with ``IMPROVED``'s table rules cannot be read under ``PAPER``'s: the error names the switch."""
     model, config = load_map(saved)
-    other = replace(config, **{switch: not getattr(config, switch)})
+    other = replace(config, **{switch: not getattr(config, switch)},
+                    displacement_filter=config.displacement_filter and switch != "certain_pose")  # it needs it
     with pytest.raises(ValueError, match=switch):
         NavigationAgent(other, seed=0, model=model)
 
