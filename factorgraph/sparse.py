@@ -60,6 +60,7 @@ class SparseConditionalFactor:
         self._counts = GrowableArray(np.zeros(shape))
         self._probs = GrowableArray(np.zeros(shape))
         self._used = GrowableArray(np.zeros(shape[:-1]), dtype=np.int64)
+        self._changed: list[np.ndarray] | None = None
 
     @classmethod
     def from_slots(cls, child: Variable, parents: Sequence[Variable], rows, counts,
@@ -183,8 +184,14 @@ class SparseConditionalFactor:
         if not child.size:
             return
         columns = np.ravel_multi_index(parents, self._used.shape)
-        # Merge duplicate entries so that each (column, child) takes one slot.
-        keys, inverse = np.unique(np.stack([columns, child]), axis=1, return_inverse=True)
+        # Merge duplicate entries so that each (column, child) takes one slot: one int key per pair, ordered
+        # as the pairs (column first), when it fits in int64.
+        children = max(self._child_states, 1)
+        if self._used.array.size * children < 2 ** 62:
+            keys, inverse = np.unique(columns * children + child, return_inverse=True)
+            keys = np.stack([keys // children, keys % children])
+        else:
+            keys, inverse = np.unique(np.stack([columns, child]), axis=1, return_inverse=True)
         totals = np.bincount(inverse.ravel(), weights=lr * values, minlength=keys.shape[1])
         self._add(keys[0], keys[1], totals)
 
@@ -220,6 +227,25 @@ class SparseConditionalFactor:
         block = counts[touched]
         total = block.sum(axis=1, keepdims=True)
         self.probs.reshape(-1, self.capacity)[touched] = block / np.where(total > 0, total, 1.0)
+        if self._changed is not None:
+            self._changed.append(touched)
+
+    def watch_columns(self) -> None:
+        """Start recording the columns whose probabilities change (:meth:`changed_columns`), so that a
+        caller can keep something derived from a few columns up to date without reading them all."""
+        if self._changed is None:
+            self._changed = []
+
+    def changed_columns(self) -> np.ndarray:
+        """The flat indices (C order over the parents' shape ``P``) of the columns whose probabilities changed
+        since the last call, or since :meth:`watch_columns`, sorted and distinct; the record is then
+        cleared. Only learning changes probabilities (:meth:`rescale_counts` and :meth:`scale_column` keep
+        them; a new parent state's columns are empty until learnt)."""
+        if self._changed is None:
+            raise ValueError(f"{self.name}: call watch_columns() before changed_columns()")
+        changed = np.unique(np.concatenate(self._changed)) if self._changed else np.zeros(0, dtype=np.int64)
+        self._changed = []
+        return changed
 
     def learn_outer(self, child_belief: np.ndarray, *parent_beliefs: np.ndarray, lr: float = 1.0) -> None:
         """Learn from independent beliefs: ``counts += lr * q(child) (x) q(parent_1) (x) ...``.
@@ -235,8 +261,8 @@ class SparseConditionalFactor:
             b = np.asarray(b, dtype=np.float64)
             if b.shape != (n,):
                 raise ValueError(f"belief over {v.name} has shape {b.shape}, expected ({n},)")
-            _check_nonnegative(b, f"belief over {v.name}")
-            s = np.flatnonzero(b)
+            s = np.flatnonzero(b)  # a NaN, infinite or negative entry is non-zero: checked below
+            _check_nonnegative(b[s], f"belief over {v.name}")
             supports.append(s)
             weights.append(b[s])
         grids = np.meshgrid(*supports, indexing="ij")
@@ -269,10 +295,11 @@ class SparseConditionalFactor:
         keep = rows != EMPTY
         return rows[keep], self.probs[index][keep]
 
-    def likelihood(self, child: int) -> np.ndarray:
-        """``P(child | parents)`` for one child state, over every parent assignment: shape ``P``."""
+    def likelihood(self, child: int, counts: bool = False) -> np.ndarray:
+        """``P(child | parents)`` for one child state, over every parent assignment: shape ``P`` (with
+        ``counts``, the Dirichlet counts of those entries instead)."""
         self._check_indices(child, [0] * len(self.parents))
-        return np.where(self.rows == child, self.probs, 0.0).sum(axis=-1)
+        return np.where(self.rows == child, self.counts if counts else self.probs, 0.0).sum(axis=-1)
 
     def predict(self, *parent_beliefs) -> np.ndarray:
         """The child distribution ``sum_parents P(child | parents) prod_i q_i(parent_i)``, shape ``(d_child,)``.

@@ -64,8 +64,8 @@ from aifgraph.planners import PolicySetPlanner, RandomPlanner, TreeSearchPlanner
 from aifgraph.planners.protocol import Path, Plan
 
 from .config import MAP_SWITCHES, NavigationConfig
-from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, posterior,
-                           tracking_prior)
+from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, one_state_posterior,
+                           posterior, tracking_prior)
 from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved, one_hot
 from .pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, effective_action
 from .planning import FrontierView, ScoreTerms, capped_belief, graph_view, local_view, reachable_states
@@ -505,6 +505,9 @@ class NavigationAgent:
         elif self.config.inference == "mmp" and len(self._history) > 1:
             belief = self._infer_window()
         else:
+            certain = one_state_posterior(model, colour_likelihood, prior, pose, self.config)
+            if certain is not None:
+                return certain
             log_likelihood = [LOG.log(colour_likelihood)[None, :], LOG.log(model.pose_likelihood(pose))[None, :]]
             belief = fixed_point_iteration(log_likelihood, [[0], [0]], [LOG.log(prior)], 1)[0]
         belief = np.where(belief >= self.config.support_floor, belief, 0.0)

@@ -46,7 +46,7 @@ from aifgraph.models.pomdp.conventions import PYMDP_LEGACY
 from aifgraph.models.pomdp.inference import fixed_point_iteration
 
 from .config import NavigationConfig
-from .model import PoseStateModel, Pose
+from .model import PoseStateModel, Pose, one_hot
 
 LOG = PYMDP_LEGACY.log
 """Log floor of inference: pymdp legacy's ``log(x + 1e-16)``."""
@@ -62,15 +62,21 @@ def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, confi
         likelihood = (1.0 - config.colour_noise) * likelihood + config.colour_noise / max(2, model.num_colours)
     if doors is None:
         return likelihood
-    states = np.flatnonzero(likelihood)  # the doors of the others do not matter: their evidence is 0
-    open_probability = np.full((states.size, doors.size), UNKNOWN_DOOR)
-    seen = model.visited[states]  # only the visited states' doors are known (read from B)
-    if seen.any():
-        open_probability[seen] = 1.0 - model.blocked_probabilities(states[seen])
+    # only the visited states' doors are known (read from B); every unvisited state has the same factor
+    seen = np.flatnonzero(model.visited)
+    unseen = np.ones(likelihood.size, dtype=bool)
+    unseen[seen] = False
+    likelihood[unseen] *= _doors_likelihood(np.full((1, doors.size), UNKNOWN_DOOR), doors, config)[0]
+    likelihood[seen] *= _doors_likelihood(1.0 - model.blocked_probabilities(seen), doors, config)
+    return likelihood
+
+
+def _doors_likelihood(open_probability: np.ndarray, doors: np.ndarray, config: NavigationConfig) -> np.ndarray:
+    """``prod_m P(doors[m] | s)``, ``(k,)``, from ``open_probability`` ``(k, 4)``, the probability that each door
+    is open, read wrongly with probability ``door_noise``."""
     noise = config.door_noise
     read_open = noise + (1.0 - 2.0 * noise) * open_probability
-    likelihood[states] *= np.where(doors[None, :], read_open, 1.0 - read_open).prod(axis=1)
-    return likelihood
+    return np.where(doors[None, :], read_open, 1.0 - read_open).prod(axis=1)
 
 
 def displacement_prior(model: PoseStateModel) -> np.ndarray:
@@ -92,6 +98,38 @@ def lost_prior(model: PoseStateModel, previous: np.ndarray, action: int, did_mov
     """``(1 - kappa) P(s_t | s_t-1, action, did_move) q(s_t-1) + kappa u``."""
     kappa = config.displacement_weight
     return (1.0 - kappa) * model.predict_felt(previous, action, did_move) + kappa * displacement_prior(model)
+
+
+def one_state_posterior(model: PoseStateModel, colour_likelihood: np.ndarray, prior: np.ndarray, pose: Pose,
+                        config: NavigationConfig) -> np.ndarray | None:
+    """The tracking posterior ``softmax(ln A_o[o] + ln A_p[pose] + ln prior)``, pruned below ``support_floor`` and
+    renormalised, without its ``O(num_states)`` logs and exponentials when it is provably one state; else None.
+
+    With ``certain_pose``, ``A_p[pose, :]`` is 1 at the state created at ``pose`` (``k``) and 0 elsewhere, so every
+    other state's log posterior is at most ``ln(0 + floor) + ln(max A_o[o] + floor) + ln(max prior + floor)``
+    (pymdp legacy's log floor, :data:`LOG`). When that bound is below ``k``'s by more than ``-ln support_floor``,
+    ``k`` is the maximum, its exponential is exactly 1 and every other entry of the softmax is below the floor:
+    the pruned and renormalised posterior is exactly ``one_hot(k)``, as the dense computation gives it.
+
+    Args:
+        colour_likelihood: ``A_o[o, :]``, ``(num_states,)``.
+        prior: the prediction ``B[:, :, a] q(s_t-1)``, ``(num_states,)``.
+    """
+    floor = config.support_floor
+    state = model.state_at(pose) if config.certain_pose and floor > 0 else None
+    if state is None:
+        return None
+    log = LOG.log
+    at_state = (log(prior[state:state + 1]) + log(colour_likelihood[state:state + 1]) + log(np.ones(1)))[0]
+    others = (log(np.zeros(1)) + log(colour_likelihood.max(keepdims=True)) + log(prior.max(keepdims=True)))[0]
+    if not others - at_state < np.log(floor) - _LOG_SAFETY:
+        return None
+    return one_hot(state, model.num_states)
+
+
+_LOG_SAFETY = 1e-6
+"""How far (in log space) below the floor the bound of :func:`one_state_posterior` must be: far more than the
+rounding of the few operations between the bound and the dense computation."""
 
 
 def posterior(evidence_: np.ndarray, prior: np.ndarray, config: NavigationConfig) -> np.ndarray:

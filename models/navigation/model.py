@@ -193,6 +193,14 @@ class PoseStateModel:
         self._visited = GrowableArray(arrays["visited"], dtype=bool)
         self._imagined = GrowableArray(arrays["imagined"], dtype=bool)
         self._state_pose = GrowableArray(arrays["state_pose"], dtype=np.int64)
+        self._state_of_pose: dict[int, int] = {}
+        """Pose index -> the state created at it (:meth:`state_at` in O(1))."""
+        for state, index in enumerate(arrays["state_pose"].tolist()):
+            self._state_of_pose.setdefault(index, state)
+        if config.sparse_transitions:
+            # B[s, s, m] of every state and move, kept up to date from the columns learning changes
+            self.B.watch_columns()
+            self._blocked = GrowableArray(self._self_loops(np.arange(num_states)))
         prior = arrays["entry_prior"]
         self._entry_prior = GrowableArray(prior)
         # column sums of the implicit prior: sum_i min(c_i, c_j)
@@ -235,8 +243,7 @@ class PoseStateModel:
         index = self._pose_index.get(pose)
         if index is None:
             return None
-        found = np.flatnonzero(self.state_pose == index)
-        return int(found[0]) if found.size else None
+        return self._state_of_pose.get(index)
 
     def map_states(self) -> dict[Pose, int]:
         """Pose -> state: the state created at each pose, overridden by :attr:`recorded`."""
@@ -302,6 +309,7 @@ class PoseStateModel:
         self._visited.grow(0, 1, False)
         self._imagined.grow(0, 1, False)
         self._state_pose.grow(0, 1, pose_index)
+        self._state_of_pose.setdefault(pose_index, state)
         concentration = 1.0 / self.num_states
         self._prior_sums.array[:] += concentration
         self._prior_sums.grow(0, 1, concentration * self.num_states)
@@ -562,19 +570,29 @@ class PoseStateModel:
         index = self._pose_index.get(pose)
         if index is None:
             return np.zeros(self.num_states)
-        return self.pose_block([index], np.arange(self.num_states))[0]
+        return self.A_p.likelihood(index, counts=not self.config.certain_pose)
 
     def blocked_probabilities(self, states: np.ndarray | None = None) -> np.ndarray:
         """``B[s, s, m]`` for each of ``states`` (default: all) and move, ``(len(states), 4)``: the
         probability that move ``m`` leaves ``s`` where it is (a wall)."""
         states = np.arange(self.num_states) if states is None else np.asarray(states, dtype=np.int64)
+        if self.config.sparse_transitions:
+            changed = np.unique(self.B.changed_columns() // NUM_ACTIONS)
+            if self._blocked.shape[0] < self.num_states:
+                self._blocked.grow(0, self.num_states - self._blocked.shape[0], 0.0)
+            if changed.size:
+                self._blocked.array[changed] = self._self_loops(changed)
+            return self._blocked.array[states]
         rows = self.B.rows[states[:, None], list(MOVES), :]
         own = rows == states[:, None, None]
-        if self.config.sparse_transitions:
-            return np.where(own, self.B.probs[states[:, None], list(MOVES), :], 0.0).sum(axis=-1)
         learnt = np.where(own, self.B.counts[states[:, None], list(MOVES), :], 0.0).sum(axis=-1)
         totals = self._prior_sums.array[states][:, None] + self._learnt_totals(states, MOVES)
         return (learnt + self.entry_prior[states][:, None]) / totals
+
+    def _self_loops(self, states: np.ndarray) -> np.ndarray:
+        """With ``sparse_transitions``: ``B[s, s, m]`` read from the slots, ``(len(states), 4)``."""
+        own = self.B.rows[states[:, None], list(MOVES), :] == states[:, None, None]
+        return np.where(own, self.B.probs[states[:, None], list(MOVES), :], 0.0).sum(axis=-1)
 
     def predict_felt(self, belief: np.ndarray, action: int, did_move: bool) -> np.ndarray:
         """``P(s_t | s_t-1, action, did_move) q(s_t-1)``, ``(num_states,)``: the prediction given what
