@@ -196,21 +196,18 @@ class SparseConditionalFactor:
         self._add(keys[0], keys[1], totals)
 
     def _add(self, columns: np.ndarray, child: np.ndarray, amounts: np.ndarray) -> None:
-        """Add ``amounts`` at unique ``(columns, child)`` pairs (flat column indices); renormalise the columns."""
+        """Add ``amounts`` at distinct ``(columns, child)`` pairs (flat column indices), ordered by column (as
+        :meth:`learn_entries` merges them); renormalise the columns."""
         rows = self.rows.reshape(-1, self.capacity)
         match = rows[columns] == child[:, None]
         found = match.any(axis=1)
-        slot = np.where(found, match.argmax(axis=1), 0)
+        slot = match.argmax(axis=1)  # 0 where not found
         new = ~found
-        if new.any():
+        if not found.all():
             used = self._used.array.reshape(-1)
-            new_columns = columns[new]
-            order = np.argsort(new_columns, kind="stable")
-            sorted_columns = new_columns[order]
-            first = np.searchsorted(sorted_columns, sorted_columns, side="left")
-            rank = np.empty_like(order)
-            rank[order] = np.arange(order.size) - first
-            slot[new] = used[new_columns] + rank
+            new_columns = columns[new]  # ordered: each new entry's rank among its column's is its offset
+            first = np.searchsorted(new_columns, new_columns, side="left")
+            slot[new] = used[new_columns] + np.arange(new_columns.size) - first
             needed = int(slot.max()) + 1
             if needed > self.capacity:
                 extra = max(needed, 2 * self.capacity) - self.capacity
@@ -223,7 +220,7 @@ class SparseConditionalFactor:
             np.add.at(used, new_columns, 1)
         counts = self.counts.reshape(-1, self.capacity)
         counts[columns, slot] += amounts
-        touched = np.unique(columns)
+        touched = columns[np.concatenate(([True], columns[1:] != columns[:-1]))]
         block = counts[touched]
         total = block.sum(axis=1, keepdims=True)
         self.probs.reshape(-1, self.capacity)[touched] = block / np.where(total > 0, total, 1.0)
@@ -231,45 +228,67 @@ class SparseConditionalFactor:
             self._changed.append(touched)
 
     def watch_columns(self) -> None:
-        """Start recording the columns whose probabilities change (:meth:`changed_columns`), so that a
+        """Start recording the columns learning changes (:meth:`changed_columns`), so that a
         caller can keep something derived from a few columns up to date without reading them all."""
         if self._changed is None:
             self._changed = []
 
     def changed_columns(self) -> np.ndarray:
-        """The flat indices (C order over the parents' shape ``P``) of the columns whose probabilities changed
-        since the last call, or since :meth:`watch_columns`, sorted and distinct; the record is then
-        cleared. Only learning changes probabilities (:meth:`rescale_counts` and :meth:`scale_column` keep
-        them; a new parent state's columns are empty until learnt)."""
+        """The flat indices (C order over the parents' shape ``P``) of the columns learnt (their probabilities
+        renormalised) since the last call, or since :meth:`watch_columns`, sorted and distinct; the record
+        is then cleared. Only learning changes probabilities (:meth:`rescale_counts` and
+        :meth:`scale_column` keep them; a new parent state's columns are empty until learnt), so every
+        column whose probabilities changed is among them."""
         if self._changed is None:
             raise ValueError(f"{self.name}: call watch_columns() before changed_columns()")
         changed = np.unique(np.concatenate(self._changed)) if self._changed else np.zeros(0, dtype=np.int64)
         self._changed = []
         return changed
 
-    def learn_outer(self, child_belief: np.ndarray, *parent_beliefs: np.ndarray, lr: float = 1.0) -> None:
+    def learn_outer(self, child_belief, *parent_beliefs, lr: float = 1.0) -> None:
         """Learn from independent beliefs: ``counts += lr * q(child) (x) q(parent_1) (x) ...``.
 
-        Only the entries where every belief is non-zero are touched, so the cost is the product of the
-        supports; pass beliefs with small supports (e.g. pruned posteriors).
+        Each belief is a dense ``(d,)`` array, or its non-zero entries as a pair ``(indices, weights)`` (distinct
+        indices; entries of weight 0 are dropped), so that a caller learning several times from one belief
+        finds its support once. Only the entries where every belief is non-zero are touched, so the cost is
+        the product of the supports; pass beliefs with small supports (e.g. pruned posteriors).
         """
         beliefs = (child_belief, *parent_beliefs)
         if len(beliefs) != len(self.variables):
             raise ValueError(f"{self.name} needs {len(self.variables)} beliefs, got {len(beliefs)}")
         supports, weights = [], []
         for b, n, v in zip(beliefs, self.shape, self.variables):
-            b = np.asarray(b, dtype=np.float64)
-            if b.shape != (n,):
-                raise ValueError(f"belief over {v.name} has shape {b.shape}, expected ({n},)")
-            s = np.flatnonzero(b)  # a NaN, infinite or negative entry is non-zero: checked below
-            _check_nonnegative(b[s], f"belief over {v.name}")
+            if isinstance(b, tuple):
+                s, w = self._checked_support(b, n, v)
+            else:
+                b = np.asarray(b, dtype=np.float64)
+                if b.shape != (n,):
+                    raise ValueError(f"belief over {v.name} has shape {b.shape}, expected ({n},)")
+                s = np.flatnonzero(b)  # a NaN, infinite or negative entry is non-zero: checked below
+                w = b[s]
+                _check_nonnegative(w, f"belief over {v.name}")
             supports.append(s)
-            weights.append(b[s])
+            weights.append(w)
         grids = np.meshgrid(*supports, indexing="ij")
         values = weights[0]
         for w in weights[1:]:
             values = np.multiply.outer(values, w)
         self.learn_entries(grids[0], [g for g in grids[1:]], values, lr)
+
+    @staticmethod
+    def _checked_support(pair: tuple, n: int, variable: Variable) -> tuple[np.ndarray, np.ndarray]:
+        """``(indices, weights)`` of a belief given by its non-zero entries, checked, weight-0 entries dropped."""
+        if len(pair) != 2:
+            raise ValueError(f"belief over {variable.name} as a tuple must be (indices, weights), got {len(pair)} items")
+        indices, w = np.asarray(pair[0]), np.asarray(pair[1], dtype=np.float64)
+        if indices.ndim != 1 or w.shape != indices.shape or (indices.size and indices.dtype.kind not in "iu"):
+            raise ValueError(f"belief over {variable.name}: indices and weights must be 1-D integers and numbers "
+                             f"of one length, got {indices.shape} {indices.dtype} and {w.shape}")
+        if indices.size and (indices.min() < 0 or indices.max() >= n):
+            raise ValueError(f"belief over {variable.name}: indices must be in [0, {n})")
+        _check_nonnegative(w, f"belief over {variable.name}")
+        keep = w != 0
+        return indices[keep].astype(np.int64), w[keep]
 
     def rescale_counts(self, total: float = 1.0) -> None:
         """Set every column's counts to its probabilities times ``total`` (pymdp's ``dirichlet_like``): the

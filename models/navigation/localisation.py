@@ -143,5 +143,6 @@ def belief_margin(belief: np.ndarray) -> float:
     """Largest minus second-largest entry (1 for a one-state belief)."""
     if belief.size < 2:
         return 1.0
-    top = np.partition(belief, belief.size - 2)[-2:]
-    return float(top[1] - top[0])
+    best = int(np.argmax(belief))
+    second = max(belief[:best].max(initial=-np.inf), belief[best + 1:].max(initial=-np.inf))
+    return float(belief[best] - second)

@@ -321,8 +321,10 @@ class PoseStateModel:
     def _initialise_columns(self, state: int) -> None:
         """Identity for STAY; with ``sparse_transitions`` also the self-loop prior on every move."""
         if self.config.sparse_transitions:
-            self.B.learn_entries(state, [state, np.array(MOVES)], self.config.transition_prior)
-        self.B.learn_entries(state, [state, STAY], 1.0)
+            values = [self.config.transition_prior] * len(MOVES) + [1.0]
+            self.B.learn_entries(state, [state, np.array([*MOVES, STAY])], values)
+        else:
+            self.B.learn_entries(state, [state, STAY], 1.0)
 
     # --- learning ----------------------------------------------------------------------------------------
 
@@ -353,13 +355,16 @@ class PoseStateModel:
         """An experienced move: ``pB[:, :, a] += lr_move * q(s_t) (x) q(s_t-1)``; its reverse at
         ``lr_move_reverse`` when the state changed."""
         onehot = one_hot(action, NUM_ACTIONS)
+        current, previous = _nonzero(current), _nonzero(previous)
         self.B.learn_outer(current, previous, onehot, lr=self.config.lr_move)
         if changed and REVERSE[action] >= 0:
             self.B.learn_outer(previous, current, one_hot(REVERSE[action], NUM_ACTIONS),
                                lr=self.config.lr_move_reverse)
 
-    def learn_walls(self, belief: np.ndarray, blocked) -> None:
-        """Self-loops of the blocked moves ``blocked`` (action indices): ``pB[:, :, m] += lr_wall q (x) q``."""
+    def learn_walls(self, belief, blocked) -> None:
+        """Self-loops of the blocked moves ``blocked`` (action indices): ``pB[:, :, m] += lr_wall q (x) q``.
+        ``belief``: ``(num_states,)``, or its non-zero entries ``(indices, weights)``."""
+        belief = belief if isinstance(belief, tuple) else _nonzero(belief)
         for move in np.asarray(blocked, dtype=np.int64).reshape(-1):
             self.B.learn_outer(belief, belief, one_hot(move, NUM_ACTIONS), lr=self.config.lr_wall)
 
@@ -387,9 +392,10 @@ class PoseStateModel:
         state = int(np.argmax(belief))
         if open_moves is not None and self.config.door_forgetting < 1 and self.visited[state]:
             self._forget_contradicted(state, pose, open_moves)
+        support = _nonzero(belief)  # padding with the new states' zeros keeps it
         for move in MOVES:
             if open_moves is not None and not open_moves[move]:
-                self.learn_walls(belief, [move])
+                self.learn_walls(support, [move])
                 continue
             target = moved(pose, move)
             if target not in self._pose_index:
@@ -405,8 +411,9 @@ class PoseStateModel:
                     grown = self.grown_transitions(before)[:, :, STAY if last_action is None else last_action]
                     imagined = self.imagined_posterior(created, grown @ belief)
                 self.recorded[target] = int(np.argmax(imagined))
-                self.B.learn_outer(imagined, belief, one_hot(move, NUM_ACTIONS), lr=self.config.lr_imagined)
-                self.B.learn_outer(belief, imagined, one_hot(REVERSE[move], NUM_ACTIONS),
+                imagined = _nonzero(imagined)
+                self.B.learn_outer(imagined, support, one_hot(move, NUM_ACTIONS), lr=self.config.lr_imagined)
+                self.B.learn_outer(support, imagined, one_hot(REVERSE[move], NUM_ACTIONS),
                                    lr=self.config.lr_imagined_reverse)
                 self._imagined.array[state, move] = True
             elif self.config.imagine_known_links and not self._imagined.array[state, move]:
@@ -672,6 +679,12 @@ class PoseStateModel:
     def pose_tensor(self) -> np.ndarray:
         """Dense ``A_p[pose, state]`` as inference reads it (:meth:`pose_block`)."""
         return self.pose_block(np.arange(self.pose.num_states), np.arange(self.num_states))
+
+
+def _nonzero(belief: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The non-zero entries of ``belief`` as ``(indices, weights)`` (a belief as the sparse factors learn from)."""
+    indices = np.flatnonzero(belief)
+    return indices, np.asarray(belief)[indices]
 
 
 @functools.cache

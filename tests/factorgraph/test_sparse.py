@@ -194,3 +194,64 @@ def test_scale_column_keeps_probabilities_and_weakens_the_evidence():
     assert dict(zip(rows.tolist(), p.tolist()))[2] == pytest.approx(0.5)
     with pytest.raises(ValueError, match="factor"):
         factor.scale_column([1], 0.0)
+
+
+def test_changed_columns_are_the_columns_learnt_since_the_last_call():
+    rng = np.random.default_rng(3)
+    sparse, _ = transition_pair(n=5)
+    sparse.watch_columns()
+    for _ in range(6):
+        before = sparse.probs.copy()
+        learnt = []
+        for _ in range(2):
+            prev, a = rng.integers(5, size=4), rng.integers(3, size=4)
+            sparse.learn_entries(rng.integers(5, size=4), [prev, a], rng.random(4) + 0.1)
+            learnt.extend((prev * 3 + a).tolist())
+        sparse.scale_column([int(rng.integers(5)), int(rng.integers(3))], 0.5)  # keeps the probabilities
+        changed = sparse.changed_columns()
+        assert changed.tolist() == sorted(set(learnt))
+        width = min(before.shape[-1], sparse.capacity)
+        differs = (sparse.probs[..., :width] != before[..., :width]).any(axis=-1) \
+            | (sparse.probs[..., width:] != 0).any(axis=-1)
+        assert set(np.flatnonzero(differs.ravel()).tolist()) <= set(changed.tolist())
+    assert sparse.changed_columns().size == 0  # the record is cleared by each call
+
+
+def test_changed_columns_needs_watch_columns_first():
+    sparse, _ = transition_pair()
+    with pytest.raises(ValueError, match="watch_columns"):
+        sparse.changed_columns()
+
+
+def test_likelihood_of_the_counts_is_the_dense_row_of_the_counts():
+    rng = np.random.default_rng(4)
+    sparse, dense = transition_pair()
+    child, prev, a = rng.integers(4, size=30), rng.integers(4, size=30), rng.integers(3, size=30)
+    values = rng.random(30)
+    sparse.learn_entries(child, [prev, a], values)
+    counts = np.zeros((4, 4, 3))
+    np.add.at(counts, (child, prev, a), values)
+    for state in range(4):
+        np.testing.assert_allclose(sparse.likelihood(state, counts=True), counts[state], atol=1e-14)
+
+
+def test_learn_outer_from_non_zero_entries_is_learn_outer_from_the_dense_beliefs():
+    from_dense, _ = transition_pair()
+    from_pairs, _ = transition_pair()
+    q_next = np.array([0.0, 0.3, 0.7, 0.0])
+    q_prev = np.array([0.5, 0.0, 0.0, 0.5])
+    action = np.array([0.0, 1.0, 0.0])
+    from_dense.learn_outer(q_next, q_prev, action, lr=2.0)
+    from_pairs.learn_outer((np.array([1, 2, 3]), np.array([0.3, 0.7, 0.0])), (np.array([0, 3]), np.array([0.5, 0.5])),
+                           action, lr=2.0)
+    np.testing.assert_array_equal(from_pairs.rows, from_dense.rows)
+    np.testing.assert_array_equal(from_pairs.counts, from_dense.counts)
+
+
+@pytest.mark.parametrize("pair, match", [((np.array([0, 4]), np.array([1.0, 1.0])), r"\[0, 4\)"),
+                                         ((np.array([0, 1]), np.array([1.0])), "one length"),
+                                         ((np.array([0]), np.array([-1.0])), "non-negative")])
+def test_bad_non_zero_entries_are_refused(pair, match):
+    sparse, _ = transition_pair()
+    with pytest.raises(ValueError, match=match):
+        sparse.learn_outer(pair, np.array([1.0, 0, 0, 0]), np.array([1.0, 0, 0]))
