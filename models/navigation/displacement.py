@@ -48,6 +48,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .model import Pose
 
@@ -62,6 +63,8 @@ UNKNOWN = 0
 DOOR_PATTERNS = 17
 """Door masks of a room: 16 patterns of the four doors, and one for a room seen without the door sense."""
 NO_DOORS = 16
+_DIFFERING = np.array([[bin(a ^ b).count("1") for b in range(NO_DOORS)] for a in range(NO_DOORS)])
+"""``_DIFFERING[a, b]``: the doors in which masks ``a`` and ``b`` differ."""
 
 
 @dataclass(frozen=True)
@@ -144,6 +147,7 @@ class DisplacementFilter:
         self._odds = np.zeros((0, 0))  # R over the offsets, (2H - 1, 2W - 1), offset 0 at (H - 1, W - 1)
         self._shape = (0, 0)  # H, W
         self._outside = 0.0  # R of an offset outside the box: its poses all fell outside the map, so far
+        self._best = (0.0, 0)  # the largest odds after the last update, and its flat index in the box
         self.log: list[Seen] = []
         """The steps observed since the last :meth:`reset`."""
 
@@ -153,6 +157,7 @@ class DisplacementFilter:
         """Forget the odds and the log (after a re-localisation: a new frame, no displacement yet)."""
         self._odds[:] = 0.0
         self._outside = 0.0
+        self._best = (0.0, 0)
         self.log.clear()
 
     def forget_since(self, step: int) -> None:
@@ -190,23 +195,16 @@ class DisplacementFilter:
             return
         self._cover(pose)
         ratio = self._ratio_table(seen)
-        H, W = self._shape
         row, col = pose[0] - self._origin[0], pose[1] - self._origin[1]
-        window = self._codes[row:row + 2 * H - 1, col:col + 2 * W - 1]
-        odds, prior = self._odds, self.weight / len(self.rooms)
-        odds += prior
-        odds *= ratio[window]
-        odds[H - 1, W - 1] = 0.0  # offset 0 is H0
+        prior = self.weight / len(self.rooms)
+        self._best = _update_odds(self._odds, self._codes, row, col, ratio, prior)
         self._outside = (self._outside + prior) * ratio[UNKNOWN]
 
     def detection(self) -> Detection | None:
         """The most probable offset, or None while no offset is more probable than ``H0``."""
         odds = self._odds
-        if not odds.size:
-            return None
-        top = int(np.argmax(odds))
-        best = float(odds.flat[top])
-        if best <= 1.0:
+        best, top = self._best
+        if not odds.size or best <= 1.0:
             return None
         total = 1.0 + float(odds.sum())
         second = max(1.0, float(np.partition(odds.ravel(), odds.size - 2)[-2]) if odds.size > 1 else 0.0)
@@ -279,9 +277,7 @@ class DisplacementFilter:
             colour_part[self._colour_index[seen.colour]] += 1.0 - eps
         door_part = np.ones(DOOR_PATTERNS)
         if seen.doors is not None:
-            observed = door_mask(seen.doors)
-            for mask in range(16):
-                door_part[mask] = (eta / (1.0 - eta)) ** bin(mask ^ observed).count("1")
+            door_part[:NO_DOORS] = (eta / (1.0 - eta)) ** _DIFFERING[door_mask(seen.doors)]
         table = np.empty(1 + colour_part.size * DOOR_PATTERNS)
         table[1:] = (colour_part[:, None] * door_part[None, :]).ravel() / null
         old_here = here is not None and here.step < seen.step - self.recent
@@ -299,7 +295,7 @@ class DisplacementFilter:
         self._codes[pose[0] - self._origin[0] + H - 1, pose[1] - self._origin[1] + W - 1] = self._code(room)
 
     def _cover(self, pose: Pose) -> None:
-        """Grow the grid so that it covers ``pose`` (each axis that grows at least doubles, towards the
+        """Grow the grid so that it covers ``pose`` (each axis that grows by at least a quarter, towards the
         pose); the odds keep their offsets."""
         H, W = self._shape
         if H and 0 <= pose[0] - self._origin[0] < H and 0 <= pose[1] - self._origin[1] < W:
@@ -322,10 +318,31 @@ class DisplacementFilter:
 
 def _grown(low: int, size: int, value: int) -> tuple[int, int]:
     """``(low, size)`` of an axis covering ``[low, low + size)`` grown to cover ``value``: unchanged if it
-    does, else at least doubled, the new part on the side of ``value``."""
+    does, else grown by at least a quarter (so that the box, four times the map's area, wastes little while
+    its copies on growth stay amortised), the new part on the side of ``value``."""
     if low <= value < low + size:
         return low, size
+    grown = size + size // 4 + 1
     if value < low:
-        new_size = max(2 * size, low + size - value)
+        new_size = max(grown, low + size - value)
         return low + size - new_size, new_size
-    return low, max(2 * size, value - low + 1)
+    return low, max(grown, value - low + 1)
+
+
+@njit(cache=True)
+def _update_odds(odds, codes, row, col, ratio, prior):
+    """``odds[i, j] = (odds[i, j] + prior) * ratio[codes[row + i, col + j]]`` over the box, the centre (offset
+    0, ``H0``) kept at 0, in one pass; returns the largest value and its flat index."""
+    rows, cols = odds.shape
+    centre_i, centre_j = rows // 2, cols // 2
+    best, best_at = 0.0, 0
+    for i in range(rows):
+        line = codes[row + i]
+        for j in range(cols):
+            value = (odds[i, j] + prior) * ratio[line[col + j]]
+            if i == centre_i and j == centre_j:
+                value = 0.0
+            odds[i, j] = value
+            if value > best:
+                best, best_at = value, i * cols + j
+    return best, best_at
