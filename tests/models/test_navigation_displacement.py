@@ -140,3 +140,42 @@ def test_the_filter_needs_one_state_per_pose_and_no_slips(changes):
         replace(IMPROVED, **changes)
     with pytest.raises(ValueError, match="displacement_filter_weight"):
         NavigationConfig(displacement_filter_weight=0.0)
+
+
+@pytest.mark.parametrize("filtered", [True, False])
+def test_on_a_saved_map_a_kidnapping_into_its_rooms_is_noticed(filtered):
+    """A second session on the map of a first (``model=``, at the pose it ended at): the filter knows the
+    map's visited rooms from the start, so being carried into one of them while exploring new rooms is
+    noticed within 30 steps; without the filter it is not."""
+    config = IMPROVED if filtered else replace(IMPROVED, displacement_filter=False)
+    world = random_world(SIZE, SIZE, 16, seed=4)
+    start = world.rooms[0]
+    env = RoomsEnv(world)
+    observation, info = env.reset(options={"start": start})
+    first = NavigationAgent(config, seed=4)
+    visited = {start}
+    for _ in range(120):
+        observation, _, _, _, info = env.step(first.step({**observation, "moved": info["moved"]}))
+        visited.add(tuple(info["pose"]))
+    first.step({**observation, "moved": info["moved"]})
+    here = tuple(info["pose"])
+    inside = [room for room in sorted(visited) if all((room[0] + dr, room[1] + dc) in visited
+                                                        for dr in range(-2, 3) for dc in range(-2, 3))]
+    destination = max(inside, key=lambda room: abs(room[0] - here[0]) + abs(room[1] - here[1]))
+    carried = 10
+    env = RoomsEnv(world, kidnap={"step": carried, "to": destination})
+    observation, info = env.reset(options={"start": here})
+    second = NavigationAgent(config, seed=5, model=first.model, pose=(here[0] - start[0], here[1] - start[1]))
+    statuses = []
+    for _ in range(carried + 30):
+        action = second.step({**observation, "moved": info["moved"]})
+        statuses.append(second.status)
+        true = (info["pose"][0] - start[0], info["pose"][1] - start[1])
+        if statuses[-1] != "tracking":
+            break
+        observation, _, _, _, info = env.step(action)
+    assert all(status == "tracking" for status in statuses[:carried])
+    if filtered:
+        assert statuses[-1] != "tracking" and second.pose == true
+    else:
+        assert statuses[-1] == "tracking" and second.pose != true
