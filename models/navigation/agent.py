@@ -65,8 +65,8 @@ from aifgraph.planners.protocol import Path, Plan
 
 from .config import MAP_SWITCHES, NavigationConfig
 from .displacement import DisplacementFilter
-from .localisation import (LOG, belief_margin, displacement_prior, evidence, lost_prior, one_state_posterior,
-                           posterior, tracking_prior)
+from .localisation import (LOG, belief_margin, confidently_at_pose, displacement_prior, evidence, lost_prior,
+                           one_state_posterior, posterior, tracking_prior)
 from .model import MOVES, NUM_ACTIONS, STAY, Pose, PoseStateModel, moved, one_hot
 from .pose_tracking import NoiseBeliefs, PoseRecord, PoseTracker, WindowStep, effective_action
 from .planning import FrontierView, ScoreTerms, capped_belief, graph_view, local_view, reachable_states
@@ -278,6 +278,10 @@ class NavigationAgent:
         model, config = self.model, self.config
         if self.pose is not None and model.pose_index(self.pose) is None and len(model.poses) < model.pose.num_states:
             model.index_pose(self.pose)  # the first room entered takes the blank start state's pose row
+        if self.pose is not None and confidently_at_pose(model, previous, colour, open_moves, action, self.pose,
+                                                         config):
+            self._track(previous, colour, open_moves, action, did_move)  # the dense posterior would say so
+            return
         likelihood = evidence(model, colour, open_moves, config)
         if self.pose is not None:
             prior = tracking_prior(model, previous, action, self.pose, config)
@@ -518,6 +522,7 @@ class NavigationAgent:
         self._window_prior.append(previous)
         belief = self._infer(model.likelihood_of_colour(colour), model.predict(previous, action), self.pose)
         if belief_margin(belief) < self.config.confidence_margin:
+            self.margin, self.confident = belief_margin(belief), False
             self._lose(belief)
             return
         self.status = TRACKING

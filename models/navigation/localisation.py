@@ -73,6 +73,57 @@ def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, confi
     return likelihood
 
 
+def evidence_at(model: PoseStateModel, state: int, colour: int, doors: np.ndarray | None,
+                config: NavigationConfig) -> float:
+    """``E(state)`` of :func:`evidence`, for one state (the same arithmetic)."""
+    likelihood = float(model.likelihood_of_colour(colour)[state])
+    if config.colour_noise:
+        likelihood = (1.0 - config.colour_noise) * likelihood + config.colour_noise / max(2, model.num_colours)
+    if doors is None:
+        return likelihood
+    if model.visited[state]:
+        open_probability = 1.0 - model.blocked_probabilities(np.array([state]))
+    else:
+        open_probability = np.full((1, doors.size), UNKNOWN_DOOR)
+    return likelihood * float(_doors_likelihood(open_probability, doors, config)[0])
+
+
+def confidently_at_pose(model: PoseStateModel, previous: np.ndarray, colour: int, doors: np.ndarray | None,
+                        action: int, pose: Pose, config: NavigationConfig) -> bool:
+    """Whether the tracking posterior ``posterior(evidence(...), tracking_prior(...))`` is provably confident
+    (margin at least ``confidence_margin``) with its largest entry on the state at ``pose``, from that state's
+    evidence and prior and the colour likelihoods of the visited states; False when it cannot tell (the dense
+    computation then decides).
+
+    With ``certain_pose`` the prior off the pose's state ``k`` is the displacement prior's alone, ``kappa /
+    n_v`` on each of the ``n_v`` visited states, and a state's evidence is at most its colour likelihood
+    ``c_s`` (the doors' factor is at most 1). With pymdp legacy's log floor ``f``, the softmax gives ``q_k >= a /
+    (a + b)``, ``a = (E_k + f)(prior_k + f)``, ``b = (sum_{visited s != k} c_s + n_v f)(kappa / n_v + f) + n (1 +
+    f) f``; pruning only raises it, and the margin is at least ``2 q_k - 1``.
+    """
+    state = model.state_at(pose) if config.certain_pose else None
+    if state is None:
+        return False
+    kappa, floor = config.displacement_weight, LOG.value
+    visited = model.visited
+    count = max(1, int(np.count_nonzero(visited)))
+    colours = model.likelihood_of_colour(colour)
+    seen = float(colours[visited].sum()) - (float(colours[state]) if visited[state] else 0.0)
+    if config.colour_noise:
+        seen = (1.0 - config.colour_noise) * seen + config.colour_noise / max(2, model.num_colours) * count
+    share = kappa / count
+    prior = (1.0 - kappa) * float(model.predict(previous, action)[state]) + (share if visited[state] else 0.0)
+    at_state = (evidence_at(model, state, colour, doors, config) + floor) * (prior + floor)
+    others = (seen + count * floor) * (share + floor) + model.num_states * (1.0 + floor) * floor
+    lowest = at_state / (at_state + others)
+    return 2.0 * lowest - 1.0 >= config.confidence_margin + _MARGIN_SAFETY
+
+
+_MARGIN_SAFETY = 1e-9
+"""How far above ``confidence_margin`` the bound of :func:`confidently_at_pose` must be: far more than the
+rounding of the dense computation."""
+
+
 def _doors_likelihood(open_probability: np.ndarray, doors: np.ndarray, config: NavigationConfig) -> np.ndarray:
     """``prod_m P(doors[m] | s)``, ``(k,)``, from ``open_probability`` ``(k, 4)``, the probability that each door
     is open, read wrongly with probability ``door_noise``."""

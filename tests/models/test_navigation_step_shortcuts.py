@@ -99,3 +99,39 @@ def test_one_state_posterior_declines_when_the_prior_leaves_the_state_at_the_pos
 def test_belief_margin_is_the_largest_minus_the_second_largest(belief):
     ordered = np.sort(belief)
     assert belief_margin(belief) == ordered[-1] - ordered[-2]
+
+
+@pytest.mark.parametrize("config_name", ["IMPROVED", "ROBUST"])
+def test_a_step_proved_confident_at_its_pose_is_one_the_dense_posterior_tracks(config_name):
+    """Wherever ``confidently_at_pose`` answers True, the dense posterior of ``_localise`` is confident with its
+    largest entry on the pose's state; it answers True on most tracking steps (it is not vacuous); a
+    kidnapping (to the room farthest away, at step 60) gives steps where it must not."""
+    from aifgraph.envs import RoomsEnv
+    from aifgraph.models.navigation import config as configs
+    from aifgraph.models.navigation.localisation import confidently_at_pose, posterior, tracking_prior
+
+    config = getattr(configs, config_name)
+    checks = {"proved": 0, "tracking": 0}
+
+    class Checked(NavigationAgent):
+        def _localise(self, previous, colour, open_moves, action, did_move):
+            if self.pose is not None and self.model.pose_index(self.pose) is not None:
+                model = self.model
+                belief = posterior(evidence(model, colour, open_moves, config),
+                                   tracking_prior(model, previous, action, self.pose, config), config)
+                state = int(np.argmax(belief))
+                dense = belief_margin(belief) >= config.confidence_margin and state == model.state_at(self.pose)
+                proved = confidently_at_pose(model, previous, colour, open_moves, action, self.pose, config)
+                assert dense or not proved
+                checks["proved"] += proved
+                checks["tracking"] += dense
+            super()._localise(previous, colour, open_moves, action, did_move)
+
+    world = random_world(8, 8, 16, seed=2)
+    start = world.rooms[0]
+    env = RoomsEnv(world, kidnap={"step": 60, "to": world.rooms[-1]})
+    observation, info = env.reset(options={"start": start})
+    agent = Checked(config, seed=2)
+    for _ in range(150):
+        observation, _, _, _, info = env.step(agent.step({**observation, "moved": info["moved"]}))
+    assert checks["proved"] >= 0.9 * checks["tracking"] > 50
