@@ -179,3 +179,20 @@ def test_on_a_saved_map_a_kidnapping_into_its_rooms_is_noticed(filtered):
         assert statuses[-1] != "tracking" and second.pose == true
     else:
         assert statuses[-1] == "tracking" and second.pose != true
+
+
+@pytest.mark.parametrize("name", ["grid_3x3", "grid_3x3_alias", "grid_4x4", "grid_4x4_alias", "grid_t_maze",
+                                  "grid_t_maze_alias", "grid_donut"])
+def test_on_the_papers_worlds_the_filter_changes_no_step(name):
+    """Without a displacement the filter never acts: ``IMPROVED`` with and without it take the same actions and
+    have the same status at every step, past the point where the structure is learned."""
+    from aifgraph.envs import named_world
+    from aifgraph.experiments.episode import run_episode
+
+    world = named_world(name)
+    for seed in (0, 1):
+        runs = [run_episode(RoomsEnv(world), NavigationAgent(config, seed=seed), max_steps=60,
+                            start=world.rooms[seed], stop_when_learned=False)
+                for config in (IMPROVED, replace(IMPROVED, displacement_filter=False))]
+        assert runs[0].actions == runs[1].actions and runs[0].status == runs[1].status
+        assert set(runs[0].status) == {"tracking"}
