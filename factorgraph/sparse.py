@@ -389,10 +389,13 @@ class SparseConditionalFactor:
         if axis == 0:
             self._child_states += k
             return
-        self._rows.grow(axis - 1, k, EMPTY)
-        self._counts.grow(axis - 1, k, 0.0)
-        self._probs.grow(axis - 1, k, 0.0)
-        self._used.grow(axis - 1, k, 0)
+        # learning writes through a (columns, slots) reshape of the tables, which stays a view only while no
+        # parent axis but the first has spare capacity: the others grow to their exact size (a copy, rare)
+        exact = axis > 1
+        self._rows.grow(axis - 1, k, EMPTY, exact=exact)
+        self._counts.grow(axis - 1, k, 0.0, exact=exact)
+        self._probs.grow(axis - 1, k, 0.0, exact=exact)
+        self._used.grow(axis - 1, k, 0, exact=exact)
 
     def __repr__(self) -> str:
         names = ", ".join(v.name for v in self.variables)

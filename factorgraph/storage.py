@@ -63,23 +63,24 @@ class GrowableArray:
         """A writable view of the logical contents, shape ``shape`` (the same view until the next growth)."""
         return self._view
 
-    def grow(self, axis: int, k: int, fill: float | np.ndarray = 0.0) -> None:
+    def grow(self, axis: int, k: int, fill: float | np.ndarray = 0.0, exact: bool = False) -> None:
         """Append ``k`` entries along ``axis``, set to ``fill``.
 
         ``fill`` is a scalar or an array broadcastable to the new slab, whose shape is ``shape`` with
         ``k`` on ``axis``. Existing entries are not touched; the buffer is reallocated (capacity at
-        least doubled on ``axis``) only when it is full.
+        least doubled on ``axis``) only when it is full; with ``exact``, to the new size on ``axis`` with no
+        spare capacity there (so that a reshape merging that axis with the next stays a view).
         """
         if not 0 <= axis < self.ndim:
             raise ValueError(f"axis must be in [0, {self.ndim}), got {axis}")
         old = self._shape[axis]
         new = old + k
-        if new > self._buffer.shape[axis]:
+        if new > self._buffer.shape[axis] or exact and new != self._buffer.shape[axis]:
             capacity = list(self._buffer.shape)
-            capacity[axis] = max(new, 2 * capacity[axis], 4)
+            capacity[axis] = new if exact else max(new, 2 * capacity[axis], 4)
             buffer = np.zeros(capacity, dtype=self._buffer.dtype)
-            region = tuple(slice(0, n) for n in self._buffer.shape)
-            buffer[region] = self._buffer
+            region = tuple(slice(0, min(a, b)) for a, b in zip(self._buffer.shape, capacity))
+            buffer[region] = self._buffer[region]
             self._buffer = buffer
         shape = list(self._shape)
         shape[axis] = new

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from aifgraph.factorgraph.factor import ConditionalFactor
+from aifgraph.factorgraph.graph import FactorGraph
 from aifgraph.factorgraph.sparse import EMPTY, SparseConditionalFactor
 from aifgraph.factorgraph.variable import Variable
 
@@ -255,3 +256,20 @@ def test_bad_non_zero_entries_are_refused(pair, match):
     sparse, _ = transition_pair()
     with pytest.raises(ValueError, match=match):
         sparse.learn_outer(pair, np.array([1.0, 0, 0, 0]), np.array([1.0, 0, 0]))
+
+
+def test_entries_learnt_after_a_second_parent_grows_are_kept():
+    """Learning writes through a (columns, slots) view of the tables: after the second parent (here an
+    action axis) grows, the entries learnt on its new state are in the table, as a dense table says."""
+    g = FactorGraph()
+    s = g.add_variable("s", 3)
+    a = g.add_variable("a", 2)
+    f = g.add(SparseConditionalFactor(s, [s, a], capacity=2, name="B"))
+    g.grow(a, 1)
+    f.learn_entries([1], [[2], [2]], 1.0)
+    f.learn_entries([0], [[0], [1]], 2.0)
+    g.grow(a, 2)
+    f.learn_entries([2], [[1], [4]], 3.0)
+    dense = f.dense()
+    assert dense[1, 2, 2] == 1.0 and dense[0, 0, 1] == 1.0 and dense[2, 1, 4] == 1.0
+    assert dense.sum() == 3.0
