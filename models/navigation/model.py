@@ -204,7 +204,7 @@ class PoseStateModel:
         prior = arrays["entry_prior"]
         self._entry_prior = GrowableArray(prior)
         # column sums of the implicit prior: sum_i min(c_i, c_j)
-        self._prior_sums = GrowableArray(np.minimum(prior[:, None], prior[None, :]).sum(axis=0))
+        self._prior_sums = GrowableArray(_sums_of_minima(prior))
         self.recorded: dict[Pose, int] = {}
         """Pose -> the state recorded for it: the belief's most probable state when the agent was last there,
         or the imagined posterior's when it was imagined (the authors' ``agent_state_mapping``)."""
@@ -685,6 +685,17 @@ def _nonzero(belief: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The non-zero entries of ``belief`` as ``(indices, weights)`` (a belief as the sparse factors learn from)."""
     indices = np.flatnonzero(belief)
     return indices, np.asarray(belief)[indices]
+
+
+def _sums_of_minima(c: np.ndarray) -> np.ndarray:
+    """``sum_i min(c_i, c_j)`` for every ``j``, ``(n,)``, in O(n log n) (not an ``n x n`` table): the ``c_i``
+    below ``c_j``, plus ``c_j`` for each of the others."""
+    order = np.argsort(c, kind="stable")
+    ranked = c[order]
+    below = np.concatenate(([0.0], np.cumsum(ranked)))[np.searchsorted(ranked, ranked, side="left")]
+    sums = np.empty(c.size)
+    sums[order] = below + ranked * (c.size - np.searchsorted(ranked, ranked, side="left"))
+    return sums
 
 
 @functools.cache

@@ -228,3 +228,23 @@ def test_a_save_killed_halfway_leaves_the_old_map_whole_and_no_temporary(explore
         save_map(path, explored[0].model)
     assert path.read_bytes() == old
     assert [p.name for p in tmp_path.iterdir()] == ["map.npz"]
+
+
+def test_a_large_map_is_read_in_memory_linear_in_its_states():
+    """``from_arrays`` sums ``min(c_i, c_j)`` over ``i`` for each state without an ``n x n`` table: on 20,000
+    states (a table would be 3.2 GB) it traces far less than one, and the sums are the brute-force ones on a
+    slice small enough to tabulate."""
+    import tracemalloc
+
+    from aifgraph.models.navigation.model import _sums_of_minima
+
+    rng = np.random.default_rng(0)
+    small = np.repeat(rng.random(40), 3)
+    np.testing.assert_allclose(_sums_of_minima(small), np.minimum(small[:, None], small[None, :]).sum(axis=0),
+                               rtol=1e-12)
+    large = 1.0 / np.arange(1, 20_001)
+    tracemalloc.start()
+    _sums_of_minima(large)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 20 * large.nbytes
