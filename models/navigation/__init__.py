@@ -6,6 +6,8 @@
   and its growth.
 - :mod:`models.navigation.localisation`: the evidence of an observation and the displaced-agent
   hypothesis (confidence and kidnapping).
+- :mod:`models.navigation.displacement`: :class:`DisplacementFilter`, the hypothesis of having been carried,
+  kept over the steps (the odds of every offset between the dead-reckoned and the true frame).
 - :mod:`models.navigation.pose_tracking`: the posterior over the last steps' poses when moves slip and
   senses err.
 - :mod:`models.navigation.planning`: the model as a planner sees it (dense, local).
@@ -19,6 +21,7 @@ agent's own frame (the start is ``(0, 0)``, UP is row - 1); pymdp's axis order (
 
 from .agent import LOST, RELOCALISED, TRACKING, NavigationAgent
 from .config import EXPLORER, IMPROVED, PAPER, ROBUST, NavigationConfig
+from .displacement import DisplacementFilter
 from .model import DOWN, LEFT, MAP_ARRAYS, MOVES, RIGHT, STAY, UP, PoseStateModel
 from .persistence import load_map, save_map
 from .planning import DensePlanningModel, ScoreTerms, local_view
@@ -26,6 +29,7 @@ from .planning import DensePlanningModel, ScoreTerms, local_view
 __all__ = [
     "DOWN",
     "DensePlanningModel",
+    "DisplacementFilter",
     "EXPLORER",
     "IMPROVED",
     "LEFT",

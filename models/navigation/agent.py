@@ -29,7 +29,10 @@ the posterior, the experienced move, the posterior again, colour and pose, walls
      nothing learnt, no growth; the next steps re-localise from colour, doors and the learnt ``B``;
    - ``"relocalised"``: confident on a state away from the dead-reckoned pose, or confident again after
      being lost: the pose is set from the belief (the pose of the state it believes in), nothing is learnt
-     at this step, tracking resumes at the next;
+     at this step, tracking resumes at the next. With ``config.displacement_filter`` (``IMPROVED``) a
+     re-localisation, or the filter's own finding (`models.navigation.displacement`: the hypothesis of
+     having been carried, kept over the steps), also undoes what was learnt since the first step by which
+     the displacement may have happened (:meth:`NavigationAgent._undo_displacement`);
 
 4. (both) planning on the model restricted to what the plan can reach, among the allowed actions (open moves
    and STAY; every action in bump mode). Without a pose the agent plans by information gain alone, the
@@ -732,9 +735,10 @@ class NavigationAgent:
         return plan.action
 
     def _plan_frontier(self, allowed: np.ndarray) -> Plan | None:
-        """With ``config.seek_frontier`` and the policy planner, exploring with a pose: the first move of a shortest path on the
-        learnt graph to the nearest unvisited state (`planners.frontier`, `models.navigation.planning.
-        FrontierView`); None when the rule does not apply or no unvisited state is reachable."""
+        """With ``config.seek_frontier`` and the policy planner, exploring with a pose: the first move of a
+        shortest path on the learnt graph to the nearest unvisited state (`planners.frontier`,
+        `models.navigation.planning.FrontierView`); None when the rule does not apply or no unvisited state is
+        reachable."""
         config = self.config
         if not config.seek_frontier or config.planner != "policies" or config.goal_colour is not None \
                 or self.pose is None:

@@ -173,8 +173,9 @@ class NavigationConfig:
             agent chooses STAY in a room of it.
         goal_preference: log-preference of the goal colour over the others, ``C[goal] = this`` (1, the
             authors': their ``C`` is one-hot on the goal colour; ``IMPROVED``: 4, a sharper preference).
-        seek_frontier: with the ``"policies"`` planner, in exploration, while the agent has a pose, the step is the first move of a shortest
-            path on the learnt graph to the nearest unvisited state, among the nearest the one with the fewest
+        seek_frontier: with the ``"policies"`` planner, in exploration, while the agent has a pose, the step is
+            the first move of a shortest path on the learnt graph to the nearest unvisited state, among the
+            nearest the one with the fewest
             neighbouring poses not yet visited (`planners.frontier`, `models.navigation.planning.FrontierView`);
             the expected-free-energy planner plans only when no unvisited state is reachable and while lost.
             The policies' information gain never falls to zero in a visited region (every imagined door not

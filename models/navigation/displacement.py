@@ -37,7 +37,8 @@ prior ``w`` per step and offset (``weight`` divided by the number of rooms recor
 ``(2H - 1) x (2W - 1)`` for an ``H x W`` map), held densely: a step costs a few passes over that box. The
 offsets outside it share one value (every pose they give is off the map), which a new part of the box
 takes when the map grows.
-``onset(d, since)`` computes, for one offset, the most probable onsets exactly from the logged steps.
+``onset(d, since)`` computes, for one offset and exactly, the first logged step by which the displacement
+may have happened (what an agent undoes back to).
 
 Everything here is in the agent's own frame (``(row, col)`` poses); the filter knows nothing of the model.
 """
