@@ -56,6 +56,9 @@ from .model import Pose
 COLOUR_FLOOR = 1e-3
 """The least colour misreading assumed (``eps``), so that no hypothesis is ever given probability 0."""
 
+RESCALE = 1e100
+"""The largest weight held before every weight is divided by it."""
+
 POSSIBLE = 0.01
 """The posterior that the displacement had happened by a step above which what was learnt then is undone."""
 
@@ -145,10 +148,13 @@ class DisplacementFilter:
         self._young: deque[Pose] = deque()  # rooms not yet old, in order of first visit
         self._origin = (0, 0)  # the pose of the grid's first cell
         self._codes = np.zeros((0, 0), dtype=np.int32)  # padded grid of old rooms' codes (see _place)
-        self._odds = np.zeros((0, 0))  # R over the offsets, (2H - 1, 2W - 1), offset 0 at (H - 1, W - 1)
+        # the odds are held scaled, as the weights of the hypotheses: R(d) = weight(d) / weight(H0), so that
+        # they neither overflow (H0 refuted step after step) nor underflow
+        self._odds = np.zeros((0, 0))  # weights of the offsets, (2H - 1, 2W - 1), offset 0 at (H - 1, W - 1)
         self._shape = (0, 0)  # H, W
-        self._outside = 0.0  # R of an offset outside the box: its poses all fell outside the map, so far
-        self._best = (0.0, 0)  # the largest odds after the last update, and its flat index in the box
+        self._outside = 0.0  # weight of an offset outside the box: its poses all fell outside the map, so far
+        self._null = 1.0  # weight of H0
+        self._best = (0.0, 0)  # the largest weight after the last update, and its flat index in the box
         self.log: list[Seen] = []
         """The steps observed since the last :meth:`reset`."""
 
@@ -156,10 +162,14 @@ class DisplacementFilter:
 
     def reset(self) -> None:
         """Forget the odds and the log (after a re-localisation: a new frame, no displacement yet)."""
+        self._restart()
+        self.log.clear()
+
+    def _restart(self) -> None:
         self._odds[:] = 0.0
         self._outside = 0.0
+        self._null = 1.0
         self._best = (0.0, 0)
-        self.log.clear()
 
     def forget_since(self, step: int) -> None:
         """Drop the rooms first visited at ``step`` or later (learnt in a frame now known to be wrong)."""
@@ -197,18 +207,26 @@ class DisplacementFilter:
         self._cover(pose)
         ratio = self._ratio_table(seen)
         row, col = pose[0] - self._origin[0], pose[1] - self._origin[1]
-        prior = self.weight / len(self.rooms)
+        prior = self._null * self.weight / len(self.rooms)
         self._best = _update_odds(self._odds, self._codes, row, col, ratio, prior)
         self._outside = (self._outside + prior) * ratio[UNKNOWN]
+        best = self._best[0]
+        if best > RESCALE:
+            self._odds /= best
+            self._outside /= best
+            self._null /= best
+            self._best = (1.0, self._best[1])
+            if self._null < 1.0 / RESCALE ** 2:  # H0 out of the question, and no offset stands out: start again
+                self._restart()
 
     def detection(self) -> Detection | None:
         """The most probable offset, or None while no offset is more probable than ``H0``."""
-        odds = self._odds
+        odds, null = self._odds, self._null
         best, top = self._best
-        if not odds.size or best <= 1.0:
+        if not odds.size or best <= null:
             return None
-        total = 1.0 + float(odds.sum())
-        second = max(1.0, float(np.partition(odds.ravel(), odds.size - 2)[-2]) if odds.size > 1 else 0.0)
+        total = null + float(odds.sum())
+        second = max(null, float(np.partition(odds.ravel(), odds.size - 2)[-2]) if odds.size > 1 else 0.0)
         H, W = self._shape
         offset = (top // (2 * W - 1) - (H - 1), top % (2 * W - 1) - (W - 1))
         return Detection(offset, best / total, (best - second) / total)
@@ -220,8 +238,8 @@ class DisplacementFilter:
         if offset == (0, 0):
             return 0.0
         if not (0 <= i < 2 * H - 1 and 0 <= j < 2 * W - 1):
-            return self._outside
-        return float(self._odds[i, j])
+            return self._outside / self._null
+        return float(self._odds[i, j]) / self._null
 
     def onset(self, offset: Pose, since: int) -> int:
         """The first logged step ``t >= since`` by which the displacement by ``offset`` may have happened: at

@@ -175,3 +175,18 @@ def test_offsets_beyond_the_map_share_one_value_until_the_map_reaches_them():
                        * math.prod(rooms.ratio(sequence, s, offset, s - RECENT) for s in range(onset, last + 1))
                        for onset in range(1, last + 1))
         assert watch.odds(offset) == pytest.approx(expected, rel=1e-9)
+
+
+def test_odds_stay_finite_when_dead_reckoning_is_refuted_step_after_step():
+    """Lost for hundreds of steps, its dead-reckoned room a known one whose colour it never sees: every
+    offset gains on ``H0`` at each step (the odds would pass 1e308); the filter holds them scaled, and its
+    posterior stays a finite distribution."""
+    watch = DisplacementFilter(1e-6, 2, 0.0, 0.05)
+    for c in range(8):
+        watch.record((0, c), c, (True, True, True, True), c)
+    with np.errstate(all="raise"):
+        for step in range(8, 600):
+            watch.observe(step, (0, 3), (step * 5) % 8 if step % 8 != 3 else 0, (True, True, True, True))
+            found = watch.detection()
+            assert found is None or (np.isfinite(found.probability) and 0 <= found.margin <= found.probability <= 1)
+    assert all(np.isfinite(watch.odds((0, d))) for d in range(-3, 5))
