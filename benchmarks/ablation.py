@@ -39,7 +39,8 @@ CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts",
 """The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
 NO_RUNG = ("mmp_shared_window", "goal_preference", "lost_view_limit", "displacement_filter")
 """Switches that change nothing in fixed-point exploration of these worlds (MMP inference only, goal mode
-only, steps while lost, which ``IMPROVED`` never is here, and displacements, of which there are none): they get no rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
+only, steps while lost, which ``IMPROVED`` never is here, and displacements, of which there are none): they
+get no rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare
 ``PAPER`` and ``IMPROVED`` there)."""
 
 
@@ -123,8 +124,8 @@ def markdown(cells: dict, load: tuple[float, float, float], seeds: int) -> str:
              "it), the last of which is "
              "`IMPROVED`, all of them.", "",
              f"`{'`, `'.join(NO_RUNG)}` change nothing in fixed-point exploration of these worlds (MMP inference "
-             "only, goal mode only, steps while lost, displacements), so they have no rung of their own: they are set with the "
-             "last rung; the MMP rows of `summary.md` compare `PAPER` and `IMPROVED` there.", "",
+             "only, goal mode only, steps while lost, displacements), so they have no rung of their own: they are "
+             "set with the last rung; the MMP rows of `summary.md` compare `PAPER` and `IMPROVED` there.", "",
              f"`PAPER`'s CPU per step on grid_3x3: {paper_3x3:.1f} ms (median over its runs).", "",
              "## Steps until the structure is learned (mean ± std over successful runs)", "", head, rule]
     for rung in ladder():

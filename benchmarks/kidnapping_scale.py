@@ -13,7 +13,8 @@ has been seen), or ``4 N**2`` steps. Per trial:
 - ``noticed``: steps from the kidnapping to the first step the agent is not tracking its dead-reckoned pose
   (re-localised or lost), None if never; ``placed_right``: whether, at that step, its pose (if it has one)
   is the true room's (the agent's frame is the world's shifted by the start room);
-- ``steps`` (until the structure was learned, or the limit), ``all_visited``; ``states``: the agent's states at the end (one per room when the map is right);
+- ``steps`` (until the structure was learned, or the limit), ``all_visited``; ``states``: the agent's states
+  at the end (one per room when the map is right);
 - ``rooms_mapped_twice``, ``false_edges`` (`experiments.scoring.map_errors` over the agent's believed states,
   as it believes them at the end) and ``structure_learned`` at the end;
 - ``false_alarms``: steps before ``t_k`` at which the agent was not tracking (there is no displacement then);
