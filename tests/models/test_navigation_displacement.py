@@ -68,8 +68,8 @@ def run(config, seed, steps=None):
 def test_carried_into_a_visited_room_while_exploring_is_noticed_and_the_map_survives(seed, within):
     """Seeds 0 and 2: the agent walks on through rooms it knows and notices within 30 steps. Seed 1: carried
     to the edge of the explored part, it walks out of it at once, into rooms neither frame knows, and
-    notices only when it comes back among known ones (56 steps); the map survives all the same, since the
-    undo goes back to the onset (`benchmarks/kidnapping_scale.py` measures both on 50x50)."""
+    notices only when it comes back among known ones (after more than 30 steps); the map survives all the
+    same, since the undo goes back to the onset (`benchmarks/kidnapping_scale.py` measures both on 50x50)."""
     world, start, t_k, agent, record = run(IMPROVED, seed)
     statuses = record["statuses"]
     assert all(status == "tracking" for status in statuses[:t_k])
