@@ -331,7 +331,8 @@ class NavigationAgent:
 
     def _watch_after(self, index: int, step: WindowStep) -> None:
         """After the one-step localisation: a tracked room is recorded; a re-localisation away from the
-        dead-reckoned pose is a displacement by the difference, undone back to its most probable onset."""
+        dead-reckoned pose is a displacement by the difference, undone back to the first step by which it
+        may have happened."""
         if self.status == TRACKING:
             self._filter.record(self.pose, step.colour, step.doors, index)
         elif self.status == RELOCALISED:

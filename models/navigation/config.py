@@ -112,21 +112,23 @@ class NavigationConfig:
             room, itself visited, is noticed (on grid_3x3 and grid_4x4, every such kidnapping tried).
         displacement_filter: carry the hypothesis of a displacement over the steps
             (`models.navigation.displacement`): the posterior odds of every offset between the dead-reckoned
-            frame and the true one, with the onset summed over, from the colours and doors of the rooms
-            recorded before it. When one offset's posterior beats every other hypothesis (no displacement
-            included) by ``confidence_margin`` and the room it puts the agent in is known, the agent is set
-            back to before the most probable onset (the steps since are unlearnt: a snapshot, then the steps
-            up to the onset replayed), re-localised there, and its past states since the onset are those of
-            the offset's poses. Being carried into a visited room while the dead-reckoned room is a new one
-            (the usual case while exploring) is noticed within a few steps instead of not at all. Needs
-            ``kidnap_detection`` and ``certain_pose``; not with ``pose_tracking`` (a slip changes the offset).
-            False (the authors', who never notice a displacement).
+            frame and the true one, the onset summed over, from the colours of the rooms recorded before it
+            (the doors only count against an offset). When one offset's posterior beats every other
+            hypothesis (no displacement included) by ``confidence_margin`` and the room it puts the agent in
+            was recorded before the onset, or when the one-step rule re-localises the agent (a displacement
+            by the difference), the agent is set back to before the first step by which the displacement may
+            have happened (a snapshot, then the steps up to it replayed: what it learnt since is undone),
+            re-localised, and places the steps since in no room of its map. Being carried into a visited room
+            while the dead-reckoned room is a new one (the usual case while exploring) is noticed within a
+            few steps instead of not at all. Needs ``kidnap_detection`` and ``certain_pose``; not with
+            ``pose_tracking`` (a slip changes the offset). False (the authors', who never notice a
+            displacement).
         displacement_filter_weight: the filter's prior probability, each step, of a displacement (1e-6):
-            under no displacement its odds are a martingale, so a false alarm (odds 5.7 to 1 for one offset)
-            comes about once in ``5.7 / this`` steps; detection needs about ``log16(5.7 rooms / this)`` steps in
-            rooms of 16 colours.
-        displacement_filter_recent: a room first visited within this many steps (10) counts, for the filter,
-            as learnt after any onset (in the displaced frame).
+            under no displacement its odds are a supermartingale, so a false alarm (odds 5.7 to 1 for one
+            offset) comes about at most once in ``5.7 / this`` steps; detection needs about ``log16(5.7 rooms
+            / this)`` steps in known rooms of 16 colours.
+        displacement_filter_recent: a room first visited within this many steps (10) counts, for the filter's
+            odds, as learnt after any onset (in the displaced frame).
         door_noise: probability that the door sense misreads one door, in the evidence the doors give
             about the state (0.05). It bounds how strongly one door mask can contradict a state.
 
