@@ -33,8 +33,9 @@ steps.
 The onset is summed over (the Shiryaev-Roberts statistic): with ``LR_t(d) = P_d(o_t) / P_0(o_t)`` and a
 prior ``w`` per step and offset (``weight`` divided by the number of rooms recorded),
 ``R_t(d) = (R_t-1(d) + w) LR_t(d)`` is the posterior odds of ``H(d, .)`` against ``H0``; the posterior of
-``d`` is ``R(d) / (1 + sum R)`` (held as weights, ``R`` times that of ``H0``, rescaled before they overflow). The offsets are those that put some pose of the map on another (a box of
-``(2H - 1) x (2W - 1)`` for an ``H x W`` map), held densely: a step costs one compiled pass over that box.
+``d`` is ``R(d) / (1 + sum R)`` (held as weights, ``R`` times that of ``H0``, rescaled before they
+overflow). The offsets are those that put some pose of the map on another (a box of ``(2H - 1) x (2W - 1)``
+for an ``H x W`` map), held densely: a step costs one compiled pass over that box.
 The offsets outside it share one value (every pose they give is off the map), which a new part of the box
 takes when the map grows.
 ``onset(d, since)`` computes, for one offset and exactly, the first logged step by which the displacement
