@@ -54,14 +54,6 @@ CONFIGS = {"improved": IMPROVED, "improved-no-filter": replace(IMPROVED, displac
 COLOURS = 16
 
 
-def _drive(agent, env, observation, info, steps: int):
-    """``steps`` steps of the agent in ``env``; returns the last observation and info."""
-    for _ in range(steps):
-        action = agent.step({**observation, "moved": bool(info["moved"])})
-        observation, _, _, _, info = env.step(action)
-    return observation, info
-
-
 def trial(size: int, seed: int, config_name: str, into: str) -> dict:
     """One kidnapping trial (module docstring)."""
     load_before = os.getloadavg()
@@ -76,7 +68,8 @@ def trial(size: int, seed: int, config_name: str, into: str) -> dict:
     before[world.index(start)] = True
     scout = NavigationAgent(config, seed=seed)
     for _ in range(t_k):
-        observation, info = _drive(scout, env, observation, info, 1)
+        action = scout.step({**observation, "moved": bool(info["moved"])})
+        observation, _, _, _, info = env.step(action)
         before[world.index(info["pose"])] = True
     pool = np.flatnonzero(before if into == "visited" else ~before)
     pool = pool[pool != world.index(info["pose"])]

@@ -59,9 +59,7 @@ UNKNOWN_DOOR = 0.5
 
 def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, config: NavigationConfig) -> np.ndarray:
     """``E(s) = P(colour | s) P(doors | s)``; ``doors`` ``(4,)`` bools, or None without the door sense."""
-    likelihood = model.likelihood_of_colour(colour).copy()
-    if config.colour_noise:
-        likelihood = (1.0 - config.colour_noise) * likelihood + config.colour_noise / max(2, model.num_colours)
+    likelihood = _misread(model.likelihood_of_colour(colour).copy(), model, config)
     if doors is None:
         return likelihood
     # only the visited states' doors are known (read from B); every unvisited state has the same factor
@@ -76,9 +74,7 @@ def evidence(model: PoseStateModel, colour: int, doors: np.ndarray | None, confi
 def evidence_at(model: PoseStateModel, state: int, colour: int, doors: np.ndarray | None,
                 config: NavigationConfig) -> float:
     """``E(state)`` of :func:`evidence`, for one state (the same arithmetic)."""
-    likelihood = float(model.likelihood_of_colour(colour)[state])
-    if config.colour_noise:
-        likelihood = (1.0 - config.colour_noise) * likelihood + config.colour_noise / max(2, model.num_colours)
+    likelihood = _misread(float(model.likelihood_of_colour(colour)[state]), model, config)
     if doors is None:
         return likelihood
     if model.visited[state]:
@@ -122,6 +118,14 @@ def confidently_at_pose(model: PoseStateModel, previous: np.ndarray, colour: int
 _MARGIN_SAFETY = 1e-9
 """How far above ``confidence_margin`` the bound of :func:`confidently_at_pose` must be: far more than the
 rounding of the dense computation."""
+
+
+def _misread(likelihood, model: PoseStateModel, config: NavigationConfig):
+    """The colour likelihood with the assumed ``colour_noise`` ``eps``: ``(1 - eps) A_o[colour, s] + eps / C``
+    (unchanged without noise)."""
+    if not config.colour_noise:
+        return likelihood
+    return (1.0 - config.colour_noise) * likelihood + config.colour_noise / max(2, model.num_colours)
 
 
 def _doors_likelihood(open_probability: np.ndarray, doors: np.ndarray, config: NavigationConfig) -> np.ndarray:
