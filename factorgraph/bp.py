@@ -6,7 +6,9 @@ call for both passes); :mod:`factorgraph.exact` runs its junction tree on graphs
 Both run the same compiled sweep (:func:`factorgraph.messages.run_sweeps`) in the order a schedule
 gives (:mod:`factorgraph.schedule`), from uniform factor-to-variable messages. Damping mixes each new
 normalised message with the previous one in linear space, ``m <- (1 - damping) m_new + damping m_old``,
-which keeps every fixed point. After the last sweep the beliefs are read out:
+which keeps every fixed point. Loopy runs keep each message entry that zero propagation leaves
+positive at least :data:`~factorgraph.messages.MESSAGE_FLOOR`, so that its zeros stay proofs in
+floating point (:mod:`factorgraph.messages`). After the last sweep the beliefs are read out:
 
 - sum-product: marginals, factor beliefs, and ``log_z = -F_Bethe`` (exact on a forest);
 - max-product: max-marginals, factor max-beliefs, the MAP assignment and ``log_z`` = the log of
@@ -21,6 +23,13 @@ ones, until the max-marginals no longer tie and their argmax has positive probab
 every assignment), so once every variable is clamped with no belief all zero the assignment has
 positive probability. When no state of some variable survives, decoding has failed: the result's
 ``log_z`` is the (``-inf``) value of the best-effort assignment and ``map_state`` refuses it.
+Sequential decoding runs without the floor (its clamps change which entries may be positive), so an
+underflow there can only reject a clamp, never prove the evidence impossible.
+
+A belief left all zero at the read-out is a proof only when zero propagation
+(:func:`factorgraph.support.support_is_possible`) agrees; otherwise it is an underflow the floor
+could not prevent (a product of tiny entries, as in a forest's two passes, which run unfloored),
+and the result says so: ``possible`` True, ``converged`` False, ``log_z`` NaN under sum.
 """
 
 from __future__ import annotations
@@ -32,10 +41,11 @@ import numpy as np
 from .decode import argmax_each, backtrack, log_joint
 from .free_energy import bethe_free_energy
 from .layout import Problem
-from .messages import factor_beliefs, run_sweeps, variable_to_factor
+from .messages import MESSAGE_FLOOR, factor_beliefs, run_sweeps, variable_to_factor
 from .result import InferenceResult
 from .schedule import SCHEDULES, bp_sweep, forest, tree_sweep
 from .semiring import SUM, Semiring, as_semiring
+from .support import positive_messages, support_is_possible
 
 
 @dataclass(frozen=True)
@@ -86,14 +96,15 @@ def run_forest(problem: Problem, semiring: Semiring) -> InferenceResult:
     sum, no Bethe free energy."""
     state, work = _Messages(problem), problem.scaled()
     sweep = tree_sweep(problem.layout)
-    run_sweeps(work.layout, work.table_data, work.evidence, sweep, semiring, 0.0, 1, 0.0, *_vectors(state))
+    no_floor = np.zeros(problem.layout.num_entries)
+    run_sweeps(work.layout, work.table_data, work.evidence, sweep, semiring, 0.0, 1, 0.0, no_floor, *_vectors(state))
     return _read_out(problem, work, "exact", semiring, state, converged=True, iterations=1, max_change=0.0)
 
 
 def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
     """Loopy belief propagation; stops after ``max_iters`` sweeps or when converged."""
     state, work = _Messages(problem), problem.scaled()
-    change, iterations = _converge(work, config, state)
+    change, iterations = _converge(work, config, state, MESSAGE_FLOOR * positive_messages(work))
     return _read_out(
         problem,
         work,
@@ -111,8 +122,10 @@ def _vectors(state: _Messages) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return state.to_variable, state.to_factor, state.beliefs
 
 
-def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages) -> tuple[float, int]:
-    """Sweep ``state`` in place until converged or ``max_iters`` sweeps; return the last change and the sweeps."""
+def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages, floor: np.ndarray) -> tuple[float, int]:
+    """Sweep ``state`` in place until converged or ``max_iters`` sweeps; return the last change and the sweeps.
+
+    ``floor``: the least value of each message entry (:func:`factorgraph.messages.run_sweeps`)."""
     sweep = bp_sweep(problem.layout, config.schedule)
     return run_sweeps(
         problem.layout,
@@ -123,6 +136,7 @@ def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages) -> tupl
         config.damping,
         config.max_iters,
         config.tol,
+        floor,
         *_vectors(state),
     )
 
@@ -139,6 +153,7 @@ def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messag
         return first
     evidence = problem.evidence.copy()
     current = _copy(state)
+    no_floor = np.zeros(layout.num_entries)
     assignment = argmax_each(layout, state.beliefs)
     for v in range(layout.num_variables):
         low, high = layout.var_offset[v], layout.var_offset[v + 1]
@@ -150,7 +165,7 @@ def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messag
             clamped[low:high] = 0.0
             clamped[low + s] = evidence[low + s]
             trial = _copy(current)
-            _converge(replace(problem, evidence=clamped), config, trial)
+            _converge(replace(problem, evidence=clamped), config, trial, no_floor)
             variable_to_factor(
                 layout, trial.to_variable, clamped, layout.all_variables, trial.to_factor, trial.beliefs
             )
@@ -206,6 +221,7 @@ def _read_out(
     variable_to_factor(layout, state.to_variable, work.evidence, layout.all_variables, state.to_factor, state.beliefs)
     beliefs_of_factors = factor_beliefs(layout, work.table_data, state.to_factor)
     possible = _all_possible(layout, state.beliefs)
+    underflowed = not possible and support_is_possible(work)
     common = dict(
         method=method,
         semiring=semiring,
@@ -215,8 +231,10 @@ def _read_out(
         converged=converged,
         iterations=iterations,
         max_change=float(max_change),
-        possible=possible,
+        possible=possible or underflowed,
     )
+    if underflowed:
+        return _underflowed(problem, semiring, common)
     if semiring is SUM:
         energy = bethe_free_energy(problem, state.beliefs, beliefs_of_factors) if possible else np.inf
         bethe = energy if method == "bp" else None
@@ -232,3 +250,15 @@ def _read_out(
         assignment = argmax_each(layout, state.beliefs)
     log_z = log_joint(problem, assignment) if possible else -np.inf
     return InferenceResult(log_z=log_z, assignment=assignment, **common)
+
+
+def _underflowed(problem: Problem, semiring: Semiring, common: dict) -> InferenceResult:
+    """The result of a run whose messages underflowed into an all-zero belief that zero propagation
+    does not confirm: nothing is proved, so ``possible`` stays True, ``converged`` is False and
+    ``log_z`` is NaN (under max, the log joint of each variable's first best state)."""
+    common.update(converged=False)
+    if semiring is SUM:
+        energy = np.nan if common["method"] == "bp" else None
+        return InferenceResult(log_z=np.nan, free_energy=np.nan, bethe_free_energy=energy, **common)
+    assignment = argmax_each(problem.layout, common["beliefs"])
+    return InferenceResult(log_z=log_joint(problem, assignment), assignment=assignment, **common)

@@ -17,8 +17,18 @@ over a graph with dozens of table shapes is one call, not one call per shape.
   subnormal total).
 - a **sweep** (:func:`run_sweeps`): the steps of a :class:`~aifgraph.factorgraph.schedule.Sweep`, each
   refreshing the variable-to-factor messages of some variables, recomputing some factor-to-variable
-  messages from them, and accepting those with damping, ``m <- (1 - damping) m_new + damping m_old``. Sweeps repeat until no message changes by more than
-  ``tol`` or ``max_iters`` sweeps ran, all inside one compiled call.
+  messages from them, and accepting those with damping, ``m <- (1 - damping) m_new + damping m_old``,
+  raised to a per-entry ``floor``. Sweeps repeat until no message changes by more than ``tol`` or
+  ``max_iters`` sweeps ran, all inside one compiled call.
+
+  The floor is what keeps BP's zeros sound in floating point. In exact arithmetic an entry is zero
+  only when every configuration behind it meets a zero table or evidence entry or a zero message, so
+  a zero is a proof of impossibility. In float64 a normalised message whose entries grow apart (a
+  parallel schedule oscillating on deterministic tables drives ratios past ``1e308`` within a few
+  hundred sweeps) rounds its small entries to 0, and those zeros then propagate into an all-zero
+  belief that proves nothing. Loopy BP therefore passes :data:`MESSAGE_FLOOR` for every entry that
+  zero propagation (:mod:`factorgraph.support`) leaves positive and 0 for the others; an entry
+  above the floor is never changed, so runs that do not underflow are unaffected.
 - factor beliefs (:func:`factor_beliefs`): ``b_a(x_a) propto f_a(x_a) prod_j n_{j->a}(x_j)``.
 
 Every function here takes the same array types (C-contiguous int64 and float64 vectors, a semiring
@@ -35,6 +45,9 @@ from .semiring import Semiring
 
 RESCALE_BELOW = 1e-150
 """A running product whose largest entry falls below this is divided by that entry (underflow guard)."""
+
+MESSAGE_FLOOR = 1e-300
+"""The least value a factor-to-variable message entry that may be positive takes in loopy BP (module docstring)."""
 
 
 def factor_to_variable(
@@ -93,6 +106,7 @@ def run_sweeps(
     damping: float,
     max_iters: int,
     tol: float,
+    floor: np.ndarray,
     to_variable: np.ndarray,
     to_factor: np.ndarray,
     beliefs: np.ndarray,
@@ -100,8 +114,10 @@ def run_sweeps(
     """Run sweeps of ``sweep`` (a :class:`~aifgraph.factorgraph.schedule.Sweep`) in place.
 
     Stops after ``max_iters`` sweeps or once a sweep changed no factor-to-variable message by more
-    than ``tol``. ``to_variable`` holds the factor-to-variable messages (read and updated),
-    ``to_factor`` and ``beliefs`` receive the last variable-side refresh of each variable.
+    than ``tol``. ``floor`` is a flat message vector, the least value each accepted
+    factor-to-variable entry takes (module docstring; zeros leave the messages as computed).
+    ``to_variable`` holds the factor-to-variable messages (read and updated), ``to_factor`` and
+    ``beliefs`` receive the last variable-side refresh of each variable.
 
     Returns:
         The largest message change of the last sweep and the number of sweeps run.
@@ -118,6 +134,7 @@ def run_sweeps(
         float(damping),
         int(max_iters),
         float(tol),
+        floor,
         to_variable,
         to_factor,
         beliefs,
@@ -287,7 +304,7 @@ def _factor_to_variable(tables, incoming, edges, structure, code, normalise, out
 
 @njit(cache=True)
 def _run_sweeps(
-    tables, evidence, refresh_ptr, refresh, edge_ptr, edges, structure, code, damping, max_iters, tol,
+    tables, evidence, refresh_ptr, refresh, edge_ptr, edges, structure, code, damping, max_iters, tol, floor,
     to_variable, to_factor, beliefs,
 ):
     edge_offset = structure[1]
@@ -307,7 +324,7 @@ def _run_sweeps(
             for t in range(edge_ptr[step], edge_ptr[step + 1]):
                 e = edges[t]
                 for i in range(edge_offset[e], edge_offset[e + 1]):
-                    value = (1.0 - damping) * fresh[i] + damping * to_variable[i]
+                    value = max((1.0 - damping) * fresh[i] + damping * to_variable[i], floor[i])
                     change = max(change, abs(value - to_variable[i]))
                     to_variable[i] = value
         iterations += 1

@@ -32,7 +32,9 @@ class InferenceResult:
             bound ``-free_energy`` for mean field, the exact ``ln Z`` for ``"exact"``, and for
             max-product the log of the unnormalised joint at the assignment (the log max for
             ``"exact"`` and on a forest). ``-inf`` when no state is possible, or when loopy
-            max-product decoded only an assignment of probability zero.
+            max-product decoded only an assignment of probability zero. NaN (sum-product) when
+            belief propagation's messages underflowed into an all-zero belief that zero
+            propagation does not confirm: nothing is known then, and ``converged`` is False.
         converged: whether the last sweep changed no message (or ``q``) by more than ``tol``.
         iterations: sweeps run (1 for ``"exact"``).
         max_change: largest absolute change of a normalised message (or ``q``) in the last sweep.
@@ -46,7 +48,8 @@ class InferenceResult:
             (``Z = 0``); then no belief is defined. The same meaning in every method: ``"exact"``
             decides it exactly; loopy ``"bp"`` and ``"meanfield"`` by zero propagation
             (:mod:`factorgraph.support`), which is sound but can miss an impossibility on a graph
-            with cycles.
+            with cycles. An all-zero belief from floating-point underflow is not a proof: BP then
+            reports True (see ``log_z``).
     """
 
     method: str

@@ -7,8 +7,11 @@ after at most ``num_entries`` sweeps it stops changing (arc consistency). If som
 left no state, the joint is zero everywhere (``Z = 0``). The converse does not hold on graphs with
 cycles: zero propagation can miss an impossibility that only exact inference finds.
 
-Loopy belief propagation gets the same proof from its own messages; mean field, which floors zero
-tables, uses :func:`support_is_possible` so that ``possible`` means the same in every method.
+Loopy belief propagation gets the same proof from its own messages, as long as they do not underflow:
+it keeps every entry :func:`positive_messages` marks at least a floor (:mod:`factorgraph.messages`),
+and an all-zero belief it still ends with is checked here before it is called a proof. Mean field,
+which floors zero tables, uses :func:`support_is_possible` so that ``possible`` means the same in
+every method.
 """
 
 from __future__ import annotations
@@ -22,6 +25,21 @@ from .semiring import MAX
 
 def support_is_possible(problem: Problem) -> bool:
     """False when zero propagation leaves some variable of ``problem`` no possible state."""
+    _, beliefs = _propagate_zeros(problem)
+    return bool(np.all(np.maximum.reduceat(beliefs, problem.layout.var_offset[:-1]) > 0))
+
+
+def positive_messages(problem: Problem) -> np.ndarray:
+    """Boolean flat message vector: the factor-to-variable entries zero propagation leaves positive.
+
+    Belief propagation (either semiring, any schedule, any damping) computes each of these entries
+    positive in exact arithmetic, at every sweep: its zeros are a subset of zero propagation's."""
+    to_variable, _ = _propagate_zeros(problem)
+    return to_variable > 0
+
+
+def _propagate_zeros(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """Zero propagation to its fixed point: the factor-to-variable messages and the beliefs (indicators)."""
     layout = problem.layout
     tables = (problem.table_data > 0).astype(np.float64)
     evidence = (problem.evidence > 0).astype(np.float64)
@@ -35,4 +53,4 @@ def support_is_possible(problem: Problem) -> bool:
         if np.array_equal(fresh > 0, to_variable > 0):
             break
         to_variable[...] = fresh
-    return bool(np.all(np.maximum.reduceat(beliefs, layout.var_offset[:-1]) > 0))
+    return to_variable, beliefs

@@ -7,12 +7,18 @@ axis; 1e-12: the same products, summed in another order.
 """
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from aifgraph.factorgraph import MAX, SUM, FactorGraph
-from aifgraph.factorgraph.messages import factor_beliefs, factor_to_variable
+from aifgraph.factorgraph import MAX, SUM, FactorGraph, io
+from aifgraph.factorgraph.bp import _Messages
+from aifgraph.factorgraph.messages import MESSAGE_FLOOR, factor_beliefs, factor_to_variable, run_sweeps
+from aifgraph.factorgraph.schedule import bp_sweep
+from aifgraph.factorgraph.support import positive_messages
+
+ALARM = Path(__file__).parent / "data" / "libdai" / "alarm.fg"
 
 
 def mixed_graph(seed=0):
@@ -84,3 +90,20 @@ def test_factor_beliefs_are_the_table_times_every_message_normalised():
             expected = expected * incoming[layout.edge_offset[e] : layout.edge_offset[e + 1]].reshape(shape)
         expected = expected / expected.sum() if expected.sum() > 0 else expected
         np.testing.assert_allclose(beliefs[layout.factor_group[f]][layout.factor_slot[f]], expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("schedule", ["parallel", "serial"])
+def test_the_floor_leaves_a_run_that_does_not_underflow_unchanged(schedule):
+    """On libDAI's alarm network (no message entry gets near the floor) the floored sweeps equal the
+    unfloored ones bit for bit."""
+    graph = io.read_fg(ALARM)
+    problem = graph.infer("bp", max_iters=1).problem.scaled()
+    layout = problem.layout
+    floors = (np.zeros(layout.num_entries), MESSAGE_FLOOR * positive_messages(problem))
+    runs = []
+    for floor in floors:
+        state = _Messages(problem)
+        run_sweeps(layout, problem.table_data, problem.evidence, bp_sweep(layout, schedule), SUM, 0.0, 50, 0.0,
+                   floor, state.to_variable, state.to_factor, state.beliefs)
+        runs.append(state.to_variable)
+    assert np.array_equal(runs[0], runs[1])
