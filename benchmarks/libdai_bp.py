@@ -9,6 +9,14 @@ from ``tests/factorgraph/data/libdai``:
   sweep); libDAI's is ``BP::run()`` with ``maxiter = sweeps, tol = 0`` (each of its iterations also
   recomputes every belief to measure its change). Both sides must agree: after the parallel sweeps
   the marginals to 1e-9; after the serial ones (different update orders) to 1e-6 once converged.
+  **N sweeps mean N on both sides.** libDAI's ``maxiter`` counts full sweeps (each iteration updates
+  every message once, all at once under ``PARALL``, one after another under ``SEQFIX``) and its
+  beliefs are those of the messages after the last one. Our compiled loop refreshes a variable's
+  belief before the factors' messages to it are updated, so after N sweeps its beliefs are those of
+  sweep N - 1; the beliefs compared here are refreshed once more from the final messages, as
+  ``infer`` reads them out (that refresh is timed with the sweeps, as libDAI times its beliefs).
+  The sweeps use the message floor ``infer`` uses
+  (:data:`aifgraph.factorgraph.messages.MESSAGE_FLOOR`; it changes no message on these graphs).
 - **one infer**: the CPU time of a whole ``graph.infer("bp", max_iters=1)`` (tables copied and
   checked, one sweep, beliefs, factor beliefs, Bethe free energy); libDAI's side is the construction
   and ``init()`` of its ``BP`` object, which its run then needs.
@@ -56,9 +64,10 @@ from aifgraph.factorgraph import io
 from aifgraph.factorgraph.bp import _Messages
 from aifgraph.factorgraph.decode import log_joint
 from aifgraph.factorgraph.layout import Problem
-from aifgraph.factorgraph.messages import run_sweeps
+from aifgraph.factorgraph.messages import MESSAGE_FLOOR, run_sweeps, variable_to_factor
 from aifgraph.factorgraph.schedule import bp_sweep
 from aifgraph.factorgraph.semiring import SUM
+from aifgraph.factorgraph.support import positive_messages
 from results_file import write_results
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "factorgraph" / "data" / "libdai"
@@ -93,11 +102,15 @@ def frozen_problem(graph) -> Problem:
 
 
 def our_sweeps(problem: Problem, schedule: str, sweeps: int) -> tuple[np.ndarray, int]:
-    """Run exactly ``sweeps`` sum-product sweeps from uniform messages; the beliefs and the sweeps run."""
+    """Run exactly ``sweeps`` sum-product sweeps from uniform messages; the beliefs of the last one and
+    the sweeps run."""
+    layout = problem.layout
     state = _Messages(problem)
-    _, iterations = run_sweeps(problem.layout, problem.table_data, problem.evidence,
-                               bp_sweep(problem.layout, schedule), SUM, 0.0, sweeps, -1.0,
-                               state.to_variable, state.to_factor, state.beliefs)
+    floor = MESSAGE_FLOOR * positive_messages(problem)
+    _, iterations = run_sweeps(layout, problem.table_data, problem.evidence, bp_sweep(layout, schedule), SUM,
+                               0.0, sweeps, -1.0, floor, state.to_variable, state.to_factor, state.beliefs)
+    variable_to_factor(layout, state.to_variable, problem.evidence, layout.all_variables, state.to_factor,
+                       state.beliefs)
     return state.beliefs.copy(), iterations
 
 
