@@ -8,7 +8,8 @@ table, axis order kept) and read back as :class:`~factorgraph.factor.Factor`.
 
 UAI (https://uaicompetition.github.io/uci-2022/file-formats/):
 
-- model ``.uai``: ``MARKOV`` or ``BAYES``; the number of variables and their cardinalities; the
+- model ``.uai``: ``MARKOV`` or ``BAYES``; the number of variables and their cardinalities (which
+  end their line: one too many is refused there, not read as the number of factors); the
   number of factors and each factor's scope (its size, then variable indices); then each table:
   its number of entries and the entries, the **last** scope variable changing fastest (C order).
   A ``BAYES`` table is read as the factor over its scope in that order (child last); it is written as
@@ -93,6 +94,11 @@ class _Tokens:
             raise self.error(f"{what} must be finite and non-negative, got {token}", line)
         return value
 
+    def left_on_line(self) -> int:
+        """How many tokens remain on the line of the last token read."""
+        line = self._items[self._next - 1][1]
+        return sum(1 for _, number in self._items[self._next :] if number == line)
+
     def finish(self) -> None:
         if self._next < len(self._items):
             raise self.error(f"unexpected {self._items[self._next][0]!r} after the end of the content")
@@ -128,10 +134,15 @@ def read_uai(path: PathLike) -> FactorGraph:
     kind = tokens.word("the network type")
     if kind not in ("MARKOV", "BAYES"):
         raise tokens.error(f"expected the network type MARKOV or BAYES, got {kind!r}", kind_line)
+    count_line = tokens.line
     num_variables = tokens.integer("the number of variables", low=1)
     graph = FactorGraph()
     variables = [graph.add_variable(f"x{i}", tokens.integer(f"the cardinality of variable {i}", low=1))
                  for i in range(num_variables)]
+    extra = tokens.left_on_line()
+    if extra:
+        raise tokens.error(f"the line of cardinalities lists {num_variables + extra}, but line {count_line} declares "
+                           f"{num_variables} variables (the number of factors goes on a line of its own)")
     num_factors = tokens.integer("the number of factors")
     scopes = []
     for f in range(num_factors):

@@ -110,6 +110,8 @@ def test_results_round_trip_with_pr_in_base_ten(tmp_path):
 MALFORMED = [
     ("m.uai", "MARKOF\n1\n2\n0\n", "line 1: expected the network type MARKOV or BAYES, got 'MARKOF'"),
     ("m.uai", "MARKOV\n2\n2 x\n0\n", "line 3: expected the cardinality of variable 1 (an integer), got 'x'"),
+    ("m.uai", "MARKOV\n2\n2 2 2\n1\n2 0 1\n\n4\n1 1 1 1\n",
+     "line 3: the line of cardinalities lists 3, but line 2 declares 2 variables"),
     ("m.uai", "MARKOV\n1\n2\n1\n1 3\n\n2\n1 1\n", "line 5: a variable index in the scope of factor 0 must be in [0, 1)"),
     ("m.uai", "MARKOV\n1\n2\n1\n1 0\n\n3\n1 1 1\n", "line 7: factor 0 over (2,) needs 2 entries, got 3"),
     ("m.uai", "MARKOV\n1\n2\n1\n1 0\n\n2\n1 -1\n", "line 8: entry 1 of factor 0 must be finite and non-negative"),
