@@ -734,7 +734,10 @@ class POMDP:
         return [log_A[m][outcomes[m]] for m in range(self.num_modalities)]
 
     def _outcome_indices(self, obs) -> list[int]:
-        """One outcome index per modality, checked."""
+        """One outcome index per modality, checked; a boolean is not an outcome index (``True`` is not outcome 1)."""
+        if isinstance(obs, (list, tuple, np.ndarray)) and any(isinstance(o, (bool, np.bool_)) for o in obs):
+            raise TypeError(f"obs must be {self.num_modalities} integer outcome indices (one per modality), "
+                            f"got booleans {obs!r}: give the outcome's index, e.g. int(flag)")
         try:
             values = [operator.index(o) for o in obs]
         except TypeError:

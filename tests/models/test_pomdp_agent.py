@@ -170,6 +170,12 @@ def test_a_planner_chooses_the_action():
         np.testing.assert_array_equal(agent.plan.policy_posterior, plan.policy_posterior)
 
 
+def test_a_step_refuses_a_boolean_observation():
+    model = random_pomdp(26)
+    with pytest.raises(TypeError, match="booleans"):
+        Agent(model).step([True] * model.num_modalities)
+
+
 def test_bad_options_are_refused_by_name():
     model = random_pomdp(22)
     with pytest.raises(ValueError, match="rng"):

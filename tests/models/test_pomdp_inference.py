@@ -131,6 +131,13 @@ def test_bad_observations_are_refused(obs, message):
         one_factor().infer_states(obs)
 
 
+@pytest.mark.parametrize("obs", [[True, 0], [0, np.True_], np.array([False, True])])
+def test_a_boolean_is_not_an_outcome_index(obs):
+    # True would otherwise be read as outcome 1 (bool is an int subclass)
+    with pytest.raises(TypeError, match="booleans"):
+        one_factor().infer_states(obs)
+
+
 def test_prior_must_be_a_distribution_per_factor():
     with pytest.raises(ValueError, match=r"prior\[0\] must sum to 1"):
         one_factor().infer_states([0, 1], prior=[np.ones(4)])
