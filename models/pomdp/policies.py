@@ -32,9 +32,19 @@ def construct_policies(num_controls: Sequence[int], policy_len: int = 1) -> np.n
     Returns:
         ``(prod(num_controls) ** policy_len, policy_len, num_factors)`` int64; the last factor of the
         last step varies fastest (``pymdp.control.construct_policies``).
+
+    pymdp's ``construct_policies(num_states, num_controls, policy_len)`` takes the states first; here
+    ``construct_policies(num_controls, policy_len)`` is its result (the states do not change it).
     """
+    if isinstance(policy_len, (bool, np.bool_)) or not isinstance(policy_len, (int, np.integer)):
+        hint = (": the arguments are (num_controls, policy_len), not pymdp's (num_states, num_controls, "
+                f"policy_len); for pymdp's construct_policies(num_states, {policy_len!r}) call "
+                f"construct_policies({policy_len!r})") if isinstance(policy_len, (Sequence, np.ndarray)) else ""
+        raise TypeError(f"policy_len must be an int, got {policy_len!r}{hint}")
     if policy_len < 1:
         raise ValueError(f"policy_len must be >= 1, got {policy_len}")
+    if not isinstance(num_controls, (Sequence, np.ndarray)) or isinstance(num_controls, str):
+        raise TypeError(f"num_controls must be a list of action counts, one per factor, got {num_controls!r}")
     num_controls = [int(u) for u in num_controls]
     if any(u < 1 for u in num_controls):
         raise ValueError(f"num_controls must all be >= 1, got {num_controls}")

@@ -98,3 +98,16 @@ def test_policies_with_actions_out_of_range_are_refused():
 def test_policies_of_the_wrong_shape_are_refused():
     with pytest.raises(ValueError, match=r"policies must have shape \(num_policies, policy_len, num_factors=1\)"):
         hand_model().neg_efe([np.array([0.5, 0.5])], np.zeros((3, 2), dtype=int))
+
+
+def test_pymdps_argument_order_is_refused_naming_policy_len():
+    # pymdp's construct_policies(num_states, num_controls): the second argument is not a policy length
+    with pytest.raises(TypeError, match=r"policy_len must be an int, got \[3, 1\].*construct_policies\(\[3, 1\]\)"):
+        construct_policies([3, 2], [3, 1])
+
+
+@pytest.mark.parametrize("num_controls, policy_len, name", [(3, 1, "num_controls"), ([3], 2.0, "policy_len"),
+                                                            ([3], True, "policy_len")])
+def test_arguments_of_the_wrong_type_are_refused_by_name(num_controls, policy_len, name):
+    with pytest.raises(TypeError, match=name):
+        construct_policies(num_controls, policy_len)
