@@ -153,8 +153,14 @@ class Agent:
                 as ``pymdp.agent.Agent`` takes them (``A, B, C, D, E, pA, pB, A_dependencies,
                 B_dependencies``; without ``C``, JAX's default ``C[m] = 1 / num_obs[m]``), and optionally
                 ``dtype`` (what the model computes in, :class:`~models.pomdp.model.POMDP`; float64 by default).
-            kwargs: :class:`Agent`'s options, overriding the defaults.
+            kwargs: :class:`Agent`'s options, overriding the defaults; also ``batch_size=1`` (pymdp's
+                default: one agent, its arrays without a batch axis); a batch of several agents is not
+                supported yet and is refused.
         """
+        batch_size = kwargs.pop("batch_size", 1)
+        if isinstance(batch_size, (bool, np.bool_)) or batch_size != 1:
+            raise ValueError(f"batch_size={batch_size!r} is not supported yet: an Agent is one agent (batch_size=1, "
+                             f"its arrays without pymdp's batch axis); for several, build one Agent each")
         return cls._preset(model, kwargs, JAX_DEFAULTS, JAX_MODEL_KEYS, PYMDP_JAX, "jax")
 
     @classmethod

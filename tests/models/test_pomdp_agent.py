@@ -146,6 +146,14 @@ def test_presets_build_the_model_from_pymdp_keywords():
     assert legacy.model.conventions == PYMDP_LEGACY and legacy.inference_algo == "fpi"
 
 
+def test_the_jax_preset_takes_batch_size_1_as_one_agent_and_refuses_a_batch():
+    model = random_pomdp(27)
+    one = Agent.like_pymdp_jax(**model.to_pymdp(), batch_size=1)
+    assert one.model.num_states == model.num_states
+    with pytest.raises(ValueError, match=r"batch_size=4 is not supported yet"):
+        Agent.like_pymdp_jax(**model.to_pymdp(), batch_size=4)
+
+
 def test_presets_refuse_what_they_would_silently_change():
     with pytest.raises(ValueError, match="conventions"):
         Agent.like_pymdp_legacy(random_pomdp(18))
