@@ -29,8 +29,11 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
+
+from aifgraph.planners.random import RandomPlanner
 
 from .conventions import PYMDP_JAX, PYMDP_LEGACY, Conventions
 from .model import POMDP, _positive_int
@@ -64,7 +67,10 @@ class Agent:
             combination over ``policy_len`` steps (:func:`~models.pomdp.policies.construct_policies`).
         policy_len: steps per policy when ``policies`` is None.
         gamma: policy precision. alpha: action precision of stochastic selection.
-        action_selection: ``"deterministic"`` or ``"stochastic"``.
+        action_selection: ``"deterministic"`` or ``"stochastic"``. With a planner, deterministic takes
+            the most probable action of the plan's ``action_probabilities`` (the lowest index on a tie),
+            stochastic the planner's own draw (sharpened by the planner's ``alpha``, not this one); a
+            :class:`~planners.random.RandomPlanner` has no most probable action and needs stochastic.
         sampling_mode: ``"full"`` (first action of the chosen policy) or ``"marginal"`` (per factor,
             from the marginal over first actions).
         inference_algo: ``"fpi"`` (one step) or ``"mmp"`` (marginal message passing over a window).
@@ -138,6 +144,9 @@ class Agent:
             raise ValueError("stochastic action selection and planners draw actions: give rng (a Generator or a seed)")
         self.rng = rng
         self.planner = planner
+        if isinstance(planner, RandomPlanner) and action_selection == "deterministic":
+            raise ValueError("a RandomPlanner draws uniformly, so deterministic selection would always take the "
+                             "lowest action: pass action_selection='stochastic'")
         if planner is not None:
             POMDPPlanningModel(model, **self.terms, num_iter=self.num_iter)  # refuses a model the planners cannot see
         self.reset()
@@ -293,7 +302,8 @@ class Agent:
     def infer_policies(self):
         """Score the policies from :attr:`qs`: ``(q_pi, neg_efe)``, each ``(num_policies,)`` (pymdp's).
 
-        With a planner, the planner's :class:`~planners.protocol.Plan` instead (also in :attr:`plan`).
+        With a planner, the planner's :class:`~planners.protocol.Plan` instead (also in :attr:`plan`), its
+        action the most probable one under deterministic selection (``action_selection``).
         """
         if self.qs is None:
             raise ValueError("infer_policies needs beliefs: call infer_states (or step) first")
@@ -301,6 +311,8 @@ class Agent:
             view = POMDPPlanningModel(self.model, **self.terms, num_iter=self.num_iter)  # built per plan: the model may have learnt
             allowed = np.ones(view.num_actions, dtype=bool)
             self.plan = self.planner.plan(view, np.concatenate(self.qs), allowed, self.rng)
+            if self.action_selection == "deterministic":
+                self.plan = replace(self.plan, action=int(np.argmax(self.plan.action_probabilities)))
             self._planned_action = view.factor_actions(self.plan.action)
             return self.plan
         self.q_pi, self.neg_efe = self.model.infer_policies(self.qs, self.policies, gamma=self.gamma, **self.terms)

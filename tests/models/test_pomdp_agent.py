@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from aifgraph.models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, Agent, POMDPPlanningModel, construct_policies
-from aifgraph.planners import PolicySetPlanner
+from aifgraph.planners import PolicySetPlanner, RandomPlanner
 
 from pomdp_test_models import random_pomdp
 
@@ -168,7 +168,7 @@ def test_a_planner_chooses_the_action():
                          B_dependencies=((0,),))
     policies = construct_policies(model.num_controls, 2)[:, :, 0]
     planner = PolicySetPlanner(policies, gamma=4.0, alpha=4.0)
-    agent = Agent(model, planner=planner, rng=20)
+    agent = Agent(model, planner=planner, rng=20, action_selection="stochastic")
     rng = np.random.default_rng(20)
     for obs in observations(model, 21, 3):
         prior = model.D if agent.action is None else model.predict_states(agent.qs, agent.action)
@@ -182,6 +182,38 @@ def test_a_step_refuses_a_boolean_observation():
     model = random_pomdp(26)
     with pytest.raises(TypeError, match="booleans"):
         Agent(model).step([True] * model.num_modalities)
+
+
+def near_tie_corridor() -> POMDP:
+    """Three cells (actions left, stay, right), starting in the middle; the right cell is preferred by 0.01."""
+    B = np.zeros((3, 3, 3))
+    for cell in range(3):
+        for action, move in enumerate((-1, 0, 1)):
+            B[min(max(cell + move, 0), 2), cell, action] = 1.0
+    return POMDP(A=[np.eye(3)], B=[B], C=[np.array([1.0, 0.0, 1.01])], D=[np.eye(3)[1]])
+
+
+def test_deterministic_selection_with_a_planner_takes_the_most_probable_action():
+    model = near_tie_corridor()
+    planner = PolicySetPlanner(construct_policies(model.num_controls, 1), gamma=1.0, alpha=1.0)
+    for seed in range(20):  # the planner's own draw takes left (p = 0.42) or stay on half of these seeds
+        agent = Agent(model, planner=planner, rng=seed)
+        assert agent.step([1]).tolist() == [2]
+        assert agent.plan.action == int(np.argmax(agent.plan.action_probabilities)) == 2
+
+
+def test_stochastic_selection_with_a_planner_keeps_the_planners_draw():
+    model = near_tie_corridor()
+    planner = PolicySetPlanner(construct_policies(model.num_controls, 1), gamma=1.0, alpha=1.0)
+    actions = {int(Agent(model, planner=planner, rng=seed, action_selection="stochastic").step([1])[0])
+               for seed in range(20)}
+    assert actions == {0, 1, 2}
+
+
+def test_a_random_planner_needs_stochastic_selection():
+    with pytest.raises(ValueError, match="action_selection='stochastic'"):
+        Agent(near_tie_corridor(), planner=RandomPlanner(), rng=0)
+    Agent(near_tie_corridor(), planner=RandomPlanner(), rng=0, action_selection="stochastic")
 
 
 def test_bad_options_are_refused_by_name():
