@@ -7,7 +7,7 @@ Matrices (plain numpy arrays in lists, linear space unless said otherwise):
 - ``B[f]``: ``(num_states[f], *[num_states[d] for d in B_dependencies[f]], num_controls[f])``,
   ``P(s_f,t+1 | s_t, a_f)``, pymdp's ``B[next, prev, *parents, action]``; columns sum to 1.
 - ``C[m]``: ``(num_obs[m],)`` log-preferences, or ``(T, num_obs[m])`` with row ``t`` for policy step
-  ``t`` (pymdp JAX's layout; legacy pymdp's is the transpose).
+  ``t`` (pymdp JAX's layout; legacy pymdp's is the transpose, read with ``C_layout="legacy"``).
 - ``D[f]``: ``(num_states[f],)`` prior over the initial state.
 - ``E``: ``(num_policies,)`` prior over policies (uniform when None).
 - ``pA``, ``pB``, ``pD``: Dirichlet counts shaped like ``A``, ``B``, ``D``.
@@ -70,14 +70,19 @@ class POMDP:
     Args:
         A, B: the likelihoods and transitions (see the module docstring for shapes).
         C: log-preferences per modality; default zeros.
+        C_layout: the layout of a time-varying ``C[m]``: ``"jax"`` ``(T, num_obs[m])``, ``"legacy"``
+            ``(num_obs[m], T)``; None (default): ``(T, num_obs[m])``, and a square ``C[m]`` (``T ==
+            num_obs[m]``), which would read either way, is refused until the layout is said.
         D: initial-state priors; default uniform (or the normalised ``pD`` when given).
         E: policy prior, ``(num_policies,)``; default uniform.
         pA, pB, pD: Dirichlet counts (all modalities / factors, or None).
         A_dependencies, B_dependencies: dependency lists (pymdp's; defaults as in pymdp).
         normalise: if False (default), ``A``, ``B``, ``D`` and ``E`` must be normalised (within
-            :func:`~models.pomdp.validation.sum_tolerance` of their dtype: 1e-8 in float64, the
-            column's length times 1.2e-7 in float32); if True they are normalised. The matrices and
-            counts are stored (and learnt) in float64; narrower input is renormalised in float64.
+            :func:`~models.pomdp.validation.sum_tolerance` of their values' float type: 1e-8 in
+            float64, the column's length times 1.2e-7 in float32, also for a float64 array whose entries
+            are all float32 values, such as pymdp's float32 arrays cast to float64); if True they are
+            normalised. The matrices and counts are stored (and learnt) in float64; input of float32
+            values is renormalised in float64.
         conventions: numerical conventions (:mod:`models.pomdp.conventions`); default pymdp JAX's.
         dtype: what the model computes in, ``numpy.float64`` (default) or ``numpy.float32``: the tables
             that inference, prediction and scoring multiply with are this dtype's copies of the stored
@@ -98,6 +103,7 @@ class POMDP:
         A_dependencies=None,
         B_dependencies=None,
         *,
+        C_layout: str | None = None,
         normalise: bool = False,
         conventions: Conventions = PYMDP_JAX,
         dtype=np.float64,
@@ -126,7 +132,7 @@ class POMDP:
             D = [np.full(n, 1.0 / n) for n in num_states] if pD is None else [normalise_columns(p) for p in pD]
         else:
             D = check_priors(D, num_states, normalise)
-        self._C = [np.zeros(o) for o in num_obs] if C is None else check_preferences(C, num_obs)
+        self._C = [np.zeros(o) for o in num_obs] if C is None else check_preferences(C, num_obs, C_layout)
         self._E = None if E is None else check_policy_prior(E, normalise)
 
         self._build_graph(A, B, D, pA, pB, pD, A_dependencies, B_dependencies)

@@ -17,7 +17,8 @@ LEGACY_KEYS = ("A", "B", "C", "D", "E", "pA", "pB", "pD", "A_factor_list", "B_fa
 
 
 def arrays_from_pymdp(source) -> tuple[dict, bool]:
-    """Keyword arguments of :class:`~models.pomdp.model.POMDP` read from ``source``, and whether it is legacy.
+    """Keyword arguments of :class:`~models.pomdp.model.POMDP` read from ``source``, and whether it is legacy
+    (``C_layout`` among them: the source's API says how a time-varying ``C`` is laid out).
 
     Args:
         source: a JAX or legacy pymdp ``Agent``, or a dict of either's keyword arguments (legacy when
@@ -50,10 +51,9 @@ def arrays_from_pymdp(source) -> tuple[dict, bool]:
         return [np.asarray(v)[0] if batch else np.asarray(v) for v in value]  # dtype kept for the checks
 
     out = {key: arrays(key) for key in ("A", "B", "C", "D", "pA", "pB")}
+    out["C_layout"] = "legacy" if legacy else "jax"
     if legacy:
         out["pD"] = arrays("pD")
-        if out["C"] is not None:
-            out["C"] = [c.T for c in out["C"]]
         out["A_dependencies"] = _lists(values.get("A_factor_list"))
         out["B_dependencies"] = _lists(values.get("B_factor_list"))
     else:

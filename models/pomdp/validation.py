@@ -8,7 +8,9 @@ dtype, or be normalised when the caller asks for it.
 Precision: every matrix is stored in float64 (a POMDP computes in float64, or in float32 when built
 with ``dtype=np.float32``, from copies of them). A conditional distribution given in a narrower float
 type (pymdp JAX's default float32) is checked with that type's tolerance and then renormalised in
-float64, a change below its own rounding.
+float64, a change below its own rounding. So is a float64 array every entry of which is a float32
+value (:func:`rounding_dtype`): float32 arrays cast to float64, as pymdp's environments' arrays often
+are (``np.asarray(env.A[1], dtype=float)``: columns summing to 0.99999998), are read as they came.
 """
 
 from __future__ import annotations
@@ -32,6 +34,20 @@ def sum_tolerance(dtype, length: int) -> float:
     if dtype.kind != "f" or dtype.itemsize >= 8:
         return SUM_TOLERANCE
     return max(SUM_TOLERANCE, max(int(length), 1) * float(np.finfo(dtype).eps))
+
+
+def rounding_dtype(array: np.ndarray) -> np.dtype:
+    """The float type whose rounding ``array``'s values carry, for :func:`sum_tolerance`.
+
+    ``array``'s own dtype; but float32 for a float64 array whose entries are all float32 values (a float32
+    array cast to float64 is one; a float64 computation rarely gives one except for entries such as 0,
+    1 or 0.5, which sum exactly).
+    """
+    if array.dtype == np.float64 and array.size:
+        with np.errstate(over="ignore"):
+            if np.array_equal(array.astype(np.float32), array):
+                return np.dtype(np.float32)
+    return array.dtype
 
 
 def as_array_list(value, name: str, what: str, keep_precision: bool = False) -> list[np.ndarray]:
@@ -86,18 +102,18 @@ def check_columns(array: np.ndarray, name: str, axis_meaning: str, normalise: bo
     """A conditional distribution over axis 0: non-negative, every column summing to 1.
 
     Args:
-        array: shape ``(d_0, ...)``; each ``array[:, j...]`` is a distribution over axis 0; its dtype
-            sets the tolerance (:func:`sum_tolerance`).
+        array: shape ``(d_0, ...)``; each ``array[:, j...]`` is a distribution over axis 0; the float
+            type of its values (:func:`rounding_dtype`) sets the tolerance (:func:`sum_tolerance`).
         name: e.g. ``"A[0]"``.
         axis_meaning: what axis 0 indexes, e.g. ``"outcomes of modality 0"``.
         normalise: if True, columns are normalised instead of checked; an all-zero column is refused
             either way.
 
     Returns:
-        The array in float64, normalised if asked or if it came in a narrower float type.
+        The array in float64, normalised if asked or if its values are of a narrower float type.
     """
     check_non_negative(array, name)
-    tolerance = sum_tolerance(array.dtype, array.shape[0] if array.ndim else 1)
+    tolerance = sum_tolerance(rounding_dtype(array), array.shape[0] if array.ndim else 1)
     renormalise = normalise or tolerance > SUM_TOLERANCE
     array = array.astype(np.float64)
     sums = array.sum(axis=0)
@@ -222,17 +238,44 @@ def check_counts(counts, name: str, like: list[np.ndarray]) -> list[np.ndarray]:
     return counts
 
 
-def check_preferences(C, num_obs: list[int]) -> list[np.ndarray]:
-    """``C[m]``: ``(num_obs[m],)`` or ``(T, num_obs[m])`` log-preferences (any real values)."""
+C_LAYOUTS = ("jax", "legacy")
+"""Layouts of a time-varying ``C[m]``: pymdp JAX's ``(T, num_obs[m])``, legacy pymdp's ``(num_obs[m], T)``."""
+
+
+def check_preferences(C, num_obs: list[int], layout: str | None = None) -> list[np.ndarray]:
+    """``C[m]``: ``(num_obs[m],)`` or ``(T, num_obs[m])`` log-preferences (any real values), in that layout.
+
+    Args:
+        C: one array per modality.
+        num_obs: outcomes per modality.
+        layout: the layout of a 2-d ``C[m]``: ``"jax"``, ``(T, num_obs[m])`` (row ``t`` for policy step
+            ``t``); ``"legacy"``, ``(num_obs[m], T)``, transposed here; None, ``(T, num_obs[m])``, but a
+            square ``C[m]`` (``T == num_obs[m] >= 2``), which reads either way, is refused.
+    """
+    if layout is not None and layout not in C_LAYOUTS:
+        raise ValueError(f"C_layout must be None or one of {C_LAYOUTS}, got {layout!r}")
     C = as_array_list(C, "C", "modality")
     if len(C) != len(num_obs):
         raise ValueError(f"C must have one array per modality ({len(num_obs)}), got {len(C)}")
-    for m, c in enumerate(C):
-        if c.ndim not in (1, 2) or c.shape[-1] != num_obs[m]:
+    out = []
+    for m, (c, n) in enumerate(zip(C, num_obs)):
+        given = c.shape
+        if layout == "legacy" and c.ndim == 2:
+            c = c.T
+        if c.ndim not in (1, 2) or c.shape[-1] != n:
+            expected = f"({n}, T) (column t for policy step t, C_layout='legacy')" if layout == "legacy" else \
+                f"(T, {n}) (row t for policy step t)"
+            hint = "; legacy pymdp's (num_obs, T) is read with C_layout='legacy'" if (
+                layout is None and c.ndim == 2 and c.shape[0] == n) else ""
+            raise ValueError(f"C[{m}] must have shape ({n},) or {expected}, got {given}{hint}")
+        if layout is None and c.shape == (n, n) and n > 1:
             raise ValueError(
-                f"C[{m}] must have shape ({num_obs[m]},) or (T, {num_obs[m]}) (row t for policy step t), got {c.shape}"
+                f"C[{m}] has shape {given}, as many policy steps as outcomes: it reads as (T, num_obs) (pymdp "
+                f"JAX's layout, row t for step t) or as (num_obs, T) (legacy pymdp's, column t for step t); "
+                f"say which with C_layout='jax' or C_layout='legacy'"
             )
-    return C
+        out.append(c)
+    return out
 
 
 def check_policy_prior(E, normalise: bool) -> np.ndarray:

@@ -146,6 +146,17 @@ def test_presets_build_the_model_from_pymdp_keywords():
     assert legacy.model.conventions == PYMDP_LEGACY and legacy.inference_algo == "fpi"
 
 
+def test_the_presets_read_a_square_time_varying_C_in_their_pymdps_layout():
+    model = random_pomdp(28)
+    square = np.arange(model.num_obs[0] ** 2, dtype=float).reshape(model.num_obs[0], model.num_obs[0])
+    jax = model.to_pymdp("jax")
+    jax["C"][0] = square  # (T, num_obs)
+    legacy = model.to_pymdp("legacy")
+    legacy["C"][0] = square  # (num_obs, T)
+    np.testing.assert_array_equal(Agent.like_pymdp_jax(**jax).model.C[0], square)
+    np.testing.assert_array_equal(Agent.like_pymdp_legacy(**legacy).model.C[0], square.T)
+
+
 def test_the_jax_preset_takes_batch_size_1_as_one_agent_and_refuses_a_batch():
     model = random_pomdp(27)
     one = Agent.like_pymdp_jax(**model.to_pymdp(), batch_size=1)

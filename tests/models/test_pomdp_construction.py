@@ -125,6 +125,26 @@ def test_preferences_must_be_per_outcome_or_per_step_and_outcome():
         POMDP(A, B, C=[np.zeros(3), np.zeros((2, 5))], **deps)
 
 
+def test_a_square_time_varying_C_must_say_its_layout():
+    # C[1] is (2, 2): two steps of two outcomes in pymdp JAX's layout, or legacy pymdp's transpose
+    A, B, deps = two_factor_matrices()
+    square = np.array([[0.0, 1.0], [2.0, 3.0]])
+    with pytest.raises(ValueError, match=r"C\[1\] has shape \(2, 2\).*C_layout='jax' or C_layout='legacy'"):
+        POMDP(A, B, C=[np.zeros(3), square], **deps)
+    np.testing.assert_array_equal(POMDP(A, B, C=[np.zeros(3), square], C_layout="jax", **deps).C[1], square)
+    np.testing.assert_array_equal(POMDP(A, B, C=[np.zeros(3), square], C_layout="legacy", **deps).C[1], square.T)
+
+
+def test_legacy_layout_C_is_transposed_when_said_and_named_when_not():
+    A, B, deps = two_factor_matrices()
+    legacy = np.arange(10.0).reshape(2, 5)  # (num_obs, T): 5 steps of modality 1's 2 outcomes
+    with pytest.raises(ValueError, match=r"got \(2, 5\); legacy pymdp's \(num_obs, T\) is read with C_layout='legacy'"):
+        POMDP(A, B, C=[np.zeros(3), legacy], **deps)
+    np.testing.assert_array_equal(POMDP(A, B, C=[np.zeros(3), legacy], C_layout="legacy", **deps).C[1], legacy.T)
+    with pytest.raises(ValueError, match=r"C\[1\] must have shape \(2,\) or \(2, T\)"):
+        POMDP(A, B, C=[np.zeros(3), legacy.T], C_layout="legacy", **deps)
+
+
 def test_policy_prior_must_be_normalised():
     A, B, deps = two_factor_matrices()
     with pytest.raises(ValueError, match=r"E must sum to 1 over policies, sums to 4"):
@@ -159,6 +179,25 @@ def test_float32_matrices_are_accepted_within_float32s_tolerance_and_stored_in_f
         assert ours.dtype == np.float64
         np.testing.assert_allclose(ours.sum(axis=0), 1.0, atol=1e-14, rtol=0)
         np.testing.assert_allclose(ours, given, atol=0, rtol=4 * np.finfo(np.float32).eps)
+
+
+def test_float32_matrices_cast_to_float64_are_read_as_float32():
+    # pymdp's environments hold float32 arrays; np.asarray(env.A[m], dtype=float) keeps their column sums
+    A, B, deps = float32_matrices()
+    wide = lambda xs: [x.astype(np.float64) for x in xs]  # noqa: E731
+    model = POMDP(wide(A), wide(B), **deps)
+    for ours, given in zip(model.A + model.B, A + B):
+        np.testing.assert_allclose(ours.sum(axis=0), 1.0, atol=1e-14, rtol=0)  # renormalised in float64
+        np.testing.assert_allclose(ours, given, atol=0, rtol=4 * np.finfo(np.float32).eps)
+
+
+def test_float64_columns_off_by_float32_rounding_are_refused():
+    # the same miss in values that are not float32 values keeps float64's tolerance
+    A, B, deps = two_factor_matrices()
+    A[0] = A[0] * (1.0 + 3e-8)
+    assert not np.array_equal(A[0].astype(np.float32), A[0])
+    with pytest.raises(ValueError, match=r"A\[0\].*tolerance 1.0e-08"):
+        POMDP(A, B, **deps)
 
 
 def test_float32_columns_off_by_more_than_float32_rounding_are_refused():

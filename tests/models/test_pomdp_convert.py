@@ -14,7 +14,7 @@ def time_varying(seed=0) -> POMDP:
     base = random_pomdp(seed, counts=True)
     kwargs = base.to_pymdp("jax")
     kwargs["C"] = [np.arange(2 * c.size, dtype=float).reshape(2, c.size) for c in kwargs["C"]]
-    return POMDP(**kwargs, pD=base.pD)
+    return POMDP(**kwargs, pD=base.pD, C_layout="jax")
 
 
 def test_jax_arguments_are_copies_in_pymdps_names():

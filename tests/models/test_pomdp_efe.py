@@ -133,7 +133,7 @@ def test_log_softmax_utility_shifts_neg_efe_but_not_the_policy_posterior():
 def test_time_varying_preferences_use_row_t_at_step_t():
     base = random_pomdp(14, num_states=(3,), num_obs=(2,), num_controls=(2,), A_dependencies=((0,),), B_dependencies=((0,),))
     C = np.array([[1.0, -1.0], [0.0, 3.0]])
-    model = POMDP(base.to_pymdp()["A"], base.to_pymdp()["B"], C=[C])
+    model = POMDP(base.to_pymdp()["A"], base.to_pymdp()["B"], C=[C], C_layout="jax")  # row t for step t
     qs = [np.array([0.2, 0.5, 0.3])]
     policy = np.array([[[1], [0]]])
     first = brute_predict_states(model, qs, [1])
