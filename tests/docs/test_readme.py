@@ -136,3 +136,12 @@ def test_a_broken_snippet_fails():
     with pytest.raises(ZeroDivisionError):
         run("x = 1 / 0\n", README)
     assert run("x = 2\n", README)["x"] == 2
+
+
+def test_the_planners_tutorial_plans_two_factors_with_max_product():
+    # The page once said the max-product planner refuses two factors; it plans over their joint states.
+    page = DOCS / "tutorials" / "planners.md"
+    code = dict(snippets(page))["A model of several factors, as it is"]
+    ns = run(code, page)
+    sizes = ns["view"].factor_sizes
+    assert ns["path"].states.tolist() == [np.ravel_multi_index(s, sizes) for s in ((0, 0), (1, 1), (2, 1))]
