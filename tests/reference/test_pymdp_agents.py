@@ -64,7 +64,7 @@ def test_from_pymdp_reads_a_jax_agent_back(pymdp_jax):
 def test_from_pymdp_reads_a_legacy_agent_back_with_time_varying_preferences():
     kwargs = random_model("two_factors_coupled", seed=4, counts=True)
     kwargs["C"] = [np.random.default_rng(5).normal(size=(3, c.size)) for c in kwargs["C"]]
-    model = POMDP(**kwargs, conventions=PYMDP_LEGACY)
+    model = POMDP(**kwargs, C_layout="jax", conventions=PYMDP_LEGACY)  # C[0] is square: row t for step t
     agent = LegacyAgent(**model.to_pymdp("legacy"), policy_len=3)
     assert agent.C[0].shape == (model.num_obs[0], 3)  # legacy's layout: (num_obs, T)
     back = POMDP.from_pymdp(agent)
