@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from aifgraph.models.pomdp import PYMDP_JAX, PYMDP_LEGACY, POMDP, Agent, POMDPPlanningModel, construct_policies
-from aifgraph.planners import PolicySetPlanner
+from aifgraph.planners import PolicySetPlanner, RandomPlanner
 
 from pomdp_test_models import random_pomdp
 
@@ -146,6 +146,25 @@ def test_presets_build_the_model_from_pymdp_keywords():
     assert legacy.model.conventions == PYMDP_LEGACY and legacy.inference_algo == "fpi"
 
 
+def test_the_presets_read_a_square_time_varying_C_in_their_pymdps_layout():
+    model = random_pomdp(28)
+    square = np.arange(model.num_obs[0] ** 2, dtype=float).reshape(model.num_obs[0], model.num_obs[0])
+    jax = model.to_pymdp("jax")
+    jax["C"][0] = square  # (T, num_obs)
+    legacy = model.to_pymdp("legacy")
+    legacy["C"][0] = square  # (num_obs, T)
+    np.testing.assert_array_equal(Agent.like_pymdp_jax(**jax).model.C[0], square)
+    np.testing.assert_array_equal(Agent.like_pymdp_legacy(**legacy).model.C[0], square.T)
+
+
+def test_the_jax_preset_takes_batch_size_1_as_one_agent_and_refuses_a_batch():
+    model = random_pomdp(27)
+    one = Agent.like_pymdp_jax(**model.to_pymdp(), batch_size=1)
+    assert one.model.num_states == model.num_states
+    with pytest.raises(ValueError, match=r"batch_size=4 is not supported yet"):
+        Agent.like_pymdp_jax(**model.to_pymdp(), batch_size=4)
+
+
 def test_presets_refuse_what_they_would_silently_change():
     with pytest.raises(ValueError, match="conventions"):
         Agent.like_pymdp_legacy(random_pomdp(18))
@@ -160,7 +179,7 @@ def test_a_planner_chooses_the_action():
                          B_dependencies=((0,),))
     policies = construct_policies(model.num_controls, 2)[:, :, 0]
     planner = PolicySetPlanner(policies, gamma=4.0, alpha=4.0)
-    agent = Agent(model, planner=planner, rng=20)
+    agent = Agent(model, planner=planner, rng=20, action_selection="stochastic")
     rng = np.random.default_rng(20)
     for obs in observations(model, 21, 3):
         prior = model.D if agent.action is None else model.predict_states(agent.qs, agent.action)
@@ -168,6 +187,44 @@ def test_a_planner_chooses_the_action():
         plan = planner.plan(POMDPPlanningModel(model), qs[0], np.ones(3, dtype=bool), rng)
         assert agent.step(obs).tolist() == [plan.action]
         np.testing.assert_array_equal(agent.plan.policy_posterior, plan.policy_posterior)
+
+
+def test_a_step_refuses_a_boolean_observation():
+    model = random_pomdp(26)
+    with pytest.raises(TypeError, match="booleans"):
+        Agent(model).step([True] * model.num_modalities)
+
+
+def near_tie_corridor() -> POMDP:
+    """Three cells (actions left, stay, right), starting in the middle; the right cell is preferred by 0.01."""
+    B = np.zeros((3, 3, 3))
+    for cell in range(3):
+        for action, move in enumerate((-1, 0, 1)):
+            B[min(max(cell + move, 0), 2), cell, action] = 1.0
+    return POMDP(A=[np.eye(3)], B=[B], C=[np.array([1.0, 0.0, 1.01])], D=[np.eye(3)[1]])
+
+
+def test_deterministic_selection_with_a_planner_takes_the_most_probable_action():
+    model = near_tie_corridor()
+    planner = PolicySetPlanner(construct_policies(model.num_controls, 1), gamma=1.0, alpha=1.0)
+    for seed in range(20):  # the planner's own draw takes left (p = 0.42) or stay on half of these seeds
+        agent = Agent(model, planner=planner, rng=seed)
+        assert agent.step([1]).tolist() == [2]
+        assert agent.plan.action == int(np.argmax(agent.plan.action_probabilities)) == 2
+
+
+def test_stochastic_selection_with_a_planner_keeps_the_planners_draw():
+    model = near_tie_corridor()
+    planner = PolicySetPlanner(construct_policies(model.num_controls, 1), gamma=1.0, alpha=1.0)
+    actions = {int(Agent(model, planner=planner, rng=seed, action_selection="stochastic").step([1])[0])
+               for seed in range(20)}
+    assert actions == {0, 1, 2}
+
+
+def test_a_random_planner_needs_stochastic_selection():
+    with pytest.raises(ValueError, match="action_selection='stochastic'"):
+        Agent(near_tie_corridor(), planner=RandomPlanner(), rng=0)
+    Agent(near_tie_corridor(), planner=RandomPlanner(), rng=0, action_selection="stochastic")
 
 
 def test_bad_options_are_refused_by_name():
