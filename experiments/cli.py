@@ -1,8 +1,10 @@
 """``aifgraph``: the command line (also ``python -m aifgraph.experiments``).
 
-Commands: ``worlds`` (the named worlds), ``explore`` (one episode, its summary, trace and figures),
-``reproduce`` (the paper's experiment as a resumable sweep: tables and bar charts) and ``goal``
-(goal-directed navigation, from scratch or from a map saved by ``explore --save-map``). ``aifgraph COMMAND
+Commands: ``worlds`` (the named worlds), ``explore`` (one episode, its summary, trace and figures; in a real
+MiniGrid world at cell level with ``--env MINIGRID_ID`` or ``--room-size``, `experiments.cell_cli`),
+``reproduce`` (the paper's experiment as a resumable sweep: tables and bar charts), ``sweep`` (cell-level
+agents over MiniGrid worlds, resumable) and ``goal`` (goal-directed navigation, from scratch or from a map
+saved by ``explore --save-map``). ``aifgraph COMMAND
 --help`` describes each. Bad input, an output that cannot be written or is held by another sweep, and too
 little memory give a one-line error and exit code 2 (:data:`EXPECTED_FAILURES`); output paths are checked
 before an episode runs, and every file is written by `experiments.files` (replaced whole).
@@ -27,8 +29,9 @@ from aifgraph.envs import (NOISE_OPTIONS, RANDOM_SPEC, WORLD_NAMES, World, colou
                            oracle, parse_random_spec)
 from aifgraph.envs.palette import COLOUR_NAMES
 from aifgraph.envs.uncertainty import change_schedule
-from aifgraph.experiments import agents, files
+from aifgraph.experiments import agents, cell_cli, files
 from aifgraph.experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
+from aifgraph.experiments.cell_episode import CELL_AGENTS
 from aifgraph.experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
                                           write_csv)
 from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, run_sweep
@@ -168,6 +171,20 @@ def _world_list(text: str) -> list[str]:
     return _distinct(names, "world")
 
 
+def _env(text: str) -> str:
+    try:
+        return cell_cli.env_id(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _cell_envs(text: str) -> list[str]:
+    try:
+        return cell_cli.check_env_list(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def _colour(text: str) -> int:
     if text.isdigit():
         return int(text)
@@ -178,10 +195,13 @@ def _colour(text: str) -> int:
 
 DESCRIPTION = ("Active-inference agents that learn the structure of a world of coloured rooms. Commands: worlds "
                "(the named worlds), explore (one episode: summary, trace, figures), reproduce (the paper's "
-               "experiment as a resumable sweep: tables and bar charts), goal (goal-directed navigation, from "
+               "experiment as a resumable sweep: tables and bar charts), sweep (cell-level agents over real "
+               "MiniGrid worlds, resumable: a table and coverage curves), goal (goal-directed navigation, from "
                "scratch or from a map saved by 'explore --save-map'). 'aifgraph COMMAND --help' describes each; "
                "bad input gives a one-line error and exit code 2.")
-AGENTS_EPILOG = "agents:\n" + "\n".join(f"  {name:<20} {what}" for name, what in AGENTS.items())
+AGENTS_EPILOG = ("agents (room level):\n" + "\n".join(f"  {name:<20} {what}" for name, what in AGENTS.items())
+                 + "\nagents (cell level, in a MiniGrid world: --env MINIGRID_ID, or --world/--layout with "
+                   "--room-size):\n" + "\n".join(f"  {name:<20} {what}" for name, what in CELL_AGENTS.items()))
 WIDTH = 79
 
 
@@ -210,10 +230,19 @@ def build_parser() -> argparse.ArgumentParser:
         "Run one exploration episode and write DIR/summary.json, DIR/trace.jsonl (one line per step) and the "
         "figures (path over the MiniGrid world; for our agent also the learnt map, the transition matrices and "
         "the EFE of imagined trajectories; for a CSCG baseline its transition matrices). --env applies to every "
-        "agent, the other agent options to ours only.", agents_listed=True)
-    _add_world_arguments(explore)
-    explore.add_argument("--agent", default="ours", choices=list(AGENTS), metavar="AGENT",
+        "agent, the other agent options to ours only. At cell level (--env MINIGRID_ID, or --room-size with "
+        "--world/--layout: the world built tile by tile) the agent sees only MiniGrid's egocentric view and "
+        "acts with its primitive actions; DIR/summary.json then holds coverage, steps_coverage and CPU per "
+        "step, and the figures are the path over the world with the cells never seen shaded and the "
+        "coverage curve; only --seed, --max-steps (default 20 x the reachable cells), --out, --no-figures "
+        "and --no-progress apply there.", agents_listed=True)
+    _add_world_arguments(explore, required=False)
+    explore.add_argument("--agent", default="ours", choices=[*AGENTS, *CELL_AGENTS], metavar="AGENT",
                          help="the agent (default: ours; the list below)")
+    explore.add_argument("--room-size", type=_count, metavar="N",
+                         help=f"build --world/--layout tile by tile as a MiniGrid world with N x N floor tiles a "
+                              f"room (odd, >= 3; {cell_cli.DEFAULT_ROOM_SIZE} when --env is a MiniGrid id is not "
+                              f"given and a cell agent is)")
     _add_start_arguments(explore)
     explore.add_argument("--max-steps", type=_count, metavar="N",
                          help="step limit (default: 400 for the 3x3 worlds, 600 for the others)")
@@ -267,6 +296,30 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--no-figures", action="store_true", help="write no figures")
     reproduce.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    sweep = _command(
+        commands, "sweep", "cell-level agents in real MiniGrid worlds: a resumable sweep, a table, coverage curves",
+        "Every cell-level agent in every environment, run k resetting the environment with seed k (the same "
+        "layout and start for every agent) and seeding the agent with k; a run stops when every reachable cell "
+        "has been seen, when the agent has nothing left to explore, or at its step limit (default 20 x the "
+        f"reachable cells). Each finished run is appended to DIR/{RUNS_FILE} at once; --resume skips the runs "
+        "already there made with the same settings and source. At the end: DIR/summary.md (full coverage, steps "
+        "to it, the paired ratio to nearest-frontier exploration, CPU per step) and DIR/coverage.png (coverage "
+        "against steps, agent against agent).")
+    sweep.add_argument("--envs", type=_cell_envs, required=True, metavar="E1,E2",
+                       help="MiniGrid environment ids and project worlds at tile level as WORLD@ROOM_SIZE "
+                            "(e.g. MiniGrid-MultiRoom-N6-v0,grid_3x3@5)")
+    sweep.add_argument("--agents", type=_names(list(CELL_AGENTS), "agent"), default=list(CELL_AGENTS),
+                       metavar="A1,A2", help=f"cell-level agents (default: all: {', '.join(CELL_AGENTS)})")
+    sweep.add_argument("--runs", type=_count, default=FULL_RUNS, metavar="N",
+                       help=f"runs (seeds 0..N-1) per environment and agent ({FULL_RUNS})")
+    sweep.add_argument("--max-steps", type=_count, metavar="N", help="step limit (default: 20 x the reachable cells)")
+    sweep.add_argument("--jobs", type=_count, default=os.cpu_count() or 1, metavar="N",
+                       help="local worker processes (default: CPU count)")
+    sweep.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/sweep)")
+    sweep.add_argument("--resume", action="store_true", help=f"continue the sweep in DIR/{RUNS_FILE}")
+    sweep.add_argument("--no-figures", action="store_true", help="write no figures")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     goal = _command(
         commands, "goal", "goal-directed navigation to a room of a colour",
         "Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour, no "
@@ -293,8 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_world_arguments(parser: argparse.ArgumentParser) -> None:
-    where = parser.add_mutually_exclusive_group(required=True)
+def _add_world_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
+    where = parser.add_mutually_exclusive_group(required=required)
     where.add_argument("--world", type=_world_name, metavar="NAME",
                        help=f"a named world ({', '.join(WORLD_NAMES)}) or a random one, {RANDOM_SPEC} "
                             "(envs.random_world; e.g. random:200x200:16:0)")
@@ -313,7 +366,9 @@ def _add_ours_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--planner", choices=agents.PLANNERS,
                         help="our agent's planner: the paper's 145 policies, a tree search, or max-product "
                              "paths to the unvisited rooms (policies)")
-    parser.add_argument("--env", choices=agents.ENVS, help="room-level env, or MiniGrid underneath (rooms)")
+    parser.add_argument("--env", type=_env, metavar="ENV",
+                        help="rooms (the room-level env), minigrid (MiniGrid underneath) or a MiniGrid "
+                             "environment id such as MiniGrid-MultiRoom-N6-v0 (cell level) (rooms)")
     parser.add_argument("--no-door-sense", action="store_true",
                         help="our agent learns walls by bumping (default: it senses doors)")
     _add_noise_arguments(parser)
@@ -481,6 +536,13 @@ def _episode_summary_lines(summary: dict) -> list[str]:
 
 
 def cmd_explore(args) -> int:
+    if cell_cli.is_cell_level(args):
+        try:
+            return cell_cli.explore(args, _write_episode, _output_dir)
+        except cell_cli.CellUsageError as error:
+            raise UsageError(str(error)) from None
+    if args.world is None and args.layout is None:
+        raise UsageError("give --world or --layout (or --env MINIGRID_ID for a MiniGrid world at cell level)")
     world = _world(args)
     _check_changes(args, world)
     options = _options(args)
@@ -747,7 +809,15 @@ def cmd_goal(args) -> int:
     return 0
 
 
-COMMANDS = {"worlds": cmd_worlds, "explore": cmd_explore, "reproduce": cmd_reproduce, "goal": cmd_goal}
+def cmd_sweep(args) -> int:
+    try:
+        return cell_cli.sweep(args, _output_dir)
+    except cell_cli.CellUsageError as error:
+        raise UsageError(str(error)) from None
+
+
+COMMANDS = {"worlds": cmd_worlds, "explore": cmd_explore, "reproduce": cmd_reproduce, "sweep": cmd_sweep,
+            "goal": cmd_goal}
 
 
 EXPECTED_FAILURES = (UsageError, files.Locked, OSError, MemoryError)

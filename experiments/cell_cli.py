@@ -1,0 +1,250 @@
+"""The command line at cell level: ``explore`` in a real MiniGrid world (``--env MiniGrid-...`` or a world built
+tile by tile, ``--world NAME --room-size N``) and ``sweep``, the resumable sweep of cell-level agents over
+environments and seeds.
+
+The commands' parsers are built in `experiments.cli`; this module runs them (``UsageError`` for bad input).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Sequence
+from importlib.metadata import version as package_version
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+from tqdm import tqdm
+
+from aifgraph.envs.minigrid_cells import WORLD_SPEC_SEPARATOR, MiniGridTask, make_task
+from aifgraph.experiments import agents, files
+from aifgraph.experiments.agents import source_hash
+from aifgraph.experiments.cell_episode import CELL_AGENTS, run_cell_episode
+from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of, run_sweep
+
+DEFAULT_ROOM_SIZE = 5
+"""Floor tiles per room side of a project world built at tile level when ``--room-size`` is not given."""
+CELL_OPTIONS = {"command", "world", "layout", "env", "agent", "seed", "max_steps", "out", "no_figures",
+                "no_progress", "room_size"}
+"""The ``explore`` options that apply at cell level; giving another is an error."""
+EPISODE_FIGURE = "path.png"
+COVERAGE_FIGURE = "coverage.png"
+RUN_FIELDS = ("env", "agent", "seed", "coverage", "steps_coverage", "steps_run", "coverage_steps",
+              "coverage_values", "cpu_ms_per_step_median")
+"""What every sweep record holds (resume drops records without them)."""
+
+
+class CellUsageError(ValueError):
+    """Bad input to a cell-level command (`experiments.cli` reports it as its ``UsageError``)."""
+
+
+def is_cell_level(args) -> bool:
+    """Whether ``explore`` runs at cell level: a MiniGrid id as ``--env``, ``--room-size``, or a cell agent."""
+    return (args.room_size is not None or args.env not in (None, *agents.ENVS) or args.agent in CELL_AGENTS)
+
+
+def env_id(text: str) -> str:
+    """``--env``: ``rooms``, ``minigrid`` (the room-level environments) or a registered MiniGrid id."""
+    if text in agents.ENVS or text in gymnasium.registry and text.startswith("MiniGrid-"):
+        return text
+    known = ", ".join(sorted(i for i in gymnasium.registry if i.startswith("MiniGrid-"))[:5])
+    raise ValueError(f"unknown env {text!r}: give rooms, minigrid or a MiniGrid environment id ({known}, ...)")
+
+
+def task_of(args) -> MiniGridTask:
+    """The task ``explore``'s arguments name (checked)."""
+    from_world = args.world is not None or args.layout is not None
+    if args.env not in (None, *agents.ENVS):
+        if from_world or args.room_size is not None:
+            raise CellUsageError(f"--env {args.env} is a MiniGrid environment: give no --world, --layout or "
+                                 "--room-size with it")
+        return MiniGridTask(args.env)
+    if not from_world:
+        raise CellUsageError("give --world or --layout (with --room-size), or --env MINIGRID_ID")
+    if args.env is not None:
+        raise CellUsageError(f"--env {args.env} is a room-level environment; at cell level the world is built "
+                             "tile by tile from --world / --layout and --room-size")
+    size = DEFAULT_ROOM_SIZE if args.room_size is None else args.room_size
+    if args.layout is not None:
+        try:
+            text = Path(args.layout).read_text(encoding="utf-8")
+        except OSError as error:
+            raise CellUsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
+        return MiniGridTask(layout=text, room_size=size, name=f"{Path(args.layout).stem}{WORLD_SPEC_SEPARATOR}{size}")
+    return MiniGridTask(world=args.world, room_size=size)
+
+
+def check_explore_args(args) -> None:
+    """Refuse the room-level options at cell level, and an agent that is not a cell agent."""
+    given = sorted(name for name, value in vars(args).items()
+                   if name not in CELL_OPTIONS and value is not None and value is not False)
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise CellUsageError(f"{flags}: room-level option(s), not for an agent in a MiniGrid world at cell level")
+    if args.agent not in CELL_AGENTS:
+        raise CellUsageError(f"--agent {args.agent!r} is a room-level agent; at cell level choose one of "
+                             f"{', '.join(CELL_AGENTS)}")
+    if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
+        raise CellUsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
+
+
+def explore(args, write_episode, output_dir) -> int:
+    """``explore`` at cell level. ``write_episode(out, summary, steps, write_rest)`` and ``output_dir(path,
+    option)`` are the command line's own (`experiments.cli`)."""
+    check_explore_args(args)
+    try:
+        task = task_of(args)
+    except ValueError as error:
+        raise CellUsageError(str(error)) from None
+    out = output_dir(args.out or Path("results", "explore", f"{task.name.replace('/', '_')}-{args.agent}-s{args.seed}"),
+                     "--out")
+    with files.DirectoryLock(out):
+        bar = tqdm(desc=f"{task.name} {args.agent}", unit="step", disable=args.no_progress, leave=False)
+
+        def on_step(step: int, limit: int) -> None:
+            bar.total = limit
+            bar.update(step - bar.n)
+
+        try:
+            episode = run_cell_episode(task, args.agent, args.seed, args.max_steps, on_step=on_step)
+        finally:
+            bar.close()
+        summary = episode.summary
+
+        def write_rest() -> list[Path]:
+            if args.no_figures:
+                return []
+            from aifgraph.experiments.figures.cells import coverage_figure, episode_figure
+
+            title = f"{task.name}, {args.agent}, seed {args.seed}: {summary['steps_run']} steps"
+            return [episode_figure(task.render(), episode.seen, episode.poses, out / EPISODE_FIGURE,
+                                   title=title + " (shaded: never seen)"),
+                    coverage_figure({task.name: {args.agent: [episode.coverage_curve()]}}, out / COVERAGE_FIGURE,
+                                    title=title)]
+
+        written = write_episode(out, summary, episode.steps, write_rest)
+    print("\n".join(summary_lines(summary)))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def summary_lines(summary: dict) -> list[str]:
+    full = summary["steps_coverage"]
+    return [
+        f"{summary['env']}, {summary['agent']}, seed {summary['seed']}, start {tuple(summary['start'])}: "
+        f"{summary['reachable_cells']} reachable cells in {summary['rooms']} rooms",
+        f"  every reachable cell seen: {'step ' + str(full) if full is not None else 'no'} "
+        f"(coverage {summary['coverage']:.3f}, {summary['steps_run']} steps of at most {summary['max_steps']})",
+        f"  {summary['cpu_ms_per_step_median']:.2f} ms CPU per step (median), {summary['cpu_seconds']:.2f} CPU s",
+    ]
+
+
+# --- sweep -----------------------------------------------------------------------------------------------
+
+
+def sweep_specs(envs: Sequence[str], agent_names: Sequence[str], runs: int, max_steps: int | None) -> list[RunSpec]:
+    """Every environment x agent x seed ``0 .. runs - 1``; ``max_steps = 0`` in a spec means the default limit
+    (`experiments.cell_episode.default_step_limit`)."""
+    return [RunSpec(env, agent, seed, max_steps or 0) for env in envs for agent in agent_names for seed in range(runs)]
+
+
+def run_spec(spec: RunSpec) -> dict:
+    """One sweep run's record: the episode's summary and its coverage curve."""
+    episode = run_cell_episode(make_task(spec.world), spec.agent, spec.seed, spec.max_steps or None)
+    steps, values = episode.coverage_curve()
+    return {**episode.summary, "coverage_steps": steps, "coverage_values": values}
+
+
+def fingerprint(spec: RunSpec) -> str:
+    """A hash of the spec, the package's version and its source code."""
+    return fingerprint_of({"spec": spec.to_json(), "version": package_version("aifgraph"), "source": source_hash()})
+
+
+def check_env_list(text: str) -> list[str]:
+    """``--envs``: MiniGrid ids and ``WORLD@ROOM_SIZE`` names, each buildable."""
+    names = [n for n in text.split(",") if n]
+    if not names:
+        raise ValueError("give at least one environment")
+    for name in names:
+        make_task(name)
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"environment {', '.join(twice)} given twice: name each once")
+    return names
+
+
+def sweep(args, output_dir) -> int:
+    """``sweep``: run, resume and report (``summary.md``, ``coverage.png``)."""
+    specs = sweep_specs(args.envs, args.agents, args.runs, args.max_steps)
+    out = output_dir(args.out or Path("results", "sweep"), "--out")
+    with files.DirectoryLock(out):
+        runs_file = out / RUNS_FILE
+        if runs_file.exists() and not args.resume and runs_file.read_bytes().strip():
+            raise CellUsageError(f"{runs_file} already holds runs: pass --resume to continue it, or choose --out")
+        bar = tqdm(desc="sweep", unit="run", disable=args.no_progress)
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+        def warn(message: str) -> None:
+            print(f"aifgraph sweep: warning: {message}", file=sys.stderr)
+
+        try:
+            records = run_sweep(specs, run_spec, out, resume=args.resume, jobs=args.jobs, progress=progress,
+                                fingerprint=fingerprint, fields=RUN_FIELDS, warn=warn)
+        finally:
+            bar.close()
+        table = summary_table(records)
+        files.write_text(out / "summary.md", summary_markdown(records, table))
+        paths = [out / RUNS_FILE, out / "summary.md"]
+        if not args.no_figures:
+            from aifgraph.experiments.figures.cells import coverage_figure
+
+            paths.append(coverage_figure(coverage_curves(records), out / COVERAGE_FIGURE,
+                                         title="coverage against primitive steps (mean, range shaded)"))
+    print(table)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def coverage_curves(records: list[dict]) -> dict:
+    curves: dict = {}
+    for r in records:
+        curves.setdefault(r["env"], {}).setdefault(r["agent"], []).append((r["coverage_steps"], r["coverage_values"]))
+    return curves
+
+
+def summary_table(records: list[dict]) -> str:
+    """Markdown: per environment and agent, the runs, full coverage, steps to it, the paired ratio of steps to
+    nearest-frontier exploration's (runs where both covered everything), and CPU per step."""
+    by = {}
+    for r in records:
+        by.setdefault((r["env"], r["agent"]), {})[r["seed"]] = r
+    lines = ["| env | agent | runs | full coverage | steps to full coverage (mean ± std) | × frontier (paired) | "
+             "ms CPU / step (median) |", "|---|---|---|---|---|---|---|"]
+    for (env, agent), runs in by.items():
+        full = [r["steps_coverage"] for r in runs.values() if r["steps_coverage"] is not None]
+        frontier = by.get((env, "frontier"), {})
+        pairs = [(r["steps_coverage"], frontier[s]["steps_coverage"]) for s, r in runs.items()
+                 if s in frontier and r["steps_coverage"] is not None and frontier[s]["steps_coverage"]]
+        ratio = f"{np.mean([a for a, _ in pairs]) / np.mean([b for _, b in pairs]):.2f}" if pairs else "–"
+        steps = f"{np.mean(full):.1f} ± {np.std(full):.1f}" if full else "–"
+        cpu = np.median([r["cpu_ms_per_step_median"] for r in runs.values()])
+        lines.append(f"| {env} | {agent} | {len(runs)} | {len(full)}/{len(runs)} | {steps} | {ratio} | {cpu:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def summary_markdown(records: list[dict], table: str) -> str:
+    agents_run = list(dict.fromkeys(r["agent"] for r in records))
+    return "\n".join([
+        "# aifgraph sweep", "",
+        f"{len(records)} runs. Run k resets the environment with seed k (the same layout and start for every "
+        "agent) and seeds the agent with k. A run stops when every reachable cell has been seen, when the agent "
+        "has nothing left to explore, or at its step limit (default 20 × the reachable cells). Coverage is the "
+        "share of reachable cells seen; the × frontier column is the ratio of mean steps to full coverage over "
+        "the seeds where both agents covered everything.", "",
+        *[f"- **{name}**: {CELL_AGENTS[name]}." for name in agents_run], "",
+        table,
+    ])

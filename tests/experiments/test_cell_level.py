@@ -1,0 +1,135 @@
+"""Cell-level episodes, sweeps and their command line: seeded runs identical, actions a function of the
+observations alone, the files the commands write, and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from aifgraph.envs.minigrid_cells import make_task
+from aifgraph.experiments.cell_episode import CELL_AGENTS, Explorer, run_cell_episode
+from aifgraph.experiments.cli import main
+from aifgraph.experiments.sweep import RUNS_FILE, read_runs
+
+SUMMARY_FIELDS = {"env": str, "agent": str, "seed": int, "coverage": float, "steps_run": int, "max_steps": int,
+                  "reachable_cells": int, "rooms": int, "finished": bool, "terminated": bool,
+                  "cpu_ms_per_step_median": float, "cpu_seconds": float}
+
+
+def run_cli(*argv) -> int:
+    try:
+        return main([str(a) for a in argv])
+    except SystemExit as exit_:
+        return exit_.code
+
+
+@pytest.mark.parametrize("agent", list(CELL_AGENTS))
+def test_a_seeded_run_is_reproduced_exactly(agent):
+    first = run_cell_episode(make_task("MiniGrid-FourRooms-v0"), agent, 4, max_steps=300)
+    again = run_cell_episode(make_task("MiniGrid-FourRooms-v0"), agent, 4, max_steps=300)
+    assert first.actions == again.actions and first.poses == again.poses
+    timing = {"cpu_ms_per_step_median", "cpu_seconds"}
+    assert {k: v for k, v in first.summary.items() if k not in timing} == \
+        {k: v for k, v in again.summary.items() if k not in timing}
+
+
+@pytest.mark.parametrize("agent", list(CELL_AGENTS))
+def test_the_actions_are_a_function_of_the_observations_and_the_seed(agent):
+    """Replayed the observations of a run (and nothing else), a fresh agent of the same seed takes the same
+    actions: it used nothing but what it saw."""
+    task = make_task("MiniGrid-MultiRoom-N6-v0")
+    obs, _ = task.env.reset(seed=2)
+    live = Explorer(agent, obs, 2)
+    observations, actions = [obs], []
+    for _ in range(200):
+        action = live.act()
+        if action is None:
+            break
+        obs, *_ = task.env.step(action)
+        live.observe(action, obs)
+        observations.append(obs)
+        actions.append(action)
+    replay = Explorer(agent, observations[0], 2)
+    for action, obs in zip(actions, observations[1:]):
+        assert replay.act() == action
+        replay.observe(action, obs)
+
+
+def test_the_summary_coverage_and_curve_agree_with_the_trace():
+    episode = run_cell_episode(make_task("grid_3x3@3"), "frontier", 1)
+    summary = episode.summary
+    assert summary["coverage"] == 1.0 and summary["steps_coverage"] == summary["steps_run"]
+    assert len(episode.steps) == summary["steps_run"] + 1
+    assert episode.steps[-1]["coverage"] == 1.0 and episode.steps[-1]["action"] is None
+    steps, values = episode.coverage_curve()
+    assert steps[0] == 0 and values[-1] == 1.0 and steps[-1] == summary["steps_coverage"]
+    assert all(np.diff(values) > 0)
+    assert summary["max_steps"] == 20 * summary["reachable_cells"]
+
+
+def test_a_run_stops_at_its_step_limit():
+    summary = run_cell_episode(make_task("grid_3x3@3"), "random", 0, max_steps=7).summary
+    assert summary["steps_run"] == 7 and summary["steps_coverage"] is None and summary["coverage"] < 1
+
+
+@pytest.mark.parametrize("kwargs,message", [({"agent": "ours"}, "unknown cell-level agent"),
+                                            ({"seed": -1}, "seed"), ({"max_steps": 0}, "max_steps")])
+def test_bad_run_arguments_are_refused(kwargs, message):
+    arguments = {"agent": "frontier", "seed": 0, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        run_cell_episode(make_task("grid_3x3@3"), arguments.pop("agent"), **arguments)
+
+
+def test_explore_at_cell_level_writes_its_summary_trace_and_figures(capsys, tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("explore", "--env", "MiniGrid-MultiRoom-N2-S4-v0", "--agent", "frontier", "--seed", "3",
+                   "--out", out, "--no-progress") == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for field, kind in SUMMARY_FIELDS.items():
+        assert isinstance(summary[field], kind), field
+    assert summary["env"] == "MiniGrid-MultiRoom-N2-S4-v0" and summary["coverage"] == 1.0
+    assert len((out / "trace.jsonl").read_text().splitlines()) == summary["steps_run"] + 1
+    assert (out / "path.png").stat().st_size > 0 and (out / "coverage.png").stat().st_size > 0
+    assert "every reachable cell seen: step" in capsys.readouterr().out
+
+
+def test_explore_builds_a_project_world_tile_by_tile(capsys, tmp_path):
+    layout = tmp_path / "corridor.txt"
+    layout.write_text("0 1 0\n")
+    assert run_cli("explore", "--layout", layout, "--room-size", "3", "--agent", "novelty", "--out",
+                   tmp_path / "a", "--no-figures", "--no-progress") == 0
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["env"] == "corridor@3" and summary["rooms"] == 3 and summary["reachable_cells"] == 3 * 9 + 2
+    assert not (tmp_path / "a" / "path.png").exists()
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--env", "MiniGrid-FourRooms-v0"], "room-level agent"),
+    (["--env", "MiniGrid-FourRooms-v0", "--agent", "frontier", "--slip", "0.1"], "--slip"),
+    (["--env", "MiniGrid-FourRooms-v0", "--agent", "frontier", "--world", "grid_3x3"], "no --world"),
+    (["--world", "grid_3x3", "--room-size", "4", "--agent", "frontier"], "odd"),
+    (["--env", "minigrid", "--room-size", "5", "--world", "grid_3x3", "--agent", "frontier"], "room-level env"),
+    (["--agent", "frontier"], "give --world or --layout"),
+    (["--env", "MiniGrid-NoSuch-v0", "--agent", "frontier"], "unknown env"),
+])
+def test_bad_cell_level_arguments_are_usage_errors(capsys, tmp_path, argv, message):
+    assert run_cli("explore", *argv, "--out", tmp_path / "x", "--no-progress") == 2
+    assert message in capsys.readouterr().err
+
+
+def test_the_sweep_runs_resumes_and_reports(capsys, tmp_path):
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--envs", "grid_3x3@3,MiniGrid-MultiRoom-N2-S4-v0", "--agents", "frontier,random",
+            "--runs", "2", "--jobs", "1", "--out", out, "--no-progress"]
+    assert run_cli(*argv) == 0
+    records = read_runs(out / RUNS_FILE)
+    assert len(records) == 8
+    assert {(r["env"], r["agent"], r["seed"]) for r in records} == {
+        (e, a, s) for e in ("grid_3x3@3", "MiniGrid-MultiRoom-N2-S4-v0") for a in ("frontier", "random")
+        for s in (0, 1)}
+    table = (out / "summary.md").read_text()
+    assert "| grid_3x3@3 | frontier | 2 | 2/2 |" in table and (out / "coverage.png").exists()
+    assert run_cli(*argv) == 2 and "--resume" in capsys.readouterr().err
+    assert run_cli(*argv, "--resume") == 0
+    assert len(read_runs(out / RUNS_FILE)) == 8
+    assert run_cli("sweep", "--envs", "grid_3x3@4", "--out", tmp_path / "bad") == 2
