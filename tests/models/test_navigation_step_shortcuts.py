@@ -1,15 +1,19 @@
 """The tracking step's shortcuts against the dense computations they stand for: the self-loops kept from the
 columns learning changes, the door evidence read from them, the one-state posterior, the belief margin."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from aifgraph.envs import RoomsEnv
 from aifgraph.envs.generate import random_world
+from aifgraph.envs.layout import parse_layout
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import IMPROVED
-from aifgraph.models.navigation.localisation import (LOG, belief_margin, evidence, one_state_posterior,
-                                                     UNKNOWN_DOOR)
-from aifgraph.models.navigation.model import MOVES, one_hot
+from aifgraph.models.navigation.localisation import (LOG, belief_margin, confidently_at_pose, evidence,
+                                                     one_state_posterior, posterior, tracking_prior, UNKNOWN_DOOR)
+from aifgraph.models.navigation.model import MOVES, STAY, one_hot
 from aifgraph.models.pomdp.maths import softmax
 
 
@@ -106,9 +110,7 @@ def test_a_step_proved_confident_at_its_pose_is_one_the_dense_posterior_tracks(c
     """Wherever ``confidently_at_pose`` answers True, the dense posterior of ``_localise`` is confident with its
     largest entry on the pose's state; it answers True on most tracking steps (it is not vacuous); a
     kidnapping (to the room farthest away, at step 60) gives steps where it must not."""
-    from aifgraph.envs import RoomsEnv
     from aifgraph.models.navigation import config as configs
-    from aifgraph.models.navigation.localisation import confidently_at_pose, posterior, tracking_prior
 
     config = getattr(configs, config_name)
     checks = {"proved": 0, "tracking": 0}
@@ -135,3 +137,35 @@ def test_a_step_proved_confident_at_its_pose_is_one_the_dense_posterior_tracks(c
     for _ in range(150):
         observation, _, _, _, info = env.step(agent.step({**observation, "moved": info["moved"]}))
     assert checks["proved"] >= 0.9 * checks["tracking"] > 50
+
+
+
+def test_the_bound_of_a_confident_step_puts_the_displacement_prior_on_the_visited_rooms_only():
+    """``confidently_at_pose`` bounds the dense tracking posterior with the displacement prior as it is,
+    ``kappa / n_v`` on each of the ``n_v`` visited rooms and nothing on the imagined ones (here more than
+    twice as many). Hand-worked case: one colour everywhere and no door sense, so that every room's evidence
+    is the same and the dense posterior is the prior, ``1 - kappa + kappa / n_v`` on the pose's room and
+    ``kappa / n_v`` on each other visited room: margin ``1 - kappa``. Swept across the ``kappa`` at which that
+    margin falls below ``confidence_margin``, the bound never answers True where the dense posterior is not
+    confident. Spread over every state, the prior would leave too little on the rival rooms and it would."""
+    env = RoomsEnv(parse_layout("0 0 0 0\n0 0 0 0\n0 0 0 0\n0 0 0 0"))
+    observation, info = env.reset(options={"start": (1, 1)})
+    agent = NavigationAgent(IMPROVED, seed=0)
+    for _ in range(4):
+        observation, _, _, _, info = env.step(agent.step({**observation, "moved": info["moved"]}))
+    model, pose = agent.model, agent.pose
+    state = model.state_at(pose)
+    assert agent.status == "tracking" and model.num_states > 2 * np.count_nonzero(model.visited)
+    previous = one_hot(state, model.num_states)
+    answers = set()
+    for kappa in np.linspace(0.01, 0.6, 60):
+        config = replace(IMPROVED, door_sense=False, displacement_weight=float(kappa))
+        belief = posterior(evidence(model, 0, None, config), tracking_prior(model, previous, STAY, pose, config),
+                           config)
+        assert int(np.argmax(belief)) == state
+        assert belief_margin(belief) == pytest.approx(1.0 - kappa, abs=1e-12)  # floors of 1e-16, well below
+        dense = belief_margin(belief) >= config.confidence_margin
+        proved = confidently_at_pose(model, previous, 0, None, STAY, pose, config)
+        assert dense or not proved, kappa
+        answers.add((dense, proved))
+    assert {(True, True), (False, False)} <= answers  # the sweep crosses the boundary, the bound not vacuous
