@@ -190,3 +190,24 @@ def test_odds_stay_finite_when_dead_reckoning_is_refuted_step_after_step():
             found = watch.detection()
             assert found is None or (np.isfinite(found.probability) and 0 <= found.margin <= found.probability <= 1)
     assert all(np.isfinite(watch.odds((0, d))) for d in range(-3, 5))
+
+
+def test_the_margin_of_a_detection_is_over_the_next_hypothesis_no_displacement_included():
+    """Hand-worked: rooms of colours 0 and 1 at (0, 0) and (0, 1), then colour 0 seen at (0, 1) (no door
+    sense, ``eps`` the floor 1e-3, ``C`` = 2, every room old). Against ``H0``'s ``eps / C``, offset (0, -1)
+    predicts room (0, 0), ``1 - eps + eps / C``; offset (0, 1) an unknown room, ``1 / C``; each with the prior
+    ``w / 2``. With ``w`` = 1.5e-3 the odds are about 1.5, 1 (``H0``) and 0.75: the margin is over ``H0``."""
+    weight, eps, colours = 1.5e-3, 1e-3, 2
+    watch = DisplacementFilter(weight, 0, 0.0, ETA)
+    watch.record((0, 0), 0, None, 0)
+    watch.record((0, 1), 1, None, 1)
+    watch.observe(2, (0, 1), 0, None)
+    null = eps / colours
+    carried_back = weight / 2 * (1 - eps + eps / colours) / null
+    carried_on = weight / 2 * (1 / colours) / null
+    assert carried_back > 1 > carried_on
+    found = watch.detection()
+    total = 1 + carried_back + carried_on
+    assert found.offset == (0, -1)
+    assert found.probability == pytest.approx(carried_back / total, rel=1e-12)
+    assert found.margin == pytest.approx((carried_back - 1) / total, rel=1e-12)
