@@ -178,7 +178,8 @@ def navigation_config(agent: str, options: AgentOptions = AgentOptions(), **chan
 
 
 def read_layout(path: str | Path) -> World:
-    """The world of a layout file (``envs.parse_layout``'s format), named by the file's stem.
+    """The world of a layout file (``envs.parse_layout``'s format), named by the file's stem; a leading UTF-8
+    byte-order mark (as some editors write) is skipped.
 
     Raises:
         OSError: the file cannot be read.
@@ -187,7 +188,7 @@ def read_layout(path: str | Path) -> World:
     path = Path(path)
     data = path.read_bytes()
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as error:
         raise ValueError(f"{path} is not UTF-8 text (byte {error.start} is {data[error.start]:#04x}): a layout "
                          "file is rows of colour numbers and '#'") from None

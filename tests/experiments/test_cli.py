@@ -292,6 +292,15 @@ def test_a_layout_file_that_is_not_utf8_is_a_usage_error(capsys, tmp_path, no_ep
         assert f"{layout} is not UTF-8 text" in err
 
 
+def test_a_layout_file_starting_with_a_byte_order_mark_is_read_without_it(capsys, square, tmp_path):
+    marked = tmp_path / "marked.txt"
+    marked.write_bytes(b"\xef\xbb\xbf" + square.read_bytes())
+    world = agents.read_layout(marked)
+    assert np.array_equal(world.colours, agents.read_layout(square).colours) and world.walls == set()
+    code, output = explore(capsys, marked, tmp_path / "out", "--no-figures", "--max-steps", "3")
+    assert code == 0, output.err
+
+
 def test_an_out_that_is_a_file_is_found_before_the_episode(capsys, square, tmp_path, no_episode):
     (tmp_path / "taken").write_text("a file")
     for command in (["explore", "--layout", square], ["goal", "--layout", square, "--goal", "3"],
