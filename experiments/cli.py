@@ -330,7 +330,8 @@ def _add_noise_arguments(parser: argparse.ArgumentParser) -> None:
     for kind in ("close", "open"):
         parser.add_argument(f"--{kind}", type=_door_change(kind), action="append", metavar="STEP:R,C:R,C",
                             help=f"the door between rooms (R, C) and (R, C) {'closes' if kind == 'close' else 'opens'} "
-                                 f"at step STEP (1 = after the first move); repeatable")
+                                 f"at step STEP (1 = after the first move, at most the step limit); repeatable, "
+                                 f"one change (--close or --open) per step")
 
 
 def _noise(args) -> dict:
@@ -340,10 +341,18 @@ def _noise(args) -> dict:
     return {**given, "changes": tuple(changes)} if changes else given
 
 
-def _check_changes(args, *worlds: World) -> None:
-    """UsageError unless every ``--close`` / ``--open`` is possible in each of ``worlds``."""
-    changes = AgentOptions(changes=_noise(args).get("changes", ())).door_changes()
+def _check_changes(args, max_steps: int | None, *worlds: World) -> None:
+    """UsageError unless every ``--close`` / ``--open`` is possible in each of ``worlds`` and comes within the
+    run's step limit there (``max_steps``, or the paper's limit of that world when None)."""
+    given = _noise(args).get("changes", ())
+    changes = AgentOptions(changes=given).door_changes()
     for world in worlds:
+        limit = agents.step_limit(world) if max_steps is None else max_steps
+        late = [(step, kind, wall) for step, kind, wall in given if step > limit]
+        if late:
+            step, kind, ((r1, c1), (r2, c2)) = late[0]
+            raise UsageError(f"--{kind} {step}:{r1},{c1}:{r2},{c2}: step {step} is beyond the step limit of "
+                             f"{limit} in {world.name or 'the world'}, so the door would never {kind}")
         try:
             change_schedule(changes, world)
         except ValueError as error:
@@ -482,7 +491,7 @@ def _episode_summary_lines(summary: dict) -> list[str]:
 
 def cmd_explore(args) -> int:
     world = _world(args)
-    _check_changes(args, world)
+    _check_changes(args, args.max_steps, world)
     options = _options(args)
     try:
         agents.check_agent(args.agent, options)
@@ -615,7 +624,7 @@ def cmd_reproduce(args) -> int:
         worlds = {name: agents.load_world(name) for name in args.worlds}
     except ValueError as error:
         raise UsageError(f"--worlds: {error}") from None
-    _check_changes(args, *worlds.values())
+    _check_changes(args, args.max_steps, *worlds.values())
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
     specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
@@ -710,7 +719,7 @@ def summary_markdown(records: list[dict], quick: bool = False) -> str:
 
 def cmd_goal(args) -> int:
     world = _world(args)
-    _check_changes(args, world)
+    _check_changes(args, args.max_steps, world)
     _check_start(world, args.start)
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")

@@ -192,6 +192,26 @@ def test_reproduce_refuses_to_mix_with_an_existing_sweep(capsys, corridor, tmp_p
     assert "--resume" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, limit", [
+    (["explore", "--world", "grid_3x3"], "400 in grid_3x3"),
+    (["explore", "--world", "grid_4x4", "--max-steps", "50"], "50 in grid_4x4"),
+    (["goal", "--world", "grid_4x4", "--goal", "0"], "200 in grid_4x4"),
+    (["reproduce", "--worlds", "grid_4x4,grid_3x3"], "400 in grid_3x3")])  # 501 is within grid_4x4's 600
+def test_a_door_change_beyond_the_step_limit_is_a_usage_error(capsys, tmp_path, no_episode, argv, limit):
+    """The door would never change: refused, naming the change, its step and the limit."""
+    err = failed_in_one_line(capsys, run_cli(*argv, "--close", "30:1,1:1,2", "--close", "501:0,0:0,1",
+                                             "--out", tmp_path))
+    assert "--close 501:0,0:0,1: step 501 is beyond the step limit of " + limit in err
+
+
+def test_the_door_change_options_say_one_change_per_step(capsys, tmp_path):
+    assert run_cli("explore", "--help") == 0
+    assert "one change (--close or --open) per step" in " ".join(capsys.readouterr().out.split())
+    err = failed_in_one_line(capsys, run_cli("explore", "--world", "grid_3x3", "--close", "30:1,1:1,2",
+                                             "--open", "30:0,0:0,1", "--out", tmp_path))
+    assert "two events at step 30" in err
+
+
 @pytest.mark.parametrize("argv, message", [
     (["explore", "--world", "nowhere"], "unknown world 'nowhere'"),
     (["explore", "--world", "random:20x20:500:0"], "COLOURS must be in 1..400"),
