@@ -49,7 +49,7 @@ class QuickPlan:
     """What ``reproduce --quick`` runs (measured to finish in under 5 minutes on 2 cores).
 
     Attributes:
-        runs: runs per world and agent of our agent (both configurations, both inference modes).
+        runs: runs per world of each of our agents (:data:`OURS_CONFIGS`), in each inference mode.
         cscg_runs: runs per world of each CSCG baseline (their runs are 10 to 100 times longer).
     """
 
@@ -239,9 +239,10 @@ def build_parser() -> argparse.ArgumentParser:
         "at a time holds DIR. At the end: DIR/summary.csv, "
         "DIR/summary.md (mean, std, failures per world and agent, the oracle, the paper's published numbers) and "
         "the bar charts. Our agents run in both inference modes unless --inference says otherwise. --quick runs "
-        f"ours and ours_paper, both inference modes, {QUICK.runs} runs per world, and each CSCG baseline "
-        f"{QUICK.cscg_runs} run per world, all seven worlds (measured: 1 to 2 minutes on 2 cores); without it, "
-        f"{FULL_RUNS} runs per world and agent.", agents_listed=True)
+        f"every agent of --agents (by default all: {', '.join(OURS_CONFIGS)} in both inference modes, "
+        f"{QUICK.runs} runs per world, and each CSCG baseline {QUICK.cscg_runs} run per world) in every world of "
+        f"--worlds (by default the paper's seven); without it, {FULL_RUNS} runs per world and agent.",
+        agents_listed=True)
     reproduce.add_argument("--worlds", type=_world_list, default=list(PAPER_WORLDS), metavar="W1,W2",
                            help=f"worlds (names, {RANDOM_SPEC} or layout files; default: the paper's seven)")
     reproduce.add_argument("--agents", type=_names(list(AGENTS), "agent"), default=list(AGENTS), metavar="A1,A2",
@@ -263,7 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="output directory (default: results/reproduce, or results/quick with --quick)")
     reproduce.add_argument("--resume", action="store_true", help=f"continue the sweep in DIR/{RUNS_FILE}")
     _add_noise_arguments(reproduce)
-    reproduce.add_argument("--quick", action="store_true", help="the short sweep of the README's quick start")
+    reproduce.add_argument("--quick", action="store_true",
+                           help=f"the short sweep of the README's quick start: {QUICK.runs} runs per world of each "
+                                f"of our agents ({', '.join(OURS_CONFIGS)}), {QUICK.cscg_runs} of each CSCG baseline")
     reproduce.add_argument("--no-figures", action="store_true", help="write no figures")
     reproduce.add_argument("--no-progress", action="store_true", help="no progress bar")
 

@@ -204,6 +204,13 @@ def test_a_door_change_beyond_the_step_limit_is_a_usage_error(capsys, tmp_path, 
     assert "--close 501:0,0:0,1: step 501 is beyond the step limit of " + limit in err
 
 
+def test_the_help_of_reproduce_says_which_agents_quick_runs(capsys):
+    assert run_cli("reproduce", "--help") == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--quick runs every agent of --agents (by default all: ours, ours_paper, ours_robust" in text
+    assert "minutes" not in text
+
+
 def test_the_door_change_options_say_one_change_per_step(capsys, tmp_path):
     assert run_cli("explore", "--help") == 0
     assert "one change (--close or --open) per step" in " ".join(capsys.readouterr().out.split())
