@@ -52,7 +52,7 @@ class QuickPlan:
     """What ``reproduce --quick`` runs (measured to finish in under 5 minutes on 2 cores).
 
     Attributes:
-        runs: runs per world and agent of our agent (both configurations, both inference modes).
+        runs: runs per world of each of our agents (:data:`OURS_CONFIGS`), in each inference mode.
         cscg_runs: runs per world of each CSCG baseline (their runs are 10 to 100 times longer).
     """
 
@@ -268,9 +268,10 @@ def build_parser() -> argparse.ArgumentParser:
         "at a time holds DIR. At the end: DIR/summary.csv, "
         "DIR/summary.md (mean, std, failures per world and agent, the oracle, the paper's published numbers) and "
         "the bar charts. Our agents run in both inference modes unless --inference says otherwise. --quick runs "
-        f"ours and ours_paper, both inference modes, {QUICK.runs} runs per world, and each CSCG baseline "
-        f"{QUICK.cscg_runs} run per world, all seven worlds (measured: 1 to 2 minutes on 2 cores); without it, "
-        f"{FULL_RUNS} runs per world and agent.", agents_listed=True)
+        f"every agent of --agents (by default all: {', '.join(OURS_CONFIGS)} in both inference modes, "
+        f"{QUICK.runs} runs per world, and each CSCG baseline {QUICK.cscg_runs} run per world) in every world of "
+        f"--worlds (by default the paper's seven); without it, {FULL_RUNS} runs per world and agent.",
+        agents_listed=True)
     reproduce.add_argument("--worlds", type=_world_list, default=list(PAPER_WORLDS), metavar="W1,W2",
                            help=f"worlds (names, {RANDOM_SPEC} or layout files; default: the paper's seven)")
     reproduce.add_argument("--agents", type=_names(list(AGENTS), "agent"), default=list(AGENTS), metavar="A1,A2",
@@ -292,7 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="output directory (default: results/reproduce, or results/quick with --quick)")
     reproduce.add_argument("--resume", action="store_true", help=f"continue the sweep in DIR/{RUNS_FILE}")
     _add_noise_arguments(reproduce)
-    reproduce.add_argument("--quick", action="store_true", help="the short sweep of the README's quick start")
+    reproduce.add_argument("--quick", action="store_true",
+                           help=f"the short sweep of the README's quick start: {QUICK.runs} runs per world of each "
+                                f"of our agents ({', '.join(OURS_CONFIGS)}), {QUICK.cscg_runs} of each CSCG baseline")
     reproduce.add_argument("--no-figures", action="store_true", help="write no figures")
     reproduce.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -385,7 +388,8 @@ def _add_noise_arguments(parser: argparse.ArgumentParser) -> None:
     for kind in ("close", "open"):
         parser.add_argument(f"--{kind}", type=_door_change(kind), action="append", metavar="STEP:R,C:R,C",
                             help=f"the door between rooms (R, C) and (R, C) {'closes' if kind == 'close' else 'opens'} "
-                                 f"at step STEP (1 = after the first move); repeatable")
+                                 f"at step STEP (1 = after the first move, at most the step limit); repeatable, "
+                                 f"one change (--close or --open) per step")
 
 
 def _noise(args) -> dict:
@@ -395,10 +399,18 @@ def _noise(args) -> dict:
     return {**given, "changes": tuple(changes)} if changes else given
 
 
-def _check_changes(args, *worlds: World) -> None:
-    """UsageError unless every ``--close`` / ``--open`` is possible in each of ``worlds``."""
-    changes = AgentOptions(changes=_noise(args).get("changes", ())).door_changes()
+def _check_changes(args, max_steps: int | None, *worlds: World) -> None:
+    """UsageError unless every ``--close`` / ``--open`` is possible in each of ``worlds`` and comes within the
+    run's step limit there (``max_steps``, or the paper's limit of that world when None)."""
+    given = _noise(args).get("changes", ())
+    changes = AgentOptions(changes=given).door_changes()
     for world in worlds:
+        limit = agents.step_limit(world) if max_steps is None else max_steps
+        late = [(step, kind, wall) for step, kind, wall in given if step > limit]
+        if late:
+            step, kind, ((r1, c1), (r2, c2)) = late[0]
+            raise UsageError(f"--{kind} {step}:{r1},{c1}:{r2},{c2}: step {step} is beyond the step limit of "
+                             f"{limit} in {world.name or 'the world'}, so the door would never {kind}")
         try:
             change_schedule(changes, world)
         except ValueError as error:
@@ -544,7 +556,7 @@ def cmd_explore(args) -> int:
     if args.world is None and args.layout is None:
         raise UsageError("give --world or --layout (or --env MINIGRID_ID for a MiniGrid world at cell level)")
     world = _world(args)
-    _check_changes(args, world)
+    _check_changes(args, args.max_steps, world)
     options = _options(args)
     try:
         agents.check_agent(args.agent, options)
@@ -677,7 +689,7 @@ def cmd_reproduce(args) -> int:
         worlds = {name: agents.load_world(name) for name in args.worlds}
     except ValueError as error:
         raise UsageError(f"--worlds: {error}") from None
-    _check_changes(args, *worlds.values())
+    _check_changes(args, args.max_steps, *worlds.values())
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
     specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
@@ -772,7 +784,7 @@ def summary_markdown(records: list[dict], quick: bool = False) -> str:
 
 def cmd_goal(args) -> int:
     world = _world(args)
-    _check_changes(args, world)
+    _check_changes(args, args.max_steps, world)
     _check_start(world, args.start)
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
