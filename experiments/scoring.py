@@ -13,11 +13,11 @@ the rooms and the model's states (never an ``n x n`` table):
   For a clone-structured graph it is the clone decoded most often in that cell
   (:func:`most_frequent_state`); for the pose-state-observation agent it is its state for the cell's pose.
 
-**Structure learned** when every cell has a state, distinct cells have distinct states, and every true
-transition (open moves, wall self-loops, STAY, at every cell) has probability at least the threshold
-between the cells' states. Requiring distinct states is our reading of "map each true cell to the agent's
-state for it": a model that merges two rooms into one state has not learned the structure, even if the
-merged state's transitions happen to look right.
+**Structure learned** (the paper's criterion, :func:`structure_learned`) when every cell has a state, distinct
+cells have distinct states, and every true transition (open moves, wall self-loops, STAY, at every cell) has
+probability at least the threshold between the cells' states. Requiring distinct states is our reading of "map
+each true cell to the agent's state for it": a model that merges two rooms into one state has not learned the
+structure, even if the merged state's transitions happen to look right.
 
 **Rooms discovered**: the first step at which every room has been visited.
 
@@ -26,6 +26,13 @@ the true room the agent was in most often while it believed that state (``states
 state at step ``t``); *rooms mapped twice* is the number of rooms that two or more states stand for, and a
 *false edge* is a transition the model believes (probability at least the threshold) from a state to
 another whose rooms are not joined that way in the world.
+
+**Clean map** (:func:`clean_map`), the criterion an honest score under noise adds to the paper's: every room
+has exactly one state standing for it (no room unmapped, no room mapped twice) and the model believes no false
+edge. The paper's criterion reads the model only at the states ``cell_to_state`` names, one per room, so a map
+that also holds second states for its rooms, and false edges between them, can pass it; a clean map cannot
+hold them. States that stand for no room (never the most probable one, such as the states an agent without the
+door sense keeps beyond a wall) are not counted against it.
 
 Steps count actions: step ``t`` is the moment after the ``t``-th action (step 0 is the start).
 """
@@ -187,6 +194,21 @@ def map_errors(model, cells, states, successors, config: ScoringConfig = Scoring
     nxt, prev, action = believed.next[edge], believed.prev[edge], believed.action[edge]
     false_edges = int((room[nxt] != table[room[prev], action]).sum())
     return {"rooms_mapped_twice": twice, "false_edges": false_edges, "states_placed": int(placed.sum())}
+
+
+def clean_map(errors: dict[str, int], n_rooms: int) -> bool:
+    """True when the map that :func:`map_errors` scored as ``errors`` has one state per room and no false edge.
+
+    Every one of the ``n_rooms`` rooms has a state standing for it and none has two (``states_placed ==
+    n_rooms`` and ``rooms_mapped_twice == 0``: each state placed stands for one room), and ``false_edges == 0``.
+    """
+    if isinstance(n_rooms, bool) or not isinstance(n_rooms, (int, np.integer)) or n_rooms < 1:
+        raise ValueError(f"n_rooms must be an int >= 1, got {n_rooms!r}")
+    missing = [name for name in ("rooms_mapped_twice", "false_edges", "states_placed") if name not in errors]
+    if missing:
+        raise ValueError(f"errors must be map_errors' counts, got one without {', '.join(missing)}")
+    return (errors["rooms_mapped_twice"] == 0 and errors["false_edges"] == 0
+            and errors["states_placed"] == n_rooms)
 
 
 def most_frequent_state(cells, states, n_cells: int) -> np.ndarray:

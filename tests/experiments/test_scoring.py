@@ -7,6 +7,7 @@ from aifgraph.envs import parse_layout
 from aifgraph.experiments.scoring import (
     ScoringConfig,
     believed_transitions,
+    clean_map,
     first_step_all_visited,
     map_errors,
     most_frequent_state,
@@ -136,3 +137,62 @@ def test_map_errors_leave_out_the_steps_placed_in_no_state():
     assert map_errors(B, cells, [0, 1, 2, 1, 1], world.successors)["rooms_mapped_twice"] == 1
     with pytest.raises(ValueError, match="states must be"):
         map_errors(B, cells, [0, 1, 2, -2, 0], world.successors)
+
+
+# The clean map beside the paper's criterion, on the two-cell corridor: cell 0's state is 2, cell 1's is 0
+# (CELL_TO_STATE); cells[t] and states[t] are the true cell and the agent's most probable state at step t.
+CORRIDOR_WALK = [0, 1, 1, 0, 1]
+
+
+def test_a_map_of_one_state_per_room_without_a_false_edge_is_clean_and_learned_by_both_criteria():
+    B = perfect_model(CELL_TO_STATE, 3)
+    errors = map_errors(B, CORRIDOR_WALK, CELL_TO_STATE[CORRIDOR_WALK], corridor_successors())
+    assert errors == {"rooms_mapped_twice": 0, "false_edges": 0, "states_placed": 2}
+    assert clean_map(errors, n_rooms=2)
+    assert structure_learned(B, CELL_TO_STATE, corridor_successors())
+
+
+def test_a_room_mapped_twice_passes_the_papers_criterion_but_the_map_is_not_clean():
+    """State 1 also stands for cell 1 (the agent believed it there at the last step); its own transitions are
+    uniform, below the threshold, so it makes no false edge. The paper's criterion reads only the states of
+    CELL_TO_STATE, and passes."""
+    B = perfect_model(CELL_TO_STATE, 3)  # state 1's columns stay uniform (1/3 < 0.6)
+    errors = map_errors(B, CORRIDOR_WALK, [2, 0, 0, 2, 1], corridor_successors())
+    assert errors == {"rooms_mapped_twice": 1, "false_edges": 0, "states_placed": 3}
+    assert structure_learned(B, CELL_TO_STATE, corridor_successors())
+    assert not clean_map(errors, n_rooms=2)
+
+
+def test_a_duplicate_state_with_a_false_edge_passes_the_papers_criterion_but_the_map_is_not_clean():
+    """The duplicate state 1 of cell 1 believes RIGHT leads to cell 0's state 2 (RIGHT from cell 1 bumps the
+    wall): a false edge the paper's criterion never reads."""
+    B = perfect_model(CELL_TO_STATE, 3)
+    B[:, 1, RIGHT] = np.eye(3)[2]
+    errors = map_errors(B, CORRIDOR_WALK, [2, 0, 0, 2, 1], corridor_successors())
+    assert errors["rooms_mapped_twice"] == 1 and errors["false_edges"] == 1
+    assert structure_learned(B, CELL_TO_STATE, corridor_successors())
+    assert not clean_map(errors, n_rooms=2)
+
+
+def test_a_false_edge_between_the_rooms_own_states_makes_the_map_not_clean():
+    """One state per room, but RIGHT from cell 0's state is believed to stay (a door taken for a wall)."""
+    B = perfect_model(CELL_TO_STATE, 3)
+    B[:, 2, RIGHT] = np.eye(3)[2]
+    errors = map_errors(B, CORRIDOR_WALK, CELL_TO_STATE[CORRIDOR_WALK], corridor_successors())
+    assert errors == {"rooms_mapped_twice": 0, "false_edges": 1, "states_placed": 2}
+    assert not clean_map(errors, n_rooms=2)
+
+
+def test_a_room_without_a_state_standing_for_it_makes_the_map_not_clean():
+    errors = map_errors(perfect_model(CELL_TO_STATE, 3), [0, 0], [2, 2], corridor_successors())
+    assert errors == {"rooms_mapped_twice": 0, "false_edges": 0, "states_placed": 1}
+    assert not clean_map(errors, n_rooms=2)
+
+
+@pytest.mark.parametrize("errors, n_rooms, message", [
+    ({"rooms_mapped_twice": 0, "false_edges": 0, "states_placed": 2}, 0, "n_rooms"),
+    ({"rooms_mapped_twice": 0, "false_edges": 0}, 2, "states_placed"),
+])
+def test_clean_map_refuses_what_is_not_map_errors_counts_of_a_world(errors, n_rooms, message):
+    with pytest.raises(ValueError, match=message):
+        clean_map(errors, n_rooms)
