@@ -421,9 +421,11 @@ def run(world: World, agent: str, *, seed: int, start: Cell | None = None, max_s
         on_step: called as ``on_step(step, max_steps)`` after each step.
 
     The summary has: ``world``, ``agent``, ``label``, ``options``, ``seed``, ``start``, ``max_steps``,
-    ``success`` (the structure was learned), ``steps_structure``, ``steps_discovery`` (ints or None), for
-    ours also ``steps_lost``, ``steps_relearned``, ``rooms_mapped_twice`` and ``false_edges``
-    (`experiments.episode`),
+    ``success`` (the structure was learned, the paper's criterion), ``steps_structure``, ``steps_discovery``
+    (ints or None), ``clean_map`` (the final map has one state per room and no false edge) and
+    ``success_clean`` (``success`` and ``clean_map``), both None for a CSCG baseline (its map is not scored
+    room by room), for ours also ``steps_lost``, ``steps_relearned``, ``rooms_mapped_twice`` and
+    ``false_edges`` (`experiments.episode`),
     ``oracle`` (fewest moves that visit every room from the start), ``oracle_exact``, ``n_states`` (the
     agent's states at the end: map states, or clones), ``steps_run`` (moves made) and ``cpu_seconds``.
     """
@@ -472,8 +474,8 @@ def _run_ours(world, agent, seed, start, max_steps, options, record_plans, recor
     summary = {"success": trace.success, "steps_structure": trace.steps_structure,
                "steps_discovery": trace.steps_discovery, "n_states": trace.map_size[-1],
                "steps_run": len(trace.poses) - 1,
-               **{name: scores.get(name) for name in ("steps_lost", "steps_relearned", "rooms_mapped_twice",
-                                                      "false_edges")}}
+               **{name: scores.get(name) for name in ("clean_map", "success_clean", "steps_lost", "steps_relearned",
+                                                      "rooms_mapped_twice", "false_edges")}}
     return RunOutcome(summary, steps, list(trace.poses), navigator, start, plans, maps=maps)
 
 
@@ -492,7 +494,7 @@ def _run_cscg(world, agent, seed, start, max_steps, options, on_step) -> RunOutc
     summary = {"success": episode.learned_step is not None, "steps_structure": episode.learned_step,
                "steps_discovery": episode.rooms_discovered_step,
                "n_states": config.clones_per_symbol * (int(episode.symbols.max()) + 1),
-               "steps_run": int(episode.actions.size)}
+               "steps_run": int(episode.actions.size), "clean_map": None, "success_clean": None}
     return RunOutcome(summary, steps, poses, None, start, cscg=cscg_map(world, start, episode))
 
 
@@ -542,7 +544,8 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
 
 
 RUN_FIELDS = ("world", "agent", "label", "options", "seed", "start", "max_steps", "success", "steps_structure",
-              "steps_discovery", "n_states", "steps_run", "oracle", "oracle_exact", "cpu_seconds")
+              "steps_discovery", "clean_map", "success_clean", "n_states", "steps_run", "oracle", "oracle_exact",
+              "cpu_seconds")
 """The fields of every run's summary (:func:`run`), so of every ``runs.jsonl`` record."""
 
 

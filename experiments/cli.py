@@ -472,12 +472,28 @@ def _episode_summary_lines(summary: dict) -> list[str]:
     discovery = summary["steps_discovery"]
     return [
         f"{summary['world']}, {summary['label']}, seed {summary['seed']}, start {tuple(summary['start'])}",
-        f"  structure learned: {'step ' + str(structure) if structure is not None else 'no'}"
+        f"  structure learned (the paper's criterion): {'step ' + str(structure) if structure is not None else 'no'}"
         f"{'' if summary['success'] else ' (within ' + str(summary['max_steps']) + ' steps)'}",
+        f"  clean map (one state per room, no false edge): {_clean_map_text(summary)}",
         f"  every room visited: {'step ' + str(discovery) if discovery is not None else 'no'}"
         f" (oracle: {oracle_text} moves)",
         f"  {summary['steps_run']} steps, {summary['n_states']} states, {summary['cpu_seconds']:.2f} CPU s",
     ]
+
+
+def _clean_map_text(summary: dict) -> str:
+    """Whether a run's final map is clean, and if not, why (the summary's map errors)."""
+    if summary.get("clean_map") is None:
+        return "not scored (a CSCG baseline's map is not read room by room)"
+    if summary["clean_map"]:
+        return "yes"
+    twice, false_edges = summary["rooms_mapped_twice"], summary["false_edges"]
+    reasons = []
+    if twice:
+        reasons.append(f"{twice} room{'s' * (twice != 1)} mapped twice")
+    if false_edges:
+        reasons.append(f"{false_edges} false edge{'s' * (false_edges != 1)}")
+    return f"no ({', '.join(reasons) if reasons else 'a room has no state standing for it'})"
 
 
 def cmd_explore(args) -> int:

@@ -4,7 +4,10 @@ Any environment with the interface of `envs.room_level` (``RoomsEnv``, ``MiniGri
 with ``step(observation) -> action`` work. The observation handed to the agent is the environment's, plus
 ``"moved"`` from ``info`` (proprioception). Scoring is `experiments.scoring`'s (docs/paper_agent.md section 5):
 steps count actions, step ``t`` being the moment after the ``t``-th action, once the agent has taken in
-the observation of step ``t``.
+the observation of step ``t``. Two criteria stand side by side: ``success`` is the paper's (the structure
+learned, what reproduces its numbers; the run stops when it holds), and ``success_clean`` adds that the final
+map is clean, one state per room and no false edge, so that a map that learned the structure with rooms mapped
+twice does not pass it.
 
 The agent is read, for the trace and the score, through: ``last_plan`` (its ``first_action_neg_efe``),
 ``belief_entropy()``, ``model.num_states``, ``map_states()`` (pose in its own frame, the start at
@@ -25,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aifgraph.experiments.scoring import UNMAPPED, map_errors, structure_learned
+from aifgraph.experiments.scoring import UNMAPPED, clean_map, map_errors, structure_learned
 
 
 @dataclass
@@ -44,11 +47,13 @@ class EpisodeTrace:
         status: the agent's ``status`` after each step, or None for an agent without one.
         states: the agent's most probable state after each step (for an agent with a ``belief``), else None.
         steps_discovery: first step at which every room had been visited, or None.
-        steps_structure: first step at which every room had been visited and the structure was learned,
-            or None.
+        steps_structure: first step at which every room had been visited and the structure was learned
+            (the paper's criterion, `experiments.scoring.structure_learned`), or None.
         steps_relearned: in a world whose doors change, the steps from the last change until the structure
             of the changed world is learned, or None.
         map_errors: `experiments.scoring.map_errors` of the final map (with ``states``), else None.
+        clean_map: whether the final map has one state per room and no false edge
+            (`experiments.scoring.clean_map` of ``map_errors``), or None where ``map_errors`` is.
     """
 
     poses: list[tuple[int, int]] = field(default_factory=list)
@@ -64,10 +69,18 @@ class EpisodeTrace:
     steps_structure: int | None = None
     steps_relearned: int | None = None
     map_errors: dict | None = None
+    clean_map: bool | None = None
 
     @property
     def success(self) -> bool:
+        """The structure was learned, by the paper's criterion (``steps_structure`` is a step)."""
         return self.steps_structure is not None
+
+    @property
+    def success_clean(self) -> bool | None:
+        """The structure was learned by the paper's criterion and the final map is clean; None where the map
+        was not scored."""
+        return None if self.clean_map is None else self.success and self.clean_map
 
     def summary(self) -> dict:
         """JSON-able scores of the episode (the fields of a sweep record)."""
@@ -80,6 +93,8 @@ class EpisodeTrace:
             "median_step_ms": float(np.median(self.step_seconds) * 1e3) if self.step_seconds else None,
             "steps_lost": sum(status == "lost" for status in self.status),
             "steps_relearned": self.steps_relearned,
+            "clean_map": self.clean_map,
+            "success_clean": self.success_clean,
             **(self.map_errors or {}),
         }
 
@@ -156,4 +171,5 @@ def run_episode(env, agent, *, max_steps: int, seed: int | None = None, start=No
         trace.states = list(agent.believed_states)  # as the agent believes them now (revised past steps)
     if score_structure and trace.states:
         trace.map_errors = map_errors(agent.model, cells, trace.states, world.successors)
+        trace.clean_map = clean_map(trace.map_errors, world.n_rooms)
     return trace

@@ -14,8 +14,9 @@ from aifgraph.experiments import agents, files
 from aifgraph.experiments.cli import main
 from aifgraph.experiments.sweep import RUNS_FILE, read_runs
 
-SUMMARY_FIELDS = {"world": str, "agent": str, "seed": int, "start": list, "success": bool, "oracle": int,
-                  "oracle_exact": bool, "n_states": int, "steps_run": int, "cpu_seconds": float}
+SUMMARY_FIELDS = {"world": str, "agent": str, "seed": int, "start": list, "success": bool, "clean_map": bool,
+                  "success_clean": bool, "oracle": int, "oracle_exact": bool, "n_states": int, "steps_run": int,
+                  "cpu_seconds": float}
 
 
 def run_cli(*argv) -> int:
@@ -102,6 +103,25 @@ def test_an_impossible_door_change_is_a_usage_error(capsys, tmp_path, change, me
     assert run_cli("explore", "--world", "grid_3x3", "--close", change, "--out", tmp_path) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_explore_prints_the_papers_criterion_and_the_clean_map_apart(capsys, tmp_path):
+    """grid_3x3_alias at slip 0.2, colour noise 0.1, seed 1 from (0, 0): ``ours`` learns the structure by the
+    paper's criterion with rooms mapped twice (tests/experiments/test_episode.py has the same run)."""
+    code = run_cli("explore", "--world", "grid_3x3_alias", "--slip", "0.2", "--colour-noise", "0.1", "--seed", "1",
+                   "--start", "0,0", "--out", tmp_path, "--no-progress", "--no-figures")
+    assert code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "  structure learned (the paper's criterion): step 105" in lines
+    assert "  clean map (one state per room, no false edge): no (3 rooms mapped twice, 19 false edges)" in lines
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["success"] is True and summary["clean_map"] is False and summary["success_clean"] is False
+
+
+def test_explore_says_a_noiseless_map_is_clean(capsys, square, tmp_path):
+    code, out = explore(capsys, square, tmp_path, "--no-figures", "--start", "0,0")
+    assert code == 0
+    assert "  clean map (one state per room, no false edge): yes" in out.out.splitlines()
 
 
 def test_explore_of_our_agent_learns_the_square_no_faster_than_the_oracle(capsys, square, tmp_path):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from aifgraph.envs import named_world, parse_layout
-from aifgraph.experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions, check_agent, goal_distance,
-                                         label, navigation_config, run, run_goal, run_spec, snapshot_plan, start_room,
-                                         step_limit)
+from aifgraph.experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, RUN_FIELDS, AgentOptions, check_agent,
+                                         goal_distance, label, navigation_config, run, run_goal, run_spec,
+                                         snapshot_plan, start_room, step_limit)
 from aifgraph.experiments.sweep import RunSpec
 from aifgraph.models.navigation.config import IMPROVED, PAPER
 
@@ -86,6 +86,29 @@ def test_a_run_summary_reports_the_oracle_and_the_steps_run():
 def test_a_cscg_run_has_ten_clones_per_symbol():
     summary = run(SQUARE, "cscg_random", seed=0, max_steps=10).summary
     assert summary["n_states"] == 10 * 4 and summary["steps_run"] <= 10
+
+
+def test_a_run_summary_has_every_run_field():
+    for agent in ("ours", "cscg_random"):
+        summary = run(SQUARE, agent, seed=0, max_steps=10).summary
+        assert set(RUN_FIELDS) <= set(summary), agent
+
+
+def test_a_run_summary_reports_the_papers_criterion_and_the_clean_map_apart():
+    """``ours`` at slip 0.2 and colour noise 0.1 on grid_3x3_alias, seed 1 from (0, 0): learnt by the paper's
+    criterion, with 3 rooms mapped twice; the robust agent in the same world maps it cleanly."""
+    options = AgentOptions(slip=0.2, colour_noise=0.1)
+    world = named_world("grid_3x3_alias")
+    ours = run(world, "ours", seed=1, start=(0, 0), options=options).summary
+    assert ours["success"] is True and ours["rooms_mapped_twice"] == 3
+    assert ours["clean_map"] is False and ours["success_clean"] is False
+    robust = run(world, "ours_robust", seed=1, start=(0, 0), options=options).summary
+    assert robust["success"] is True and robust["clean_map"] is True and robust["success_clean"] is True
+
+
+def test_a_cscg_run_does_not_score_its_map_room_by_room():
+    summary = run(SQUARE, "cscg_random", seed=0, max_steps=10).summary
+    assert summary["clean_map"] is None and summary["success_clean"] is None
 
 
 def test_a_run_spec_runs_the_named_world_with_its_options():

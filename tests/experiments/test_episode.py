@@ -161,3 +161,31 @@ def test_a_noisy_episode_counts_its_map_errors_and_a_clean_one_has_none():
     noisy = run_episode(RoomsEnv(world, uncertainty=Uncertainty(slip=0.2)), NavigationAgent(IMPROVED, seed=0),
                         max_steps=100, start=(0, 0), seed=1).summary()
     assert noisy["rooms_mapped_twice"] > 0 or noisy["false_edges"] > 0
+
+
+def test_a_noisy_run_can_learn_the_structure_by_the_papers_criterion_with_a_map_that_is_not_clean():
+    """grid_3x3_alias at slip 0.2 and colour noise 0.1, IMPROVED (which does not track its pose under noise),
+    seed 1 from (0, 0): the paper's criterion holds at step 105 on the states of the rooms' poses, while the
+    map also holds second states for 3 rooms and 19 false edges. ``success_clean`` says no."""
+    world = named_world("grid_3x3_alias")
+    env = RoomsEnv(world, uncertainty=Uncertainty(slip=0.2, colour_noise=0.1))
+    trace = run_episode(env, NavigationAgent(IMPROVED, seed=1), max_steps=400, start=(0, 0), seed=1)
+    assert trace.success and trace.steps_structure == 105
+    assert trace.map_errors["rooms_mapped_twice"] == 3 and trace.map_errors["false_edges"] == 19
+    assert trace.clean_map is False and trace.success_clean is False
+    summary = trace.summary()
+    assert summary["success"] is True and summary["clean_map"] is False and summary["success_clean"] is False
+
+
+@pytest.mark.parametrize("config", [IMPROVED, PAPER], ids=["IMPROVED", "PAPER"])
+def test_a_noiseless_run_that_learns_the_structure_has_a_clean_map(config):
+    world = named_world("grid_3x3_alias")
+    trace = run_episode(RoomsEnv(world), NavigationAgent(config, seed=1), max_steps=400, start=(0, 0))
+    assert trace.success and trace.clean_map is True and trace.success_clean is True
+    assert trace.map_errors == {"rooms_mapped_twice": 0, "false_edges": 0, "states_placed": world.n_rooms}
+
+
+def test_a_run_whose_map_is_not_scored_has_no_clean_criterion():
+    trace = run_episode(RoomsEnv(named_world("grid_3x3")), NavigationAgent(IMPROVED, seed=0), max_steps=5,
+                        start=(0, 0), score_structure=False)
+    assert trace.map_errors is None and trace.clean_map is None and trace.success_clean is None
