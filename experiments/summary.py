@@ -4,8 +4,12 @@ the paper's published numbers beside them.
 A run record (one line of ``runs.jsonl``, see :mod:`experiments.sweep`) holds at least ``world``, the
 grouping field (``agent`` or ``label``), ``success``, ``steps_structure``, ``steps_discovery`` and ``oracle``.
 Means and standard deviations (population, ``ddof=0``) of the steps until the structure is learned are over
-the successful runs, ``failures`` counts the others; those of the steps until every room is visited are over
-the runs that visited every room. The oracle of a world is over its distinct starts (one per seed).
+the successful runs (the paper's criterion), ``failures`` counts the others; those of the steps until every
+room is visited are over the runs that visited every room. The oracle of a world is over its distinct starts
+(one per seed). Beside the paper's criterion, ``clean_successes`` counts the runs whose record says
+``success_clean`` (the structure learned and a final map of one state per room without a false edge,
+`experiments.episode`); it is None for a cell none of whose records scored its map (a CSCG baseline's, or
+records written before the field was), and the tables then show no count.
 """
 
 from __future__ import annotations
@@ -52,9 +56,20 @@ PUBLISHED_COUNTERPART: dict[str, str] = {
 """The row of our runs that corresponds to each published row (``experiments.agents`` labels)."""
 
 
+CLEAN_NOTE = ("The structure is learned by the paper's criterion (docs/paper_agent.md section 5); *k/n clean*: "
+              "the runs that learned it with a clean final map, one state per room and no false edge (a map with "
+              "rooms mapped twice passes the paper's criterion, not this one). A row without it did not score its "
+              "maps (the CSCG baselines).")
+"""The note under the table of the steps until the structure is learned, when it shows clean counts."""
+
+
 @dataclass(frozen=True)
 class CellSummary:
-    """The runs of one agent in one world."""
+    """The runs of one agent in one world.
+
+    ``failures`` and the means are the paper's criterion's; ``clean_successes`` counts the runs that learned the
+    structure with a clean final map (their ``success_clean``), None when no run of the cell scored its map.
+    """
 
     world: str
     agent: str
@@ -65,6 +80,7 @@ class CellSummary:
     discovery_mean: float | None
     discovery_std: float | None
     oracle_mean: float | None
+    clean_successes: int | None = None
 
 
 @dataclass(frozen=True)
@@ -95,7 +111,10 @@ def summarise(runs: Iterable[dict], label: str = "agent") -> list[CellSummary]:
         s_mean, s_std = _stats([r["steps_structure"] for r in ok])
         d_mean, d_std = _stats([r["steps_discovery"] for r in rs if r["steps_discovery"] is not None])
         o_mean, _ = _stats([r["oracle"] for r in rs if r.get("oracle") is not None])
-        cells.append(CellSummary(world, agent, len(rs), len(rs) - len(ok), s_mean, s_std, d_mean, d_std, o_mean))
+        scored = [r["success_clean"] for r in rs if r.get("success_clean") is not None]
+        clean = sum(scored) if scored else None
+        cells.append(CellSummary(world, agent, len(rs), len(rs) - len(ok), s_mean, s_std, d_mean, d_std, o_mean,
+                                 clean))
     return cells
 
 
@@ -132,7 +151,9 @@ def _fmt(mean: float | None, std: float | None) -> str:
 
 def markdown_table(cells: Sequence[CellSummary], oracle: Mapping[str, OracleSummary] | None = None) -> str:
     """Two tables (steps until structure learned; steps until every room visited), worlds as columns,
-    one row per agent plus the oracle row; a cell reads ``mean ± std`` with ``(k/n failed)`` when runs failed.
+    one row per agent plus the oracle row; a cell reads ``mean ± std`` with ``(k/n failed)`` when runs failed,
+    and in the first table ``k/n clean`` (its ``clean_successes``) where the runs scored their maps, with a note
+    under the table saying what it counts.
 
     Without ``oracle`` the oracle row is that of the first agent of each world (the same starts only when
     every agent ran the same seeds)."""
@@ -154,9 +175,12 @@ def markdown_table(cells: Sequence[CellSummary], oracle: Mapping[str, OracleSumm
                     row.append("")
                     continue
                 text = _fmt(getattr(c, mean_of), getattr(c, std_of))
+                notes = []
                 if c.failures and mean_of == "structure_mean":
-                    text += f" ({c.failures}/{c.runs} failed)"
-                row.append(text)
+                    notes.append(f"{c.failures}/{c.runs} failed")
+                if c.clean_successes is not None and mean_of == "structure_mean":
+                    notes.append(f"{c.clean_successes}/{c.runs} clean")
+                row.append(text + (f" ({'; '.join(notes)})" if notes else ""))
             lines.append(f"| {agent} | " + " | ".join(row) + " |")
         row = []
         for w in worlds:
@@ -166,6 +190,8 @@ def markdown_table(cells: Sequence[CellSummary], oracle: Mapping[str, OracleSumm
             means = [by[(w, a)].oracle_mean for a in agents if (w, a) in by and by[(w, a)].oracle_mean is not None]
             row.append(f"{means[0]:.1f}" if means else "")
         lines += ["| oracle (same starts) | " + " | ".join(row) + " |", ""]
+        if mean_of == "structure_mean" and any(c.clean_successes is not None for c in cells):
+            lines += [CLEAN_NOTE, ""]
     return "\n".join(lines)
 
 

@@ -118,6 +118,18 @@ def test_explore_prints_the_papers_criterion_and_the_clean_map_apart(capsys, tmp
     assert summary["success"] is True and summary["clean_map"] is False and summary["success_clean"] is False
 
 
+@pytest.mark.slow
+def test_explore_prints_the_readmes_example_of_a_map_learnt_by_the_papers_criterion_only(capsys, tmp_path):
+    """The README's example: ``ours_robust`` on random:10x10:8:0 at slip 0.1, colour noise 0.05 (about 6 s)."""
+    code = run_cli("explore", "--world", "random:10x10:8:0", "--agent", "ours_robust", "--slip", "0.1",
+                   "--colour-noise", "0.05", "--max-steps", "2000", "--out", tmp_path, "--no-progress", "--no-figures")
+    assert code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "  structure learned (the paper's criterion): step 589" in lines
+    assert "  clean map (one state per room, no false edge): no (47 rooms mapped twice, 84 false edges)" in lines
+    assert json.loads((tmp_path / "summary.json").read_text())["n_states"] == 176
+
+
 def test_explore_says_a_noiseless_map_is_clean(capsys, square, tmp_path):
     code, out = explore(capsys, square, tmp_path, "--no-figures", "--start", "0,0")
     assert code == 0
@@ -200,7 +212,10 @@ def test_reproduce_writes_runs_tables_and_charts_and_resumes(capsys, corridor, t
     assert len(keys) == len(set(keys)) == 4
     for name in ("summary.csv", "summary.md", "structure_learned.png", "rooms_discovered.png"):
         assert (out / name).stat().st_size > 0, name
-    assert "| oracle (same starts) |" in (out / "summary.md").read_text()
+    text = (out / "summary.md").read_text()
+    assert "| oracle (same starts) |" in text
+    # ours scores its maps: the clean count beside the paper's criterion; the CSCG's row has none
+    assert "| ours (fixed-point) | " in text and "(2/2 clean)" in text and text.count(" clean)") == 1
 
 
 def test_reproduce_refuses_to_mix_with_an_existing_sweep(capsys, corridor, tmp_path):

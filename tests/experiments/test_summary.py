@@ -5,8 +5,8 @@ import csv
 import pytest
 
 from aifgraph.experiments.agents import AgentOptions, label
-from aifgraph.experiments.summary import (PUBLISHED_COUNTERPART, PUBLISHED_STRUCTURE, markdown_table, oracle_by_world,
-                                          published_markdown, summarise, write_csv)
+from aifgraph.experiments.summary import (CLEAN_NOTE, PUBLISHED_COUNTERPART, PUBLISHED_STRUCTURE, markdown_table,
+                                          oracle_by_world, published_markdown, summarise, write_csv)
 
 
 def record(agent, seed, structure, discovery, oracle=8, world="w"):
@@ -58,6 +58,42 @@ def test_the_csv_has_one_row_per_cell_and_an_oracle_row_per_world(tmp_path):
     rows = list(csv.DictReader(path.open()))
     assert [r["agent"] for r in rows] == ["a", "b", "oracle"]
     assert float(rows[2]["structure_mean"]) == pytest.approx(25 / 3)
+
+
+def scored(agent, seed, structure, clean):
+    """A record of a run that scored its map: ``clean`` is its ``success_clean``."""
+    return {**record(agent, seed, structure, structure), "clean_map": clean, "success_clean": clean}
+
+
+NOISY = [scored("n", 0, 20, True), scored("n", 1, 30, False), scored("n", 2, None, False), record("c", 0, 40, 30)]
+"""Three runs of ``n`` that scored their maps: one learnt with a clean map, one learnt with a map that is not
+clean (rooms mapped twice), one failed; one run of ``c`` that did not score its map (a CSCG baseline)."""
+
+
+def test_the_clean_count_is_of_the_runs_that_learned_the_structure_with_a_clean_map():
+    cells = {c.agent: c for c in summarise(NOISY, label="label")}
+    assert (cells["n"].runs, cells["n"].failures, cells["n"].clean_successes) == (3, 1, 1)
+    assert cells["n"].structure_mean == 25.0  # the paper's criterion: both runs that learned it
+    assert cells["c"].clean_successes is None
+
+
+def test_the_markdown_table_shows_the_clean_count_beside_the_papers_success_and_says_what_it_is():
+    text = markdown_table(summarise(NOISY, label="label"), oracle_by_world(NOISY))
+    assert "| n | 25.0 ± 5.0 (1/3 failed; 1/3 clean) |" in text
+    assert "| c | 40.0 ± 0.0 |" in text
+    assert text.count(CLEAN_NOTE) == 1
+
+
+def test_runs_without_the_clean_criterion_leave_the_table_as_the_papers():
+    text = markdown_table(summarise(RUNS, label="label"), oracle_by_world(RUNS))
+    assert "clean" not in text
+
+
+def test_the_csv_has_the_clean_count(tmp_path):
+    path = tmp_path / "summary.csv"
+    write_csv(summarise(NOISY, label="label"), path, oracle_by_world(NOISY))
+    rows = {r["agent"]: r for r in csv.DictReader(path.open())}
+    assert rows["n"]["clean_successes"] == "1" and rows["c"]["clean_successes"] == ""
 
 
 def test_every_published_row_names_a_row_our_sweep_produces():
