@@ -42,7 +42,8 @@ def one(agent: str, world_name: str, slip: float, colour_noise: float, seed: int
     inference = {"": "fixed-point", "mmp)": "mmp"}[mode]
     outcome = run(load_world(world_name), name, seed=seed,
                   options=AgentOptions(inference=inference, slip=slip, colour_noise=colour_noise))
-    keep = ("success", "steps_structure", "steps_run", "rooms_mapped_twice", "false_edges", "steps_lost")
+    keep = ("success", "steps_structure", "steps_run", "clean_map", "success_clean", "rooms_mapped_twice", "false_edges",
+            "steps_lost")
     return {"agent": agent, "world": world_name, "slip": slip, "colour_noise": colour_noise, "seed": seed,
             **{k: outcome.summary.get(k) for k in keep}}
 
