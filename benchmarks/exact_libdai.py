@@ -21,7 +21,6 @@ import numpy as np
 
 from aifgraph.factorgraph import io
 from aifgraph.factorgraph.elimination import clique_tree
-from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES
 from results_file import write_results
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "factorgraph" / "data" / "libdai"
@@ -53,7 +52,6 @@ def main(settings: Settings = Settings()) -> dict:
     rows = {}
     for path in sorted(DATA.glob("*.fg")):
         graph = io.read_fg(path)
-        names = [v.name for v in graph.variables]
         graph.infer("exact")
         sum_seconds, result = median_seconds(lambda: graph.infer("exact"), settings.repeats)
         max_seconds, _ = median_seconds(lambda: graph.infer("exact", semiring="max"), settings.repeats)
@@ -62,7 +60,7 @@ def main(settings: Settings = Settings()) -> dict:
         rows[path.name] = {
             "variables": len(graph.variables),
             "factors": len(graph.factors),
-            "largest_clique_variables": clique_tree(graph.compile(), MAX_CLIQUE_ENTRIES, names).largest_clique,
+            "largest_clique_variables": clique_tree(graph.compile()).largest_clique,
             "exact_sum_seconds_median": sum_seconds,
             "exact_max_seconds_median": max_seconds,
             "einsum_z_seconds_median": einsum_seconds,

@@ -10,6 +10,7 @@ Model files (UAI, libDAI ``.fg``) are read and written by :mod:`factorgraph.io`.
 from . import chain, io
 
 from .bp import LoopyBPConfig
+from .elimination import CliqueTree, EliminationConfig
 from .exact import ExactConfig
 from .factor import AxisFills, ConditionalFactor, Factor, normalise_columns
 from .graph import FactorGraph
@@ -27,7 +28,9 @@ from .variable import Variable
 __all__ = [
     "AxisFills",
     "chain",
+    "CliqueTree",
     "ConditionalFactor",
+    "EliminationConfig",
     "ExactConfig",
     "Factor",
     "FactorGraph",

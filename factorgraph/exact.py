@@ -1,4 +1,4 @@
-"""Exact inference on any graph: two passes over the min-fill clique tree (:mod:`factorgraph.elimination`).
+"""Exact inference on any graph: two passes over a clique tree (:mod:`factorgraph.elimination`).
 
 On a forest the clique tree is the graph itself: :func:`run_exact` then runs belief propagation's two
 passes (:func:`factorgraph.bp.run_forest`, one compiled call), which are exact there.
@@ -30,7 +30,7 @@ import numpy as np
 
 from .bp import run_forest
 from .decode import log_joint
-from .elimination import CliqueTree, clique_tree, factor_scopes
+from .elimination import CliqueTree, EliminationConfig, factor_scopes, fitting_clique_tree
 from .layout import Problem
 from .result import InferenceResult
 from .schedule import forest
@@ -47,18 +47,23 @@ class ExactConfig:
     Attributes:
         semiring: ``"sum"`` (marginals, log Z) or ``"max"`` (max-marginals, MAP).
         max_clique_entries: the largest clique table allowed, in entries; a graph needing more is
-            refused with a ValueError naming the clique. A forest builds no clique table (its two
-            passes hold messages only), so the limit does not apply to it.
+            refused, before any table is allocated, with a ValueError naming the clique and the
+            predicted entries and bytes. A forest builds no clique table (its two passes hold
+            messages only), so the limit does not apply to it.
+        elimination: how the elimination order is searched (the heuristics and their restarts).
     """
 
     semiring: str | Semiring = "sum"
     max_clique_entries: int = MAX_CLIQUE_ENTRIES
+    elimination: EliminationConfig = EliminationConfig()
 
     def __post_init__(self):
         object.__setattr__(self, "semiring", as_semiring(self.semiring))
         entries = self.max_clique_entries
         if isinstance(entries, bool) or not isinstance(entries, (int, np.integer)) or entries < 1:
             raise ValueError(f"max_clique_entries must be an integer >= 1, got {entries!r}")
+        if not isinstance(self.elimination, EliminationConfig):
+            raise TypeError(f"elimination must be an EliminationConfig, got {self.elimination!r}")
 
 
 def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
@@ -66,7 +71,8 @@ def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
     layout = problem.layout
     if forest(layout) is not None:
         return run_forest(problem, config.semiring)
-    tree = clique_tree(layout, config.max_clique_entries, [v.name for v in problem.variables])
+    names = [v.name for v in problem.variables]
+    tree = fitting_clique_tree(layout, config.elimination, config.max_clique_entries, names)
     reduce = np.sum if config.semiring is SUM else np.max
     psi, upward, log_scale = _upward(problem, tree, reduce)
     possible = bool(np.isfinite(log_scale))

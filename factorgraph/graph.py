@@ -22,6 +22,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from .elimination import CliqueTree, EliminationConfig, clique_tree
 from .evidence import as_evidence, flat_evidence
 from .factor import FILLS, AxisFills, ConditionalFactor, Factor, checked_batch as _checked_batch
 from .inference import make_config, run
@@ -266,6 +267,15 @@ class FactorGraph:
             self._layout = compile_layout(self._variables, self._factors)
         return self._layout
 
+    def clique_tree(self, elimination: EliminationConfig = EliminationConfig()) -> CliqueTree:
+        """The clique tree ``infer("exact", elimination=elimination)`` runs on, and its predicted size,
+        with no table allocated: ``largest_clique`` (variables), ``largest_clique_entries``,
+        ``total_entries`` and ``predicted_bytes`` (the peak of the tables exact inference holds).
+        On a forest, exact inference passes messages only and allocates none of these tables."""
+        if not self._variables:
+            raise ValueError("the graph has no variables to eliminate")
+        return clique_tree(self.compile(), elimination)
+
     def infer(self, method: str, **options) -> InferenceResult:
         """Run an inference algorithm and return its result.
 
@@ -274,7 +284,7 @@ class FactorGraph:
                 tree; ValueError when a clique table would exceed ``max_clique_entries``), ``"bp"`` /
                 ``"loopy"`` (loopy belief propagation), or ``"meanfield"``.
             options: the fields of the method's options dataclass (:mod:`factorgraph.inference`):
-                ``semiring``, ``max_clique_entries`` for exact; ``semiring``,
+                ``semiring``, ``max_clique_entries``, ``elimination`` for exact; ``semiring``,
                 ``schedule``, ``damping``, ``max_iters``, ``tol`` for loopy; ``max_iters``, ``tol``,
                 ``log_floor`` for mean field.
         """
