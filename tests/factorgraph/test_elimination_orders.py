@@ -120,6 +120,7 @@ def test_weighted_min_fill_beats_min_fill_when_the_fill_edge_joins_large_variabl
     assert plain.order[0] == a.index and plain.largest_clique_entries == 1000
     assert weighted.order[0] == c.index and weighted.largest_clique_entries == 200
     assert graph.clique_tree().largest_clique_entries == 200
+    assert graph.infer("exact", max_clique_entries=200).log_z == pytest.approx(np.log(2 * 10**3))
 
 
 def test_the_prediction_counts_every_clique_table():
