@@ -61,12 +61,15 @@ class EliminationConfig:
         randomised: the heuristics restarted with random tie-breaking (the fill scores: their ties are
             the common ones, and exact solvers restart them).
         seed: the seed of the random ranks, so the order is reproducible.
+        restart_above: the restarts run only when the best deterministic order's clique tables total
+            more entries than this: below it the exact run costs less than more search would.
     """
 
     heuristics: tuple[str, ...] = HEURISTICS
     restarts: int = 4
     randomised: tuple[str, ...] = ("min_fill", "weighted_min_fill")
     seed: int = 0
+    restart_above: float = 2.0**20
 
     def __post_init__(self):
         for name, values in (("heuristics", self.heuristics), ("randomised", self.randomised)):
@@ -156,12 +159,12 @@ def fitting_clique_tree(
     if key not in layout.derived:
         found = _search(layout, config, int(max_entries))
         if not isinstance(found, CliqueTree):
-            _refuse(float(found.entries[-1]), found.cliques[-1], found.heuristic, None, config, max_entries, names)
+            _refuse(float(found.entries[-1]), found.cliques[-1], found.heuristic, None, max_entries, names)
         layout.derived[key] = found
     tree = layout.derived[key]
     if tree.largest_clique_entries > max_entries:
         clique = tree.cliques[int(np.argmax(tree.clique_entries))].tolist()
-        _refuse(tree.largest_clique_entries, clique, tree.heuristic, tree.predicted_bytes, config, max_entries, names)
+        _refuse(tree.largest_clique_entries, clique, tree.heuristic, tree.predicted_bytes, max_entries, names)
     return tree
 
 
@@ -208,12 +211,12 @@ def _search(layout: FlatLayout, config: EliminationConfig, max_entries: int | No
     last clique is the smallest."""
     adjacency = interaction_graph(layout)
     states = [int(s) for s in layout.num_states]
-    runs = [(h, None) for h in config.heuristics]
     rng = np.random.default_rng(config.seed)
-    for _ in range(config.restarts):
-        runs += [(h, rng.permutation(len(states))) for h in config.randomised]
+    restarts = [[(h, rng.permutation(len(states))) for h in config.randomised] for _ in range(config.restarts)]
     best, stopped = None, None
-    for heuristic, rank in runs:
+    for i, (heuristic, rank) in enumerate([(h, None) for h in config.heuristics] + sum(restarts, [])):
+        if i == len(config.heuristics) and best is not None and best.cost[1] <= config.restart_above:
+            break
         bound = best.cost if best is not None else (None if max_entries is None else (max_entries, math.inf))
         run = greedy_order(adjacency, states, heuristic, rank, bound)
         if rank is not None:
@@ -347,14 +350,13 @@ def _tree(run: _Order, states: Sequence[int], scopes: Sequence[np.ndarray]) -> C
 
 
 def _refuse(entries: float, clique: list[int], heuristic: str, predicted_bytes: float | None,
-            config: EliminationConfig, max_entries: int, names: Sequence[str]) -> None:
+            max_entries: int, names: Sequence[str]) -> None:
     shown = ", ".join(names[u] for u in clique[:12]) + (", ..." if len(clique) > 12 else "")
-    tried = len(config.heuristics) + config.restarts * len(config.randomised)
     whole = (f"; {predicted_bytes / 2**30:.3g} GiB of tables in all" if predicted_bytes is not None
              else " (each run stopped at its first clique above the limit: the whole order may need more)")
     raise ValueError(
         f"exact inference needs a clique table of {entries:.4g} entries ({entries * BYTES_PER_ENTRY / 2**30:.3g} GiB) "
-        f"over {len(clique)} variables ({shown}) in the best of {tried} elimination orders tried ({heuristic}), "
+        f"over {len(clique)} variables ({shown}) in the best elimination order found ({heuristic}), "
         f"width {'' if predicted_bytes is not None else 'at least '}{len(clique) - 1}, above max_clique_entries={max_entries}{whole}; use method='bp', or raise "
         f"max_clique_entries"
     )
