@@ -66,6 +66,9 @@ def markdown(report: dict) -> str:
         f"Load average {report['load_average_before']} before, {report['load_average_after']} after; "
         f"{report['cpu_count']} cores; commit {report['commit']}.",
         "",
+        "libDAI is not run here. For context only: issue 22 reports libDAI's MINFILL order on Pedigree_11 at a "
+        "largest clique of 22 variables / 4.19e6 entries (and the engine's min-fill then at 25 / 3.36e7).",
+        "",
         "| instance | variables | min-fill largest clique (vars / entries) | min-fill total entries | min-fill s "
         "| search largest clique (vars / entries) | search total entries | search s | ratio | heuristic |",
         "|---|---|---|---|---|---|---|---|---|---|",
