@@ -7,6 +7,7 @@ exclude_docs: |
   hooks/
   results/*.json
   results/*.jsonl
+  results/**/*.jsonl
   results/*.csv
 
 hooks:
@@ -59,6 +60,7 @@ nav:
       - The engine: tutorials/engine.md
       - The CSCG: tutorials/cscg.md
       - The navigation agent: tutorials/navigation.md
+      - Real MiniGrid worlds: tutorials/minigrid.md
   - The paper's agent: paper_agent.md
   - Under uncertainty: uncertainty.md
   - Results:
@@ -66,12 +68,14 @@ nav:
       - The ablation ladder: results/ablation.md
       - Noise: results/noise.md
       - Door changes: results/door_changes.md
+      - MiniGrid at cell level: results/minigrid/summary.md
   - API reference:
       - aifgraph: api/index.md
       - aifgraph.factorgraph: api/factorgraph.md
       - aifgraph.models.pomdp: api/pomdp.md
       - aifgraph.models.navigation: api/navigation.md
       - aifgraph.models.cscg: api/cscg.md
+      - aifgraph.models.cells: api/cells.md
       - aifgraph.planners: api/planners.md
       - aifgraph.envs: api/envs.md
       - aifgraph.experiments: api/experiments.md

@@ -8,10 +8,8 @@ Computed from the full grid, MiniGrid's ``Grid.encode()``: ``(W, H, 3)`` ints in
   goal and lava end the episode, so no path goes through them.
 - *Reachable*: the traversable cells connected to the start (4-neighbours), and the goal cells next to them
   (they can be seen and walked into). Coverage is the share of these that the agent has seen.
-- *Doorways*: reachable door cells, and openings: a traversable cell with non-traversable cells on both sides
-  along one axis and traversable ones on both sides along the other (a gap one cell wide in a wall).
-- *Rooms*: the 4-connected components of the reachable cells that are not doorways. A group of adjacent
-  doorways that touches one room only is part of that room; one that touches several joins each pair of them
+- *Rooms*: the reachable cells cut into places at their doors and openings (`envs.grid_regions`): the
+  4-connected components between doorways; a doorway group that touches several rooms joins each pair of them
   (a true edge of the room graph).
 """
 
@@ -23,8 +21,7 @@ import numpy as np
 from scipy import ndimage
 
 from aifgraph.envs.egocentric import DOOR, GOAL, openable, standable
-
-_FOUR_NEIGHBOURS = ndimage.generate_binary_structure(2, 1)
+from aifgraph.envs.grid_regions import FOUR_NEIGHBOURS, cut_into_places
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,31 +69,9 @@ def cell_truth(grid: np.ndarray, start: tuple[int, int]) -> CellTruth:
     traversable = standable(grid) | openable(grid)
     if not (0 <= x < grid.shape[0] and 0 <= y < grid.shape[1]) or not traversable[x, y]:
         raise ValueError(f"start {start} is not a cell the agent can stand on in the {grid.shape[:2]} grid")
-    components, _ = ndimage.label(traversable, structure=_FOUR_NEIGHBOURS)
+    components, _ = ndimage.label(traversable, structure=FOUR_NEIGHBOURS)
     reached = components == components[x, y]
-    goal_next = (grid[..., 0] == GOAL) & ndimage.binary_dilation(reached, structure=_FOUR_NEIGHBOURS)
+    goal_next = (grid[..., 0] == GOAL) & ndimage.binary_dilation(reached, structure=FOUR_NEIGHBOURS)
     reachable = reached | goal_next
-    doorway = reached & ((grid[..., 0] == DOOR) | _openings(traversable))
-    rooms, _ = ndimage.label(reachable & ~doorway, structure=_FOUR_NEIGHBOURS)
-    room = rooms - 1
-    groups, n_groups = ndimage.label(doorway, structure=_FOUR_NEIGHBOURS)
-    edges, joining = set(), np.zeros_like(doorway)
-    for group in range(1, n_groups + 1):
-        cells = groups == group
-        touched = sorted({int(r) for r in room[ndimage.binary_dilation(cells, structure=_FOUR_NEIGHBOURS)]} - {-1})
-        if len(touched) == 1:
-            room[cells] = touched[0]
-        else:
-            joining |= cells
-            edges.update((a, b) for i, a in enumerate(touched) for b in touched[i + 1:])
-    return CellTruth(reachable=reachable, room=room, doorways=joining, room_edges=frozenset(edges), start=(x, y))
-
-
-def _openings(traversable: np.ndarray) -> np.ndarray:
-    """Traversable cells walled on both sides along one axis and open on both sides along the other."""
-    padded = np.pad(traversable, 1, constant_values=False)
-    west, east = padded[:-2, 1:-1], padded[2:, 1:-1]
-    north, south = padded[1:-1, :-2], padded[1:-1, 2:]
-    across_x = ~west & ~east & north & south
-    across_y = ~north & ~south & west & east
-    return traversable & (across_x | across_y)
+    room, joining, edges = cut_into_places(reachable, reached & (grid[..., 0] == DOOR))
+    return CellTruth(reachable=reachable, room=room, doorways=joining, room_edges=edges, start=(x, y))

@@ -197,7 +197,7 @@ def sweep(args, output_dir) -> int:
         finally:
             bar.close()
         table = summary_table(records)
-        files.write_text(out / "summary.md", summary_markdown(records, table))
+        files.write_text(out / "summary.md", summary_markdown(records, table, figure=not args.no_figures))
         paths = [out / RUNS_FILE, out / "summary.md"]
         if not args.no_figures:
             from aifgraph.experiments.figures.cells import coverage_figure
@@ -218,13 +218,16 @@ def coverage_curves(records: list[dict]) -> dict:
 
 def summary_table(records: list[dict]) -> str:
     """Markdown: per environment and agent, the runs, full coverage, steps to it, the paired ratio of steps to
-    nearest-frontier exploration's (runs where both covered everything), and CPU per step."""
+    nearest-frontier exploration's (runs where both covered everything), the runs whose map of places was
+    correct and those with a room mapped twice (agents with such a map), and CPU per step."""
     by = {}
     for r in records:
         by.setdefault((r["env"], r["agent"]), {})[r["seed"]] = r
     lines = ["| env | agent | runs | full coverage | steps to full coverage (mean ± std) | × frontier (paired) | "
-             "ms CPU / step (median) |", "|---|---|---|---|---|---|---|"]
-    for (env, agent), runs in by.items():
+             "map correct | rooms mapped twice | ms CPU / step (median) |", "|---|---|---|---|---|---|---|---|---|"]
+    envs = list(dict.fromkeys(r["env"] for r in records))
+    agent_order = list(dict.fromkeys(r["agent"] for r in records))
+    for (env, agent), runs in sorted(by.items(), key=lambda kv: (envs.index(kv[0][0]), agent_order.index(kv[0][1]))):
         full = [r["steps_coverage"] for r in runs.values() if r["steps_coverage"] is not None]
         frontier = by.get((env, "frontier"), {})
         pairs = [(r["steps_coverage"], frontier[s]["steps_coverage"]) for s, r in runs.items()
@@ -232,11 +235,15 @@ def summary_table(records: list[dict]) -> str:
         ratio = f"{np.mean([a for a, _ in pairs]) / np.mean([b for _, b in pairs]):.2f}" if pairs else "–"
         steps = f"{np.mean(full):.1f} ± {np.std(full):.1f}" if full else "–"
         cpu = np.median([r["cpu_ms_per_step_median"] for r in runs.values()])
-        lines.append(f"| {env} | {agent} | {len(runs)} | {len(full)}/{len(runs)} | {steps} | {ratio} | {cpu:.2f} |")
+        scored = [r for r in runs.values() if r.get("map_correct") is not None]
+        correct = f"{sum(r['map_correct'] for r in scored)}/{len(scored)}" if scored else "–"
+        twice = f"{sum(r['rooms_mapped_twice'] > 0 for r in scored)}/{len(scored)}" if scored else "–"
+        lines.append(f"| {env} | {agent} | {len(runs)} | {len(full)}/{len(runs)} | {steps} | {ratio} | {correct} | "
+                     f"{twice} | {cpu:.2f} |")
     return "\n".join(lines) + "\n"
 
 
-def summary_markdown(records: list[dict], table: str) -> str:
+def summary_markdown(records: list[dict], table: str, figure: bool = True) -> str:
     agents_run = list(dict.fromkeys(r["agent"] for r in records))
     return "\n".join([
         "# aifgraph sweep", "",
@@ -244,7 +251,10 @@ def summary_markdown(records: list[dict], table: str) -> str:
         "agent) and seeds the agent with k. A run stops when every reachable cell has been seen, when the agent "
         "has nothing left to explore, or at its step limit (default 20 × the reachable cells). Coverage is the "
         "share of reachable cells seen; the × frontier column is the ratio of mean steps to full coverage over "
-        "the seeds where both agents covered everything.", "",
+        "the seeds where both agents covered everything. Map correct: the places map one to one onto the true rooms "
+        "and the exits are exactly the true doors; rooms mapped twice: runs where two places or more stand for "
+        "one room (`experiments.cell_scoring`; agents with a map of places only).", "",
         *[f"- **{name}**: {CELL_AGENTS[name]}." for name in agents_run], "",
         table,
+        *([f"![coverage against steps, agent against agent]({COVERAGE_FIGURE})", ""] if figure else []),
     ])

@@ -25,7 +25,10 @@ import numpy as np
 
 from aifgraph.envs.egocentric import ACTION_NAMES
 from aifgraph.envs.minigrid_cells import MiniGridTask
-from aifgraph.models.cells import CellMap
+from aifgraph.experiments.cell_scoring import place_map_errors
+from aifgraph.experiments.hierarchical import HierarchicalAgent
+from aifgraph.models.cells import CellMap, PlaceMap
+from aifgraph.planners.cell_efe import NearestViewExplorer
 from aifgraph.planners.cell_exploration import NearestFrontier, NoveltyWalker, RandomWalk
 
 STEPS_PER_CELL = 20
@@ -36,15 +39,21 @@ CELL_AGENTS = {
                 "facing an unseen one",
     "novelty": "count-based novelty walker: the move to the least-visited pose",
     "random": "random walk over the turns and, when the cell ahead can be entered, forward",
+    "hierarchical": "three levels: motion (of the nearest views onto cells never seen, the one of least expected "
+                    "free energy), places (the map cut at doorways, recognised by position) and the cognitive map "
+                    "(the paper's model over places: it names the exit to take once a place is explored)",
+    "motion_places": "the hierarchical agent without its cognitive map: the nearest views onto cells never seen "
+                     "anywhere, ranked by expected free energy; its places are mapped and scored",
 }
 """The cell-level agents by name."""
 _EXPLORERS = {"frontier": NearestFrontier, "novelty": NoveltyWalker, "random": RandomWalk}
 
 
 class CellAgent(Protocol):
-    """What the runner needs of a cell-level agent."""
+    """What the runner needs of a cell-level agent (``place_map``: None for an agent with no map of places)."""
 
     cell_map: CellMap
+    place_map: PlaceMap | None
 
     def act(self) -> int | None:
         """MiniGrid's next action, or None when the agent has nothing left to explore."""
@@ -56,24 +65,43 @@ class CellAgent(Protocol):
 
 
 class Explorer:
-    """A :class:`CellMap` and one of the baselines of `planners.cell_exploration` choosing from it.
+    """A :class:`CellMap` and a policy choosing from it: one of the baselines of `planners.cell_exploration`,
+    or the hierarchical agent's motion level (`planners.cell_efe`) with its place level (:class:`PlaceMap`,
+    updated after each view).
 
     Args:
         name: a key of :data:`CELL_AGENTS`.
         obs: the first observation.
         seed: the seed of the agent's own generator (its tie-breaking and random moves).
+        policy: a policy to choose in place of the agent's own (``choose(cell_map, rng) -> action | None``;
+            for ablations), or None.
     """
 
-    def __init__(self, name: str, obs, seed: int) -> None:
+    def __init__(self, name: str, obs, seed: int, policy=None) -> None:
         self.cell_map = CellMap(obs)
-        self.policy = _EXPLORERS[name]()
+        self.policy = (NearestViewExplorer() if name == "motion_places" else _EXPLORERS[name]()) if policy is None \
+            else policy
         self.rng = np.random.default_rng([seed, 0x5EED])
+        self.place_map = PlaceMap() if name == "motion_places" else None
+        if self.place_map is not None:
+            self.place_map.update(self.cell_map)
 
     def act(self) -> int | None:
         return self.policy.choose(self.cell_map, self.rng)
 
     def observe(self, action: int, obs) -> None:
         self.cell_map.update(action, obs)
+        if self.place_map is not None:
+            self.place_map.update(self.cell_map)
+
+
+def make_agent(name: str, obs, seed: int, policy=None) -> CellAgent:
+    """The cell-level agent ``name`` (a key of :data:`CELL_AGENTS`) from its first observation; ``policy``
+    replaces the choice of an :class:`Explorer` (for ablations)."""
+    check_agent_name(name)
+    if name == "hierarchical" and policy is None:
+        return HierarchicalAgent(obs, seed)
+    return Explorer(name, obs, seed, policy)
 
 
 def check_agent_name(name: str) -> str:
@@ -123,16 +151,18 @@ class CellEpisode:
 
 def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int | None = None,
                      stop_at_full_coverage: bool = True,
-                     on_step: Callable[[int, int], None] | None = None) -> CellEpisode:
-    """Run ``agent`` (a name of :data:`CELL_AGENTS`) in ``task`` reset with ``seed`` (module docstring).
+                     on_step: Callable[[int, int], None] | None = None, policy=None) -> CellEpisode:
+    """Run ``agent`` (a name of :data:`CELL_AGENTS`) in ``task`` reset with ``seed`` (module docstring);
+    ``policy`` replaces the agent's choice (:class:`Explorer`).
 
     Returns:
         the :class:`CellEpisode`; its summary holds ``env``, ``agent``, ``seed``, ``start`` (true ``x, y``),
         ``reachable_cells``, ``rooms``, ``coverage``, ``steps_coverage`` (first step at which every reachable
         cell had been seen, or None), ``steps_run``, ``max_steps``, ``finished`` (the agent said it had nothing
         left to explore), ``terminated`` (the episode ended), ``map_correct`` / ``rooms_mapped_twice`` /
-        ``false_edges`` (None for an agent with no map of places), ``pose_conflicts`` (views that disagreed with
-        the agent's map), ``cpu_ms_per_step_median`` and ``cpu_seconds`` (the agent's).
+        ``false_edges`` / ``places`` / ``rooms_without_place`` of the final map of places
+        (`experiments.cell_scoring`; the first four None for an agent with no map of places),
+        ``pose_conflicts`` (views that disagreed with the agent's map), ``cpu_ms_per_step_median`` and ``cpu_seconds`` (the agent's).
     """
     check_agent_name(agent)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -153,7 +183,7 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         return episode.seen_count[-1]
 
     began = time.process_time()
-    explorer = Explorer(agent, obs, int(seed))
+    explorer = make_agent(agent, obs, int(seed), policy)
     cpu = [time.process_time() - began]
     episode.agent = explorer
     steps_coverage = 0 if look() == truth.n_reachable else None
@@ -177,13 +207,14 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         if on_step is not None:
             on_step(len(episode.actions), limit)
     episode.seen = seen
+    scored = ({"map_correct": None, "rooms_mapped_twice": None, "false_edges": None, "places": None}
+              if explorer.place_map is None else place_map_errors(explorer.place_map, explorer.cell_map, truth))
     episode.summary = {
         "env": task.name, "agent": agent, "description": CELL_AGENTS[agent], "seed": int(seed),
         "start": list(truth.start), "reachable_cells": truth.n_reachable, "rooms": truth.n_rooms,
         "coverage": truth.coverage(seen), "steps_coverage": steps_coverage, "steps_run": len(episode.actions),
         "max_steps": int(limit), "finished": finished, "terminated": bool(terminated),
-        "map_correct": None, "rooms_mapped_twice": None, "false_edges": None,
-        "pose_conflicts": explorer.cell_map.conflicts,
+        **scored, "pose_conflicts": explorer.cell_map.conflicts,
         "cpu_ms_per_step_median": float(np.median(cpu)) * 1e3, "cpu_seconds": float(np.sum(cpu)),
     }
     return episode

@@ -1,30 +1,34 @@
-"""Exploring cells by expected free energy: go where a view would show the most cells not seen yet, soonest.
+"""The motion level's choice by expected free energy: of the nearest views onto cells never seen, the one that
+would show the most.
 
 For an agent whose map is exact (deterministic moves and views), the expected free energy of the policy "go to
 pose p by a shortest path, then look" is its negative epistemic value: the information the view from ``p``
-would bring, ``revealed(p) * H_cell`` nats (each cell never seen holds the entropy ``H_cell`` of the prior over
-what it is, and a view settles it), discounted by ``discount ** d(p)`` for the ``d(p)`` moves it takes to get
-there. :class:`InformationGainExplorer` takes the first move of the policy of least expected free energy among
-every pose reachable on the cells known to be passable (breadth-first over poses, `models.cells.PoseGraph`),
-ties drawn with the generator; None when no pose would reveal anything.
+would bring, ``revealed(p)`` cells (`models.cells.visibility`, on the optimistic view of the map) each settling
+the entropy of the prior over what the cell holds. The candidate poses are the frontier poses (a passable
+cell facing one never seen, `models.cells.CellMap.frontier_poses`): a pose that only turns the head toward a
+few unseen cells at the side of a view is not one, which keeps the agent from spending its moves on turns.
 
-``revealed`` is the optimistic count of `models.cells.visibility`: cells never seen are taken as transparent.
+:class:`NearestViewExplorer` takes, among the frontier poses nearest in moves (breadth-first over poses,
+`models.cells.PoseGraph`), the one of least expected free energy (ties drawn with the generator), and keeps
+to it while it is still a frontier pose; None when no frontier pose is reachable. The place level may narrow
+the candidates (``targets``). With the view's value left
+out (``epistemic=False``) it is nearest-frontier exploration with a kept target.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from aifgraph.envs.egocentric import FORWARD, HEADING_VECTORS, TOGGLE, openable
+from aifgraph.envs.egocentric import FORWARD, TOGGLE, openable
 from aifgraph.models.cells import MINIGRID_ACTION, CellMap, PoseGraph, revealed
 
-DISCOUNT = 0.9
-"""The default discount of a view's epistemic value per move needed to reach it."""
 
-
-def reachable_poses(graph: PoseGraph, start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(states, depth, first)``: every state reachable from ``start`` (``start`` first), the moves to it, and
-    the first move of a shortest path to it (the first found, in the graph's move order; -1 for ``start``)."""
+def reachable_poses(graph: PoseGraph, start: int, until: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(states, depth, first)``: the states reachable from ``start`` (``start`` first) in breadth-first order,
+    the moves to each, and the first move of a shortest path to it (the first found, in the graph's move order;
+    -1 for ``start``). With ``until`` (``(num_states,)`` bools) the search stops after the first layer beyond
+    ``start`` that holds one of them."""
     depth = np.full(graph.num_states, -1, dtype=np.int64)
     first = np.full(graph.num_states, -1, dtype=np.int64)
     depth[start] = 0
@@ -43,57 +47,71 @@ def reachable_poses(graph: PoseGraph, start: int) -> tuple[np.ndarray, np.ndarra
         first[nxt] = moves[column[pick]] if level == 1 else first[layer[prev[pick]]]
         order.append(nxt)
         layer = nxt
+        if until is not None and until[nxt].any():
+            break
     states = np.concatenate(order)
     return states, depth[states], first[states]
 
 
-class InformationGainExplorer:
-    """The motion level's choice by expected free energy over the cells not seen yet (module docstring).
+class NearestViewExplorer:
+    """The motion level's choice (module docstring).
 
     Args:
-        discount: the factor in (0, 1] per move applied to a view's epistemic value.
+        epistemic: rank the nearest frontier poses by the cells their view would reveal (else all are equal).
     """
 
-    name = "efe"
-
-    def __init__(self, discount: float = DISCOUNT) -> None:
-        if not 0 < discount <= 1:
-            raise ValueError(f"discount must be in (0, 1], got {discount!r}")
-        self.discount = float(discount)
+    def __init__(self, epistemic: bool = True) -> None:
+        self.epistemic = bool(epistemic)
         self._target: tuple[int, int, int] | None = None
+        self.last_value = 0
+        """Cells the chosen view is expected to reveal (0 without ``epistemic``)."""
 
-    def values(self, cell_map: CellMap) -> tuple[PoseGraph, np.ndarray, np.ndarray, np.ndarray]:
-        """``(graph, states, first, value)``: the reachable pose states, the first move toward each and the
-        discounted count of cells each view would reveal (the expected free energy's negative, in cells)."""
-        graph = PoseGraph(cell_map, np.zeros((*cell_map.shape, 4), dtype=bool))
-        states, depth, first = reachable_poses(graph, graph.state(*cell_map.canvas_pose))
-        cell, heading = np.divmod(states, 4)
-        poses = np.stack([cell // graph.height, cell % graph.height, heading], axis=1)
-        ahead_closed = openable(cell_map.code[np.clip(poses[:, 0] + HEADING_VECTORS[poses[:, 2], 0], 0, graph.width - 1),
-                                               np.clip(poses[:, 1] + HEADING_VECTORS[poses[:, 2], 1], 0, graph.height - 1)])
-        depth = depth + ahead_closed  # a closed door ahead is opened first: one move more
-        return graph, states, first, revealed(cell_map, poses, doors_opened=True) * self.discount ** depth
-
-    def choose(self, cell_map: CellMap, rng: np.random.Generator) -> int | None:
-        graph, states, first, value = self.values(cell_map)
-        index = None
-        if self._target is not None:  # keep to the chosen view while it still has something to show
-            x, y, heading = self._target
-            i, j = cell_map.canvas_cell(x, y)
-            if 0 <= i < graph.width and 0 <= j < graph.height:
-                found = np.flatnonzero(states == graph.state(i, j, heading))
-                if found.size and value[found[0]] > 0:
-                    index = int(found[0])
-        if index is None:
-            if value.max() <= 0:
-                self._target = None
-                return None
-            best = np.flatnonzero(value == value.max())
-            index = int(best[0] if best.size == 1 else best[rng.integers(best.size)])
-            i, j, heading = graph.pose(states[index])
-            self._target = (i - cell_map.origin[0], j - cell_map.origin[1], heading)
-        if first[index] < 0:  # the view is behind the closed door ahead
+    def choose(self, cell_map: CellMap, rng: np.random.Generator, targets: np.ndarray | None = None) -> int | None:
+        """MiniGrid's next action toward the chosen view, or None when none is reachable; ``targets``
+        (``(W, H, 4)`` bools on the canvas) are the candidate poses in place of the frontier poses (the place
+        level narrows them to a place, or to the doorway of an exit)."""
+        frontier = cell_map.frontier_poses() if targets is None else np.asarray(targets, dtype=bool)
+        graph = PoseGraph(cell_map, frontier)
+        start = graph.state(*cell_map.canvas_pose)
+        kept = self._kept(cell_map, graph, frontier, start)
+        if kept is not None:  # keep to the target while it is still a frontier pose and can be reached
+            until = np.zeros(graph.num_states, dtype=bool)
+            until[kept] = True
+            states, _, first = reachable_poses(graph, start, until)
+            found = np.flatnonzero(states == kept)
+            if found.size:
+                return self._action(cell_map, first[found[0]])
+        states, depth, first = reachable_poses(graph, start, frontier.reshape(-1))
+        targets = frontier.reshape(-1)[states]
+        if not targets.any():
             self._target = None
-            return TOGGLE
-        action = MINIGRID_ACTION[first[index]]
+            return None
+        nearest = np.flatnonzero(targets)  # the search stopped at the nearest layer that holds any
+        value = np.zeros(nearest.size)
+        if self.epistemic:
+            cell, heading = np.divmod(states[nearest], 4)
+            poses = np.stack([cell // graph.height, cell % graph.height, heading], axis=1)
+            value = revealed(cell_map, poses, doors_opened=True).astype(float)
+        best = nearest[value == value.max()]
+        index = int(best[0] if best.size == 1 else best[rng.integers(best.size)])
+        self.last_value = int(value.max())
+        i, j, heading = graph.pose(states[index])
+        self._target = (i - cell_map.origin[0], j - cell_map.origin[1], heading)
+        return self._action(cell_map, first[index])
+
+    @staticmethod
+    def _action(cell_map: CellMap, move: int) -> int:
+        action = MINIGRID_ACTION[move]
         return TOGGLE if action == FORWARD and openable(cell_map.ahead()) else action
+
+    def _kept(self, cell_map: CellMap, graph: PoseGraph, frontier: np.ndarray, start: int) -> int | None:
+        """The state of the target kept from an earlier step, while it is still a frontier pose other than the
+        pose itself."""
+        if self._target is None:
+            return None
+        x, y, heading = self._target
+        i, j = cell_map.canvas_cell(x, y)
+        if not (0 <= i < graph.width and 0 <= j < graph.height and frontier[i, j, heading]):
+            return None
+        state = graph.state(i, j, heading)
+        return state if state != start else None

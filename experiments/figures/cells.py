@@ -13,7 +13,8 @@ from .canvas import new_figure, save
 
 UNSEEN_SHADE = 0.25
 """Brightness left to the cells never seen (the seen ones keep MiniGrid's colours)."""
-AGENT_COLOURS = {"hierarchical": "tab:red", "frontier": "tab:blue", "novelty": "tab:orange", "random": "tab:grey"}
+AGENT_COLOURS = {"hierarchical": "tab:red", "motion_places": "tab:purple", "frontier": "tab:blue", "novelty": "tab:orange",
+                 "random": "tab:grey"}
 
 
 def episode_figure(frame: np.ndarray, seen: np.ndarray, poses: Sequence[tuple[int, int, int]], path: str | Path,

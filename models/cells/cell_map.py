@@ -40,6 +40,7 @@ class CellMap:
         visits: ``(W, H, 4)`` int64, the steps spent at each canvas pose ``[i, j, heading]``.
         origin: ``(ox, oy)``, the canvas cell of the start.
         conflicts: views that disagreed with the map (module docstring).
+        revision: counts the views that changed a cell of the map (a cell first seen or seen otherwise).
         view_size: ``V``.
     """
 
@@ -51,6 +52,7 @@ class CellMap:
         self.visits = np.zeros((1, 1, 4), dtype=np.int64)
         self.origin = (0, 0)
         self.conflicts = 0
+        self.revision = 0
         self._image = image
         self._see(image)
 
@@ -125,6 +127,8 @@ class CellMap:
         known = before[:, 0] != UNSEEN
         changed = known & (before[:, 0] != seen[:, 0]) & ~((before[:, 0] == DOOR) & (seen[:, 0] == DOOR))
         self.conflicts += int(changed.any())
+        if not known.all() or (before != seen).any():
+            self.revision += 1
         self.code[i, j] = seen
         ci, cj, _ = self.canvas_pose
         self.visits[ci, cj, heading] += 1

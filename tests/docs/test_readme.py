@@ -105,6 +105,12 @@ def _navigation(ns: dict) -> None:
     assert ns["goal"].summary["success"]
 
 
+def _minigrid(ns: dict) -> None:
+    ours, frontier = ns["ours"].summary, ns["frontier"].summary
+    assert ours["coverage"] == 1.0 and ours["map_correct"] and ours["places"] == ours["rooms"] == 6
+    assert ours["steps_coverage"] < frontier["steps_coverage"]  # on this seed, as the section's run shows
+
+
 CLAIMS = {
     "Composing a POMDP": _composing,
     "Swapping planners": _planners,
@@ -112,6 +118,7 @@ CLAIMS = {
     "The engine alone": _engine,
     "The CSCG": _cscg,
     "The navigation agent": _navigation,
+    "Real MiniGrid worlds, cell by cell": _minigrid,
 }
 """README section -> the check of what its snippet claims."""
 

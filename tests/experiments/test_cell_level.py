@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from aifgraph.envs.minigrid_cells import make_task
-from aifgraph.experiments.cell_episode import CELL_AGENTS, Explorer, run_cell_episode
+from aifgraph.experiments.cell_episode import CELL_AGENTS, make_agent, run_cell_episode
 from aifgraph.experiments.cli import main
 from aifgraph.experiments.sweep import RUNS_FILE, read_runs
 
@@ -39,7 +39,7 @@ def test_the_actions_are_a_function_of_the_observations_and_the_seed(agent):
     actions: it used nothing but what it saw."""
     task = make_task("MiniGrid-MultiRoom-N6-v0")
     obs, _ = task.env.reset(seed=2)
-    live = Explorer(agent, obs, 2)
+    live = make_agent(agent, obs, 2)
     observations, actions = [obs], []
     for _ in range(200):
         action = live.act()
@@ -49,7 +49,7 @@ def test_the_actions_are_a_function_of_the_observations_and_the_seed(agent):
         live.observe(action, obs)
         observations.append(obs)
         actions.append(action)
-    replay = Explorer(agent, observations[0], 2)
+    replay = make_agent(agent, observations[0], 2)
     for action, obs in zip(actions, observations[1:]):
         assert replay.act() == action
         replay.observe(action, obs)
@@ -129,6 +129,7 @@ def test_the_sweep_runs_resumes_and_reports(capsys, tmp_path):
         for s in (0, 1)}
     table = (out / "summary.md").read_text()
     assert "| grid_3x3@3 | frontier | 2 | 2/2 |" in table and (out / "coverage.png").exists()
+    assert "| – | – |" in table  # no map of places to score for the baselines
     assert run_cli(*argv) == 2 and "--resume" in capsys.readouterr().err
     assert run_cli(*argv, "--resume") == 0
     assert len(read_runs(out / RUNS_FILE)) == 8

@@ -261,7 +261,7 @@ def test_the_door_change_options_say_one_change_per_step(capsys, tmp_path):
     (["explore", "--world", "random:0x20:1:0"], "ROWS and COLS must be >= 1"),
     (["explore", "--world", "random:2x2:1:-1"], "SEED must be >= 0"),
     (["reproduce", "--worlds", "grid_3x3,random:3x3"], "random:ROWSxCOLS:COLOURS:SEED"),
-    (["explore"], "one of the arguments --world --layout is required"),
+    (["explore"], "give --world or --layout"),
     (["explore", "--world", "grid_3x3", "--start", "7,7"], "not a room"),
     (["explore", "--world", "grid_3x3", "--start", "one"], "ROW,COL"),
     (["explore", "--world", "grid_3x3", "--agent", "cscg", "--inference", "mmp"], "takes only env"),

@@ -1,0 +1,124 @@
+"""The hierarchical agent for MiniGrid worlds: three levels, each a model with its own beliefs, from the
+egocentric view alone.
+
+- *Motion* (`models.cells.CellMap`, `planners.cell_efe`): the pose by dead reckoning checked against the view,
+  the cells seen; it moves to the nearest view onto cells never seen that would reveal the most (expected free
+  energy), within the place the levels above name, or through the exit they chose.
+- *Places* (`models.cells.PlaceMap`): the map cut into places at doorways, recognised by position, each with
+  its appearance and its exits by compass side.
+- *Cognitive map* (`models.navigation.NavigationAgent`, the paper's pose-state-observation model, used
+  unchanged through its room-level interface): places are its states, a place's appearance its colour, its
+  exits its door sense, and ``LEFT, RIGHT, UP, DOWN`` through an exit its actions; it imagines the place
+  behind an exit not taken yet and chooses exits by expected free energy.
+
+One cycle: the motion level explores the current place until no view onto an unseen cell is left within it;
+then the cognitive map takes the place as an observation and names an exit; the motion level walks through
+it, and on arrival in another place the cycle starts again. When the cognitive map names no usable exit
+(``STAY``, or a side without a doorway), the motion level explores the nearest unseen cells anywhere until
+the agent is in another place. Without the cognitive map (``cognitive_map=False``) the motion level explores
+the nearest unseen cells anywhere all along.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aifgraph.envs.world import MOVES
+from aifgraph.models.cells import CellMap, PlaceMap
+from aifgraph.models.navigation import IMPROVED, NavigationAgent, NavigationConfig
+from aifgraph.planners.cell_efe import NearestViewExplorer
+
+MOVE_HEADING = {0: 2, 1: 0, 2: 3, 3: 1}
+"""The MiniGrid heading of each of the room level's moves ``LEFT, RIGHT, UP, DOWN`` (``-x, +x, -y, +y``)."""
+_STEP = {0: (-1, 0), 1: (1, 0), 2: (0, -1), 3: (0, 1)}
+
+
+class HierarchicalAgent:
+    """The three levels and their cycle (module docstring).
+
+    Args:
+        obs: the first observation.
+        seed: the seed of the agent's generators.
+        config: the cognitive map's configuration (a room-level `NavigationConfig`; door sense on).
+        cognitive_map: use the top level (else the motion and place levels alone).
+        epistemic: the motion level ranks its nearest views by what they would reveal.
+
+    Attributes:
+        top_steps: observations the cognitive map took (one per place explored).
+        exits_taken: exits the cognitive map named and the motion level carried out.
+    """
+
+    def __init__(self, obs, seed: int, config: NavigationConfig = IMPROVED, cognitive_map: bool = True,
+                 epistemic: bool = True) -> None:
+        if cognitive_map and not config.door_sense:
+            raise ValueError("the cognitive map reads a place's exits as its door sense: config.door_sense=True")
+        self.cell_map = CellMap(obs)
+        self.place_map = PlaceMap()
+        self.place_map.update(self.cell_map)
+        self.rng = np.random.default_rng([seed, 0x5EED])
+        self.motion = NearestViewExplorer(epistemic)
+        self.top = NavigationAgent(config, seed=[seed, 1]) if cognitive_map else None
+        self._colours: dict[int, int] = {}
+        self._exit: tuple[int, int] | None = None  # (move, the place it leaves)
+        self._roaming_from: int | None = None  # the place the motion level explores anywhere from
+        self._last_place: int | None = None
+        self.top_steps = 0
+        self.exits_taken = 0
+
+    def act(self) -> int | None:
+        if self.top is None or not self.cell_map.frontier_poses().any():  # nothing left unseen: finished
+            return self.motion.choose(self.cell_map, self.rng)
+        i, j, _ = self.cell_map.canvas_pose
+        here = self.place_map.place_at(i, j)
+        if self._exit is not None and here >= 0 and here != self._exit[1]:
+            self._exit = None  # arrived
+            self.exits_taken += 1
+        if self._roaming_from is not None and here >= 0 and here != self._roaming_from:
+            self._roaming_from = None
+        if self._exit is None and self._roaming_from is None and here >= 0:
+            inside = self.cell_map.frontier_poses() & (self.place_map.cell_place == here)[..., None]
+            if inside.any():
+                action = self.motion.choose(self.cell_map, self.rng, inside)
+                if action is not None:
+                    return action
+            move = self._ask(here)
+            if move is None:
+                self._roaming_from = here
+            else:
+                self._exit = (move, here)
+        if self._exit is not None:
+            action = self.motion.choose(self.cell_map, self.rng, self._through(*self._exit))
+            if action is not None:
+                return action
+            self._roaming_from, self._exit = self._exit[1], None
+        return self.motion.choose(self.cell_map, self.rng)
+
+    def observe(self, action: int, obs) -> None:
+        self.cell_map.update(action, obs)
+        self.place_map.update(self.cell_map)
+
+    def _ask(self, here: int) -> int | None:
+        """The cognitive map's step at place ``here``: the move it names, if it leads through an exit."""
+        exits = self.place_map.exits_of(here)
+        colour = self._colours.setdefault(self.place_map.appearance.get(here, -1), len(self._colours))
+        observation = {"colour": colour, "doors": np.array([move in exits for move in MOVES], dtype=np.int64),
+                       "moved": self._last_place is None or here != self._last_place}
+        move = self.top.step(observation)
+        self._last_place = here
+        self.top_steps += 1
+        return move if move in exits else None
+
+    def _through(self, move: int, place: int) -> np.ndarray:
+        """``(W, H, 4)`` bools: the poses just beyond the doorway of ``place``'s exit ``move``, facing on."""
+        targets = np.zeros((*self.cell_map.shape, 4), dtype=bool)
+        exits = self.place_map.exits_of(place)
+        if move not in exits:
+            return targets
+        door, other = exits[move]
+        dx, dy = _STEP[move]
+        width, height = self.cell_map.shape
+        for x, y in door:
+            bx, by = x + dx, y + dy
+            if 0 <= bx < width and 0 <= by < height and self.place_map.cell_place[bx, by] == other:
+                targets[bx, by, MOVE_HEADING[move]] = True
+        return targets
