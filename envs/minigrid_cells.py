@@ -145,6 +145,11 @@ class MiniGridTask:
         visible = (self._obs["image"][..., 0] != UNSEEN) & (xs >= 0) & (xs < width) & (ys >= 0) & (ys < height)
         return xs[visible], ys[visible]
 
+    def grid_codes(self) -> np.ndarray:
+        """``(W, H, 3)``: the whole grid as it stands, encoded (`envs.egocentric`): for scoring, never for the
+        agent."""
+        return self._sim.grid.encode()
+
     def render(self) -> np.ndarray:
         """``(H * tile, W * tile, 3)`` uint8: the whole world as MiniGrid draws it, agent included."""
         return self._sim.get_frame(highlight=False, tile_size=self._sim.tile_size)

@@ -1,6 +1,6 @@
 """The command line at cell level: ``explore`` in a real MiniGrid world (``--env MiniGrid-...`` or a world built
-tile by tile, ``--world NAME --room-size N``) and ``sweep``, the resumable sweep of cell-level agents over
-environments and seeds.
+tile by tile, ``--world NAME --room-size N``), ``goal`` (explore, then reach a goal) and ``sweep``, the
+resumable sweep of cell-level agents over environments and seeds.
 
 The commands' parsers are built in `experiments.cli`; this module runs them (``UsageError`` for bad input).
 """
@@ -17,6 +17,7 @@ import gymnasium
 import numpy as np
 from tqdm import tqdm
 
+from aifgraph.envs import NOISE_OPTIONS
 from aifgraph.envs.minigrid_cells import WORLD_SPEC_SEPARATOR, MiniGridTask, make_task
 from aifgraph.experiments import agents, files
 from aifgraph.experiments.agents import source_hash
@@ -138,6 +139,45 @@ def summary_lines(summary: dict) -> list[str]:
         f"(coverage {summary['coverage']:.3f}, {summary['steps_run']} steps of at most {summary['max_steps']})",
         f"  {summary['cpu_ms_per_step_median']:.2f} ms CPU per step (median), {summary['cpu_seconds']:.2f} CPU s",
     ]
+
+
+def goal(args, output_dir) -> int:
+    """``goal`` at cell level: explore, then reach ``--goal`` (`experiments.cell_goal`)."""
+    from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal
+
+    given = [flag for flag, value in (("--map", args.map), ("--start", args.start)) if value is not None]
+    given += ["--" + name.replace("_", "-") for name in NOISE_OPTIONS if getattr(args, name) is not None]
+    given += [flag for flag, value, default in (("--inference", args.inference, "fixed-point"),
+                                                 ("--planner", args.planner, "policies")) if value != default]
+    if args.close or args.open:
+        given.append("--close/--open")
+    if given:
+        raise CellUsageError(f"{', '.join(given)}: room-level option(s), not for the goal mode at cell level")
+    if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
+        raise CellUsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
+    if args.env == "rooms":
+        args.env = None
+    try:
+        target = parse_goal(args.goal)
+        task = task_of(args)
+    except ValueError as error:
+        raise CellUsageError(str(error)) from None
+    out = output_dir(args.out or Path("results", "goal", f"{task.name}-{target.name.replace(' ', '_')}-s{args.seed}"),
+                     "--out")
+    with files.DirectoryLock(out):
+        try:
+            summary = run_cell_goal(task, args.goal, args.seed, args.max_steps)
+        except ValueError as error:
+            raise CellUsageError(f"--goal: {error}") from None
+        files.remove_stray_temporaries(out)
+        files.write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    how = "by its cognitive map" if summary["by_cognitive_map"] else "by its motion level"
+    print(f"{summary['env']}, goal {summary['goal']}, seed {summary['seed']}: explored in "
+          f"{summary['explore_steps']} steps (map of places correct: {summary['map_correct']})")
+    outcome = "reached" if summary["reached"] else "did not reach"
+    print(f"  {outcome} the goal {how} in {summary['steps']} steps (shortest from there: {summary['shortest']})")
+    print(f"wrote {out / 'summary.json'}")
+    return 0
 
 
 # --- sweep -----------------------------------------------------------------------------------------------

@@ -328,19 +328,29 @@ def build_parser() -> argparse.ArgumentParser:
         "Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour, no "
         "information gain; or, with --planner viterbi, max-product paths to the rooms it believes of that "
         "colour) until it stays in a room of that colour. From scratch, or from a map saved by "
-        "'explore --save-map' (the agent then starts lost and re-localises).")
-    _add_world_arguments(goal)
-    goal.add_argument("--goal", type=_colour, required=True, metavar="COLOUR",
-                      help=f"the goal colour: an index or a name ({', '.join(COLOUR_NAMES)})")
+        "'explore --save-map' (the agent then starts lost and re-localises). At cell level (--env MINIGRID_ID, "
+        "or --room-size with --world/--layout) the hierarchical agent explores first, then reaches the goal on "
+        "what it learnt (a room colour by its cognitive map, an object by its motion level), scored against "
+        "the shortest path; DIR/summary.json holds the result.")
+    _add_world_arguments(goal, required=False)
+    goal.add_argument("--goal", required=True, metavar="GOAL",
+                      help=f"the goal colour: an index or a name ({', '.join(COLOUR_NAMES)}); at cell level also "
+                           "an object: goal, key, ball, box")
+    goal.add_argument("--room-size", type=_count, metavar="N",
+                      help="build --world/--layout tile by tile as a MiniGrid world, N x N floor tiles a room (cell "
+                           "level)")
     goal.add_argument("--map", type=Path, metavar="FILE", help="a map saved by 'explore --save-map'")
     _add_start_arguments(goal)
-    goal.add_argument("--max-steps", type=_count, default=agents.GOAL_STEP_LIMIT, metavar="N",
-                      help=f"step limit ({agents.GOAL_STEP_LIMIT})")
+    goal.add_argument("--max-steps", type=_count, metavar="N",
+                      help=f"step limit ({agents.GOAL_STEP_LIMIT}; at cell level, of the goal phase: 4 x the "
+                           "reachable cells)")
     goal.add_argument("--inference", choices=list(agents.INFERENCE), default="fixed-point")
     goal.add_argument("--planner", choices=agents.PLANNERS, default="policies",
                       help="the paper's 145 policies, a tree search, or max-product paths to the goal-coloured "
                            "rooms (policies)")
-    goal.add_argument("--env", choices=agents.ENVS, default="rooms", help="room-level env or MiniGrid (rooms)")
+    goal.add_argument("--env", type=_env, default="rooms", metavar="ENV",
+                      help="rooms (room level), minigrid (MiniGrid underneath) or a MiniGrid environment id (cell "
+                           "level) (rooms)")
     _add_noise_arguments(goal)
     goal.add_argument("--out", type=Path, metavar="DIR",
                       help="output directory (default: results/goal/WORLD-COLOUR-sSEED)")
@@ -799,6 +809,19 @@ def summary_markdown(records: list[dict], quick: bool = False) -> str:
 
 
 def cmd_goal(args) -> int:
+    if args.env not in agents.ENVS or args.room_size is not None:
+        try:
+            return cell_cli.goal(args, _output_dir)
+        except cell_cli.CellUsageError as error:
+            raise UsageError(str(error)) from None
+    if args.world is None and args.layout is None:
+        raise UsageError("give --world or --layout (or --env MINIGRID_ID for a MiniGrid world at cell level)")
+    try:
+        args.goal = _colour(args.goal)
+    except argparse.ArgumentTypeError as error:
+        raise UsageError(f"--goal: {error}") from None
+    if args.max_steps is None:
+        args.max_steps = agents.GOAL_STEP_LIMIT
     world = _world(args)
     _check_changes(args, args.max_steps, world)
     _check_start(world, args.start)

@@ -21,8 +21,11 @@ the nearest unseen cells anywhere all along.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from aifgraph.envs.egocentric import FLOOR, FORWARD
 from aifgraph.envs.world import MOVES
 from aifgraph.models.cells import CellMap, PlaceMap
 from aifgraph.models.navigation import IMPROVED, NavigationAgent, NavigationConfig
@@ -64,8 +67,31 @@ class HierarchicalAgent:
         self._last_place: int | None = None
         self.top_steps = 0
         self.exits_taken = 0
+        self._place_pose: dict[int, tuple[int, int]] = {}  # each place's pose in the cognitive map's frame
+        self._goal = None
+        self.goal_by_cognitive_map = False
+        """In goal mode: the cognitive map chose the route (a colour goal it has seen), else the motion level."""
+
+    def seek(self, goal) -> None:
+        """Goal mode (after exploring): reach ``goal`` (an `experiments.cell_goal.Goal`). A floor colour the
+        cognitive map has seen as a place's appearance, from a place it has stepped in, is sought by the
+        cognitive map in its goal mode (the paper's agent with that colour preferred, on the map it learnt,
+        from the current place's pose), which names exits until the agent stands in such a place; anything
+        else (an object, a colour or a place the cognitive map never took in, places the motion level alone
+        walked) by the motion level's shortest path on its map to a pose that reaches it."""
+        self._goal, self._exit, self._roaming_from = goal, None, None
+        code = goal.code + 256 * FLOOR if goal.kind == "colour" else None
+        i, j, _ = self.cell_map.canvas_pose
+        pose = self._place_pose.get(self.place_map.place_at(i, j))
+        self.goal_by_cognitive_map = self.top is not None and code in self._colours and pose is not None
+        if self.goal_by_cognitive_map:
+            config = replace(self.top.config, goal_colour=self._colours[code])
+            self.top = NavigationAgent(config, seed=self.rng.integers(2**63), model=self.top.model, pose=pose)
+            self._last_place = None
 
     def act(self) -> int | None:
+        if self._goal is not None:
+            return self._seek()
         if self.top is None or not self.cell_map.frontier_poses().any():  # nothing left unseen: finished
             return self.motion.choose(self.cell_map, self.rng)
         i, j, _ = self.cell_map.canvas_pose
@@ -93,6 +119,28 @@ class HierarchicalAgent:
             self._roaming_from, self._exit = self._exit[1], None
         return self.motion.choose(self.cell_map, self.rng)
 
+    def _seek(self) -> int | None:
+        reach = self._goal.poses(self.cell_map.code)
+        i, j, heading = self.cell_map.canvas_pose
+        if reach[i, j, heading]:
+            return None
+        here = self.place_map.place_at(i, j)
+        if self.goal_by_cognitive_map and not self.top.done:
+            if self._exit is not None and here >= 0 and here != self._exit[1]:
+                self._exit = None
+            if self._exit is None and here >= 0:
+                move = self._ask(here)
+                self._exit = None if move is None else (move, here)
+            if self._exit is not None:
+                action = self.motion.choose(self.cell_map, self.rng, self._through(*self._exit))
+                if action is not None:
+                    return action
+                self._exit = None
+        if self._goal.kind == "object" and self._goal.enters:  # the goal square: walk up to it, then onto it
+            facing = self._goal.facing(self.cell_map.code)
+            return FORWARD if facing[i, j, heading] else self.motion.choose(self.cell_map, self.rng, facing)
+        return self.motion.choose(self.cell_map, self.rng, reach)
+
     def observe(self, action: int, obs) -> None:
         self.cell_map.update(action, obs)
         self.place_map.update(self.cell_map)
@@ -105,6 +153,8 @@ class HierarchicalAgent:
                        "moved": self._last_place is None or here != self._last_place}
         move = self.top.step(observation)
         self._last_place = here
+        if self.top.pose is not None:
+            self._place_pose[here] = tuple(self.top.pose)
         self.top_steps += 1
         return move if move in exits else None
 

@@ -17,6 +17,10 @@ class Recorder:
     def __init__(self, agent):
         self.agent, self.steps = agent, []
 
+    @property
+    def pose(self):
+        return self.agent.pose
+
     def step(self, observation):
         action = self.agent.step(observation)
         self.steps.append(({k: np.array(v) if k == "doors" else v for k, v in observation.items()}, action))

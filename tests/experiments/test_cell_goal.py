@@ -1,0 +1,77 @@
+"""Goal mode at cell level: the shortest path by hand, goals reached on what was learnt, the command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+from aifgraph.envs.egocentric import CLOSED, DOOR, EMPTY, GOAL, WALL
+from aifgraph.envs.minigrid_cells import make_task
+from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal, shortest_moves
+from aifgraph.experiments.cli import main
+
+
+def grid_of(rows):
+    codes = {"#": (WALL, 0, 0), ".": (EMPTY, 0, 0), "c": (DOOR, 0, CLOSED), "g": (GOAL, 0, 0)}
+    return np.array([[codes[ch] for ch in row] for row in rows], dtype=np.uint8).transpose(1, 0, 2)
+
+
+def test_the_shortest_path_by_hand():
+    grid = grid_of(["#####",
+                    "#...#",
+                    "#...#",
+                    "#..g#",
+                    "#####"])
+    # from (1, 1) facing east: forward, forward, right, forward, forward onto the goal
+    assert shortest_moves(grid, (1, 1, 0), parse_goal("goal")) == 5
+    # facing west: two turns more
+    assert shortest_moves(grid, (1, 1, 2), parse_goal("goal")) == 6
+    door = grid_of(["#######",
+                    "#..c.g#",
+                    "#######"])
+    # forward, toggle + forward into the doorway, forward, forward onto the goal
+    assert shortest_moves(door, (1, 1, 0), parse_goal("goal")) == 5
+    walled = grid_of(["#####", "#.#g#", "#####"])
+    assert shortest_moves(walled, (1, 1, 0), parse_goal("goal")) is None
+
+
+@pytest.mark.parametrize("spec,goal,seed,by_map", [("MiniGrid-MultiRoom-N6-v0", "goal", 1, False),
+                                                   ("MiniGrid-FourRooms-v0", "goal", 3, False),
+                                                   ("grid_3x3@5", "khaki", 0, False),
+                                                   ("grid_donut@5", "purple", 5, True),
+                                                   ("grid_donut@5", "khaki", 13, True)])
+def test_a_goal_is_reached_on_what_was_learnt_by_about_the_shortest_path(spec, goal, seed, by_map):
+    """By the motion level, or (where exploration ended in a place the cognitive map took in) by the
+    cognitive map in goal mode."""
+    summary = run_cell_goal(make_task(spec), goal, seed)
+    assert summary["reached"] and summary["map_correct"]
+    assert summary["ratio"] <= 1.1
+    assert summary["by_cognitive_map"] == by_map
+
+
+def test_goals_are_parsed_and_bad_ones_refused():
+    assert parse_goal("goal").kind == "object" and parse_goal("khaki").kind == "colour"
+    assert parse_goal(3) == parse_goal("3")
+    with pytest.raises(ValueError, match="unknown goal"):
+        parse_goal("unicorn")
+    with pytest.raises(ValueError, match="no key within reach"):
+        run_cell_goal(make_task("MiniGrid-FourRooms-v0"), "key", 0)
+
+
+def run_cli(*argv) -> int:
+    try:
+        return main([str(a) for a in argv])
+    except SystemExit as exit_:
+        return exit_.code
+
+
+def test_the_goal_command_at_cell_level(capsys, tmp_path):
+    assert run_cli("goal", "--env", "MiniGrid-FourRooms-v0", "--goal", "goal", "--seed", "3", "--out", tmp_path) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["reached"] and summary["steps"] == summary["shortest"] * summary["ratio"]
+    assert "reached the goal by its motion level" in capsys.readouterr().out
+    assert run_cli("goal", "--env", "MiniGrid-FourRooms-v0", "--goal", "goal", "--slip", "0.1",
+                   "--out", tmp_path / "x") == 2
+    assert "--slip" in capsys.readouterr().err
+    assert run_cli("goal", "--world", "grid_3x3", "--room-size", "5", "--goal", "unicorn", "--out", tmp_path / "y") == 2
+    assert "unknown goal" in capsys.readouterr().err
