@@ -1,9 +1,11 @@
-"""Worlds of coloured rooms: layouts, named and random worlds, ground truth, the oracle, and environments.
+"""Worlds of coloured rooms: layouts, named and random worlds, ground truth, the oracle, and environments;
+and pymdp's tasks (`envs.pomdp_tasks`: `TMaze`, `CueChaining`, `GridWorld`).
 
-Independent of the agents. Importing this package registers two gymnasium environments::
+Independent of the agents. Importing this package registers gymnasium environments::
 
     gymnasium.make("aifgraph/Rooms-v0", world="grid_3x3")          # or layout="0 1\\n2 3"
     gymnasium.make("aifgraph/MiniGridRooms-v0", world="grid_3x3")
+    gymnasium.make("aifgraph/TMaze-v0", cue_validity=0.95)         # also CueChaining-v0, GridWorld-v0
 
 Conventions (cells, actions, room indices) are in `envs.world`; the environments' interface in
 `envs.room_level`.
@@ -17,6 +19,7 @@ from aifgraph.envs.minigrid_rooms import MiniGridRooms
 from aifgraph.envs.minigrid_world import RoomFloor, RoomWorldMiniGrid
 from aifgraph.envs.named_worlds import WORLD_NAMES, named_world, resolve_world
 from aifgraph.envs.oracle import EXACT_ROOM_LIMIT, OracleResult, oracle
+from aifgraph.envs.pomdp_tasks import CueChaining, GridWorld, TableEnv, TMaze
 from aifgraph.envs.palette import COLOUR_NAMES, colour_name, colour_rgb, palette
 from aifgraph.envs.rooms_env import RoomsEnv
 from aifgraph.envs.truth import room_graph, true_transitions
@@ -25,6 +28,7 @@ from aifgraph.envs.world import ACTION_NAMES, DOWN, LEFT, MOVES, N_ACTIONS, RIGH
 
 ROOMS_ENV_ID = "aifgraph/Rooms-v0"
 MINIGRID_ROOMS_ENV_ID = "aifgraph/MiniGridRooms-v0"
+POMDP_TASK_ENV_IDS = ("aifgraph/TMaze-v0", "aifgraph/CueChaining-v0", "aifgraph/GridWorld-v0")
 
 
 
@@ -32,6 +36,7 @@ def _register_environments() -> None:
     for env_id, entry_point in (
         (ROOMS_ENV_ID, "aifgraph.envs.rooms_env:RoomsEnv"),
         (MINIGRID_ROOMS_ENV_ID, "aifgraph.envs.minigrid_rooms:MiniGridRooms"),
+        *((env_id, f"aifgraph.envs.pomdp_tasks:{env_id[9:-3]}") for env_id in POMDP_TASK_ENV_IDS),
     ):
         if env_id not in registry:  # importlib.reload must not register twice
             register(id=env_id, entry_point=entry_point)
@@ -42,17 +47,22 @@ _register_environments()
 __all__ = [
     "ACTION_NAMES",
     "COLOUR_NAMES",
+    "CueChaining",
     "DOWN",
     "EXACT_ROOM_LIMIT",
+    "GridWorld",
     "LEFT",
     "MINIGRID_ROOMS_ENV_ID",
     "MOVES",
     "NOISE_OPTIONS",
+    "POMDP_TASK_ENV_IDS",
     "RANDOM_SPEC",
     "N_ACTIONS",
     "RIGHT",
     "ROOMS_ENV_ID",
     "STAY",
+    "TMaze",
+    "TableEnv",
     "UP",
     "VOID",
     "WORLD_NAMES",

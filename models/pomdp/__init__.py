@@ -4,6 +4,8 @@
   computation as a method.
 - :class:`Agent` (:mod:`models.pomdp.agent`): the perception-action loop around a POMDP (beliefs,
   history, MMP window, learning, a planner), with pymdp JAX's and legacy pymdp's defaults as presets.
+- :func:`rollout` (:mod:`models.pomdp.rollout`): an Agent in a gymnasium environment for a number of steps,
+  its beliefs, policy posteriors and actions recorded (:class:`Rollout`).
 - :mod:`models.pomdp.inference`: fixed-point iteration, marginal message passing, free energy.
 - :mod:`models.pomdp.prediction`: next states under actions, outcomes of states.
 - :mod:`models.pomdp.efe`: utility, state information gain, novelty, one step at a time.
@@ -20,6 +22,7 @@ from .efe import EFETerms
 from .model import POMDP
 from .planning_model import POMDPPlanningModel
 from .policies import construct_policies
+from .rollout import Rollout, rollout
 
 __all__ = [
     "Agent",
@@ -30,5 +33,7 @@ __all__ = [
     "POMDPPlanningModel",
     "PYMDP_JAX",
     "PYMDP_LEGACY",
+    "Rollout",
     "construct_policies",
+    "rollout",
 ]
