@@ -449,7 +449,8 @@ def _output_dir(path: Path, option: str) -> Path:
 
 
 def _output_file(path: Path, option: str) -> Path:
-    """``path`` (a file to be replaced) checked before any episode runs: not a directory, in a writable one."""
+    """``path`` (a file to be replaced) checked before any episode runs: not a directory, in a writable one,
+    where the temporary files of killed writers are removed (`experiments.files.remove_stray_temporaries`)."""
     if path.is_dir():
         raise UsageError(f"{option} {path} is a directory: give a file name")
     try:
@@ -457,6 +458,7 @@ def _output_file(path: Path, option: str) -> Path:
     except OSError as error:
         raise UsageError(f"{option} {path}: cannot write in {path.parent} ({error.strerror}): give a file in a "
                          "directory that can be written") from None
+    files.remove_stray_temporaries(path.parent)
     return path
 
 

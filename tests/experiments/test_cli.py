@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -473,6 +474,20 @@ def test_a_kill_while_a_map_is_saved_leaves_the_old_map_whole(capsys, square, tm
         explore(capsys, square, tmp_path / "b", "--no-figures", "--save-map", map_file)
     assert map_file.read_bytes() == old
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "map.npz", "square.txt"]  # no temporary left
+
+
+def test_saving_a_map_removes_the_temporaries_of_killed_writers_beside_it(capsys, square, tmp_path):
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    finished = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                              text=True, check=True)
+    killed = maps / f".map.npz.{int(finished.stdout)}.0123abcd.tmp"  # its writer is gone
+    writing = maps / f".map.npz.{os.getpid()}.4567cdef.tmp"  # its writer (this process) is alive
+    killed.write_bytes(b"PK half a map")
+    writing.write_bytes(b"PK half a map")
+    code, _ = explore(capsys, square, tmp_path / "out", "--no-figures", "--save-map", maps / "map.npz")
+    assert code == 0
+    assert sorted(p.name for p in maps.iterdir()) == sorted(["map.npz", writing.name])
 
 
 def sweep(capsys, out, *extra) -> tuple[int, str]:
