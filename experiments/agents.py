@@ -57,7 +57,7 @@ from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
 from aifgraph.experiments.sweep import fingerprint_of
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
-from aifgraph.models.navigation.model import STAY
+from aifgraph.models.navigation.model import OFFSETS, STAY
 from aifgraph.models.navigation.planning import local_view
 from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
 
@@ -237,8 +237,10 @@ class PlanSnapshot:
         pose: the agent's pose (its own frame) when it planned.
         policies: ``(P, L)`` actions of each policy.
         neg_efe: ``(P,)`` negative expected free energy of each policy (larger is more desirable).
-        imagined: ``(P, L + 1, 2)`` the pose (agent frame) of the most likely predicted state after each
-            step of each policy; ``imagined[:, 0]`` is the current pose.
+        imagined: ``(P, L + 1, 2)`` the pose (agent frame) after each step of each policy: the room a move
+            leads to or the one it starts from (blocked), whichever the predicted belief puts more mass on
+            (the room it leads to on a tie), so that consecutive poses are one move apart or equal;
+            ``imagined[:, 0]`` is the current pose.
         action: the action the agent took.
     """
 
@@ -267,12 +269,21 @@ def snapshot_plan(agent: NavigationAgent, step: int) -> PlanSnapshot | None:
     else:
         policies = corner_policies(config.lookahead)
         neg_efe = policy_neg_efe(view, belief, PrefixTree.from_policies(policies))
-    poses = np.array(model.poses)
+    poses, pose_of = np.array(model.poses), model.state_pose[states]
+    placed = pose_of < poses.shape[0]  # the blank start state has no pose row yet
+    cells = poses[pose_of[placed]]  # (m', 2) the pose of each placed state of the view
+
+    def mass_at(beliefs: np.ndarray, at: np.ndarray) -> np.ndarray:
+        return (beliefs[:, placed] * (cells[None] == at[:, None]).all(axis=2)).sum(axis=1)
+
     beliefs = np.repeat(belief[None, :], policies.shape[0], axis=0)
-    imagined = [np.repeat(np.array(agent.pose)[None, :], policies.shape[0], axis=0)]
+    here = np.repeat(np.array(agent.pose)[None, :], policies.shape[0], axis=0)
+    imagined = [here]
     for t in range(policies.shape[1]):
         beliefs = view.predict_states(beliefs, policies[:, t])
-        imagined.append(poses[model.state_pose[states[beliefs.argmax(axis=1)]]])
+        moved = here + np.array(OFFSETS)[policies[:, t]]
+        here = np.where((mass_at(beliefs, moved) >= mass_at(beliefs, here))[:, None], moved, here)
+        imagined.append(here)
     return PlanSnapshot(step, tuple(agent.pose), policies, neg_efe, np.stack(imagined, axis=1),
                         int(agent.last_action))
 

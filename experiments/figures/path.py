@@ -41,9 +41,10 @@ def draw_path(ax, picture: WorldPicture, poses, steps: int | None = None):
 
 
 def path_figure(world: World, poses: Sequence[Cell], path: str | Path, title: str = "") -> Path:
-    """Draw the true ``poses`` (``(row, col)`` per step) over ``world`` and write a PNG to ``path``."""
+    """Draw the true ``poses`` (``(row, col)`` per step) over ``world``, the agent where the path ends, and write
+    a PNG to ``path``."""
     poses = np.asarray(poses, dtype=float).reshape(-1, 2)
-    picture = world_picture(world, tuple(int(v) for v in poses[0]))
+    picture = world_picture(world, tuple(int(v) for v in poses[-1]))
     steps = poses.shape[0]
     height, width = picture.image.shape[:2]
     figure = new_figure(1.6 + 5.0 * width / max(width, height), 0.6 + 5.0 * height / max(width, height))

@@ -2,13 +2,15 @@
 
 import numpy as np
 import pytest
+from matplotlib.collections import LineCollection
 
 from aifgraph.envs import colour_rgb, parse_layout, true_transitions
 from aifgraph.experiments.agents import run
-from aifgraph.experiments.figures import BAR_CHARTS, episode_figures, sweep_figures
+from aifgraph.experiments.figures import BAR_CHARTS, efe, episode_figures, path, sweep_figures
 from aifgraph.experiments.figures.bars import bar_chart
 from aifgraph.experiments.figures.canvas import world_picture
 from aifgraph.experiments.figures.efe import chosen_steps, efe_figure
+from aifgraph.experiments.figures.path import path_figure
 from aifgraph.experiments.figures.transitions import reordered_transitions
 from aifgraph.experiments.summary import oracle_by_world, summarise
 
@@ -29,6 +31,41 @@ def test_a_room_centre_on_the_picture_shows_that_rooms_colour():
     for cell in WORLD.rooms[1:]:  # not the start room: the agent is drawn there
         x, y = picture.room_xy([cell])[0].astype(int)
         assert tuple(picture.image[y, x]) == colour_rgb(WORLD.colour(cell)), cell
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """``drawn(module)``: the figures ``module`` saves are kept in a list (and written as usual)."""
+    def keep(module) -> list:
+        figures, write = [], module.save
+
+        def save(figure, path):
+            figures.append(figure)
+            return write(figure, path)
+
+        monkeypatch.setattr(module, "save", save)
+        return figures
+
+    return keep
+
+
+def test_the_path_figure_draws_the_agent_where_the_path_ends(drawn, tmp_path):
+    figures = drawn(path)
+    path_figure(WORLD, [(0, 0), (0, 1), (0, 2), (1, 2)], tmp_path / "path.png")
+    shown = figures[0].axes[0].images[0].get_array()
+    assert np.array_equal(shown, world_picture(WORLD, (1, 2)).image)
+    assert not np.array_equal(shown, world_picture(WORLD, (0, 0)).image)
+
+
+def test_every_policy_of_the_efe_figure_is_drawn_in_horizontal_and_vertical_segments(learnt, drawn, tmp_path):
+    figures = drawn(efe)
+    efe_figure(WORLD, learnt.start, learnt.plans, [p.step for p in learnt.plans], tmp_path / "efe.png")
+    policies = [line for ax in figures[0].axes for collection in ax.collections
+                if isinstance(collection, LineCollection) for line in collection.get_segments()]
+    assert len(policies) == len(learnt.plans) * learnt.plans[0].policies.shape[0]
+    for line in policies:
+        dx, dy = np.diff(line, axis=0).T
+        assert ((dx == 0) | (dy == 0)).all(), line
 
 
 def test_learnt_transitions_in_room_order_match_the_true_ones(learnt):
