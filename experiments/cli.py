@@ -34,7 +34,7 @@ from aifgraph.experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, Agen
 from aifgraph.experiments.cell_episode import CELL_AGENTS
 from aifgraph.experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
                                           write_csv)
-from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, run_sweep
+from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, SchedulerUnreachable, check_scheduler, run_sweep
 
 PROG = "aifgraph"
 USAGE_ERROR = 2
@@ -659,7 +659,8 @@ def _save_map(agent, path: Path) -> Path:
     """``agent``'s map saved to ``path`` (``save_map`` replaces an old map only once the new one is whole)."""
     from aifgraph.models.navigation.persistence import save_map
 
-    save_map(path, agent.model)
+    with files.naming(path):
+        save_map(path, agent.model)
     return path
 
 
@@ -703,6 +704,11 @@ def cmd_reproduce(args) -> int:
             import dask.distributed  # noqa: F401
         except ImportError:
             raise UsageError("--executor dask needs the optional extra: pip install 'aifgraph[dask]'") from None
+        if args.scheduler is not None:
+            try:
+                check_scheduler(args.scheduler)
+            except ValueError as error:
+                raise UsageError(f"--scheduler: {error}") from None
     try:
         worlds = {name: agents.load_world(name) for name in args.worlds}
     except ValueError as error:
@@ -850,16 +856,18 @@ COMMANDS = {"worlds": cmd_worlds, "explore": cmd_explore, "reproduce": cmd_repro
             "goal": cmd_goal}
 
 
-EXPECTED_FAILURES = (UsageError, files.Locked, OSError, MemoryError)
+EXPECTED_FAILURES = (UsageError, files.Locked, SchedulerUnreachable, OSError, MemoryError)
 """What the command line reports in one line with exit code 2: bad input, an output another process holds, a
-file that cannot be read or written, too little memory. Anything else is a bug and keeps its traceback."""
+Dask scheduler that does not answer, a file that cannot be read or written, too little memory. Anything else
+is a bug and keeps its traceback."""
 
 
 def _failure(error: BaseException) -> str:
     """The message of an expected failure (:data:`EXPECTED_FAILURES`)."""
+    if isinstance(error, OSError) and error.filename is not None:
+        return f"{error.filename}: {error.strerror or error}: check the path, its permissions and the free space"
     if isinstance(error, OSError):
-        where = f"{error.filename}: " if error.filename is not None else ""
-        return f"{where}{error.strerror or error}: check the path, its permissions and the free space"
+        return str(error.strerror or error)
     if isinstance(error, MemoryError):
         return f"not enough memory ({error or 'an allocation failed'}): try a smaller world"
     return str(error)

@@ -5,6 +5,7 @@ held by one process at a time.
   ends normally, the file is flushed to disk and ``os.replace``-d onto the target, else it is removed. A
   process killed while writing leaves the old file whole (and at most a stray ``.NAME.PID.HEX.tmp``, which
   :func:`remove_stray_temporaries` clears once that process is gone). :func:`write_text` is the common case.
+  An ``OSError`` that names no file (a full disk) is raised again naming the file written (:func:`naming`).
 - :func:`check_writable` makes a directory and proves that a file can be created in it, so that a command
   finds a bad output path before it runs an episode, not after.
 - :class:`DirectoryLock` is an advisory lock (``fcntl.flock`` on ``DIR/.aifgraph.lock``, which holds the
@@ -62,17 +63,31 @@ def remove_stray_temporaries(directory: str | Path) -> list[Path]:
 
 
 @contextmanager
+def naming(path: str | Path) -> Iterator[None]:
+    """Raise an ``OSError`` of the block that names no file (a write to an open file on a full disk) again
+    with ``path`` as its ``filename``, so that its message says which file failed."""
+    try:
+        yield
+    except OSError as error:
+        if error.filename is not None:
+            raise
+        raise OSError(error.errno, error.strerror or str(error), str(path)) from error
+
+
+@contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` (already created, empty) to write; on normal exit it replaces
-    ``path`` in one step, on an exception it is removed and ``path`` is untouched."""
+    ``path`` in one step, on an exception it is removed and ``path`` is untouched (an ``OSError`` that names
+    no file is raised naming ``path``, :func:`naming`)."""
     path = Path(path)
     temporary = _temporary(path)
     temporary.open("xb").close()
     try:
-        yield temporary
-        with temporary.open("rb") as written:
-            os.fsync(written.fileno())
-        os.replace(temporary, path)
+        with naming(path):
+            yield temporary
+            with temporary.open("rb") as written:
+                os.fsync(written.fileno())
+            os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
 

@@ -31,10 +31,36 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from aifgraph.experiments.files import DirectoryLock, remove_stray_temporaries, write_text
+from aifgraph.experiments.files import DirectoryLock, naming, remove_stray_temporaries, write_text
 
 RUNS_FILE = "runs.jsonl"
 EXECUTORS = ("local", "dask")
+SCHEDULER_TIMEOUT_SECONDS = 10
+"""How long a sweep tries to reach a running Dask scheduler (``scheduler=``) before it gives up."""
+
+
+class SchedulerUnreachable(Exception):
+    """The Dask scheduler at the address given could not be reached (the message names it)."""
+
+
+def check_scheduler(address: str) -> str:
+    """``address`` resolved as Dask resolves a scheduler's (``tcp://`` when it names no protocol; needs the
+    optional extra ``dask``).
+
+    Raises:
+        ValueError: ``address`` is not an address (the message names it).
+        SchedulerUnreachable: its host name does not resolve.
+    """
+    from distributed.comm import resolve_address
+
+    try:
+        return resolve_address(address)
+    except ValueError as error:
+        raise ValueError(f"{address!r} is not the address of a Dask scheduler (like tcp://HOST:PORT): "
+                         f"{error}") from None
+    except OSError as error:
+        raise SchedulerUnreachable(f"the Dask scheduler at {address} could not be reached: "
+                                   f"{error.strerror or error}") from None
 
 
 @dataclass(frozen=True)
@@ -170,7 +196,10 @@ def _execute(specs: list[RunSpec], run: Callable[[RunSpec], dict], jobs: int,
         except ImportError:
             raise ValueError("executor 'dask' needs the optional extra: pip install 'aifgraph[dask]'") from None
         if scheduler:
-            client = Client(scheduler)
+            try:
+                client = Client(check_scheduler(scheduler), timeout=SCHEDULER_TIMEOUT_SECONDS)
+            except OSError as error:
+                raise SchedulerUnreachable(f"the Dask scheduler at {scheduler} could not be reached: {error}") from None
         else:
             client = Client(n_workers=jobs, threads_per_worker=1, dashboard_address=None)
         futures = {}
@@ -238,6 +267,8 @@ def run_sweep(
     Raises:
         ValueError: duplicate keys, a bad ``jobs``, ``executor`` or ``scheduler``, or runs in the file without
             ``resume``.
+        SchedulerUnreachable: no Dask scheduler answered at ``scheduler`` within
+            :data:`SCHEDULER_TIMEOUT_SECONDS`.
         experiments.files.Locked: another process holds ``out_dir``.
     """
     specs = list(specs)
@@ -269,9 +300,10 @@ def run_sweep(
         with path.open("a") as f:
             for spec, result in _execute(pending, run, jobs, executor, scheduler):
                 record = {"key": spec.key, **result, **spec.to_json(), "fingerprint": wanted[spec.key]}
-                f.write(json.dumps(record) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
+                with naming(path):
+                    f.write(json.dumps(record) + "\n")
+                    f.flush()
+                    os.fsync(f.fileno())
                 done.append(record)
                 count += 1
                 if progress:

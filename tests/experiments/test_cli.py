@@ -1,10 +1,12 @@
 """The ``aifgraph`` command line on tiny worlds: commands, the files they write, and bad input."""
 
 import csv
+import errno
 import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -424,6 +426,91 @@ def test_a_file_that_cannot_be_written_is_one_line_naming_it(capsys, square, tmp
     err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress",
                                              "--no-figures"))
     assert f"{tmp_path / 'trace.jsonl'}: No space left on device" in err
+
+
+def disk_full(*args, **kwargs):
+    """A write to an open file on a full disk: the error names no file."""
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def test_a_full_disk_while_a_file_is_replaced_is_one_line_naming_the_file(capsys, square, tmp_path, monkeypatch):
+    monkeypatch.setattr(files.os, "fsync", disk_full)
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress",
+                                             "--no-figures"))
+    assert f"{tmp_path / 'trace.jsonl'}: No space left on device" in err
+
+
+def test_a_full_disk_while_a_map_is_saved_is_one_line_naming_the_map(capsys, square, tmp_path, monkeypatch):
+    from aifgraph.models.navigation import persistence
+
+    monkeypatch.setattr(persistence.np, "savez_compressed", disk_full)
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path / "out",
+                                             "--no-progress", "--no-figures", "--save-map", tmp_path / "map.npz"))
+    assert f"{tmp_path / 'map.npz'}: No space left on device" in err
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc/self/fd to tell which file is synced")
+def test_a_full_disk_while_a_sweep_records_a_run_is_one_line_naming_the_runs_file(capsys, corridor, tmp_path,
+                                                                                  monkeypatch):
+    runs_file, sync = tmp_path / RUNS_FILE, os.fsync
+
+    def full_for_the_runs_file(fd):  # the records are appended to it; its rewrites go through a temporary
+        if os.readlink(f"/proc/self/fd/{fd}") == str(runs_file):
+            disk_full()
+        sync(fd)
+
+    monkeypatch.setattr(os, "fsync", full_for_the_runs_file)
+    code, err = sweep(capsys, tmp_path, "--worlds", corridor, "--runs", "1")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"{runs_file}: No space left on device" in err
+
+
+def test_an_os_error_about_no_file_is_one_line_without_advice_on_paths(capsys, square, tmp_path, monkeypatch):
+    def connection_lost(*args, **kwargs):
+        raise ConnectionResetError(errno.ECONNRESET, os.strerror(errno.ECONNRESET))
+
+    monkeypatch.setattr(agents, "run", connection_lost)
+    err = failed_in_one_line(capsys, run_cli("explore", "--layout", square, "--out", tmp_path, "--no-progress"))
+    assert err.strip().endswith(f"error: {os.strerror(errno.ECONNRESET)}")
+
+
+def needs_dask():
+    pytest.importorskip("dask.distributed", reason="the optional extra dask is not installed")
+
+
+def test_a_scheduler_address_that_is_not_one_is_a_usage_error_naming_it(capsys, tmp_path, no_episode):
+    needs_dask()
+    err = failed_in_one_line(capsys, run_cli("reproduce", "--executor", "dask", "--scheduler", "not-an-address",
+                                             "--out", tmp_path, "--no-progress"))
+    assert "--scheduler: 'not-an-address' is not the address of a Dask scheduler" in err
+
+
+def test_a_scheduler_that_does_not_answer_is_one_line_naming_it(capsys, corridor, tmp_path, monkeypatch):
+    needs_dask()
+    from aifgraph.experiments import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT_SECONDS", 1)
+    started = time.monotonic()
+    code, err = sweep(capsys, tmp_path, "--worlds", corridor, "--runs", "1", "--executor", "dask",
+                      "--scheduler", "tcp://127.0.0.1:9")  # the discard port: nothing listens there
+    assert time.monotonic() - started < 20  # the timeout, not dask's 30 s default, and no retries after it
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "the Dask scheduler at tcp://127.0.0.1:9 could not be reached" in err and "free space" not in err
+
+
+def test_a_sweep_on_a_running_scheduler_gives_the_records_of_a_serial_sweep(capsys, corridor, tmp_path):
+    needs_dask()
+    from dask.distributed import LocalCluster
+
+    assert sweep(capsys, tmp_path / "serial", "--worlds", corridor, "--runs", "2")[0] == 0
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        code, err = sweep(capsys, tmp_path / "dask", "--worlds", corridor, "--runs", "2", "--executor", "dask",
+                          "--scheduler", cluster.scheduler_address)
+    assert code == 0, err
+    serial, on_dask = (sorted(({k: v for k, v in r.items() if k != "cpu_seconds"}
+                               for r in read_runs(tmp_path / d / RUNS_FILE)), key=lambda r: r["key"])
+                       for d in ("serial", "dask"))
+    assert on_dask == serial
 
 
 def test_a_second_sweep_of_one_out_is_refused_naming_the_first(capsys, corridor, tmp_path, no_episode, hold):

@@ -45,6 +45,13 @@ def test_a_write_replaces_the_file_only_when_it_is_whole(tmp_path):
     assert os.listdir(tmp_path) == ["summary.json"]
 
 
+def test_an_error_of_a_write_that_names_no_file_is_raised_naming_the_target(tmp_path):
+    with pytest.raises(OSError, match="No space left on device") as raised:
+        with atomic_path(tmp_path / "runs.jsonl"):
+            raise OSError(28, "No space left on device")  # as a write to an open file on a full disk
+    assert raised.value.filename == str(tmp_path / "runs.jsonl") and raised.value.errno == 28
+
+
 def test_write_text_creates_a_file_with_the_usual_permissions(tmp_path):
     path = write_text(tmp_path / "a.md", "é\n")
     assert path.read_bytes() == "é\n".encode()
