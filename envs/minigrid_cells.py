@@ -150,9 +150,11 @@ class MiniGridTask:
         agent."""
         return self._sim.grid.encode()
 
-    def render(self) -> np.ndarray:
-        """``(H * tile, W * tile, 3)`` uint8: the whole world as MiniGrid draws it, agent included."""
-        return self._sim.get_frame(highlight=False, tile_size=self._sim.tile_size)
+    def render(self, agent: bool = True) -> np.ndarray:
+        """``(H * tile, W * tile, 3)`` uint8: the whole world as MiniGrid draws it, with the agent or without."""
+        if agent:
+            return self._sim.get_frame(highlight=False, tile_size=self._sim.tile_size)
+        return self._sim.grid.render(self._sim.tile_size, (-1, -1))
 
 
 def _make(env_id: str, kwargs: dict) -> MiniGridEnv:

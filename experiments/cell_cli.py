@@ -22,12 +22,13 @@ from aifgraph.envs.minigrid_cells import WORLD_SPEC_SEPARATOR, MiniGridTask, mak
 from aifgraph.experiments import agents, files
 from aifgraph.experiments.agents import source_hash
 from aifgraph.experiments.cell_episode import CELL_AGENTS, run_cell_episode
+from aifgraph.experiments.cell_scoring import places_in_world
 from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of, run_sweep
 
 DEFAULT_ROOM_SIZE = 5
 """Floor tiles per room side of a project world built at tile level when ``--room-size`` is not given."""
 CELL_OPTIONS = {"command", "world", "layout", "env", "agent", "seed", "max_steps", "out", "no_figures",
-                "no_progress", "room_size"}
+                "no_progress", "room_size", "animate", "fps"}
 """The ``explore`` options that apply at cell level; giving another is an error."""
 EPISODE_FIGURE = "path.png"
 COVERAGE_FIGURE = "coverage.png"
@@ -90,16 +91,19 @@ def check_explore_args(args) -> None:
         raise CellUsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
 
 
-def explore(args, write_episode, output_dir) -> int:
-    """``explore`` at cell level. ``write_episode(out, summary, steps, write_rest)`` and ``output_dir(path,
-    option)`` are the command line's own (`experiments.cli`)."""
+def explore(args, write_episode, output_dir, animation_file) -> int:
+    """``explore`` at cell level. ``write_episode(out, summary, steps, write_rest)``, ``output_dir(path,
+    option)`` and ``animation_file(out, given)`` are the command line's own (`experiments.cli`)."""
     check_explore_args(args)
+    if args.fps is not None and args.animate is None:
+        raise CellUsageError("--fps is the frame rate of --animate: give --animate too")
     try:
         task = task_of(args)
     except ValueError as error:
         raise CellUsageError(str(error)) from None
     out = output_dir(args.out or Path("results", "explore", f"{task.name.replace('/', '_')}-{args.agent}-s{args.seed}"),
                      "--out")
+    animation = None if args.animate is None else animation_file(out, args.animate)
     with files.DirectoryLock(out):
         bar = tqdm(desc=f"{task.name} {args.agent}", unit="step", disable=args.no_progress, leave=False)
 
@@ -114,15 +118,24 @@ def explore(args, write_episode, output_dir) -> int:
         summary = episode.summary
 
         def write_rest() -> list[Path]:
-            if args.no_figures:
-                return []
-            from aifgraph.experiments.figures.cells import coverage_figure, episode_figure
+            from aifgraph.experiments.figures.cells import coverage_figure, episode_animation, episode_figure
 
             title = f"{task.name}, {args.agent}, seed {args.seed}: {summary['steps_run']} steps"
-            return [episode_figure(task.render(), episode.seen, episode.poses, out / EPISODE_FIGURE,
-                                   title=title + " (shaded: never seen)"),
-                    coverage_figure({task.name: {args.agent: [episode.coverage_curve()]}}, out / COVERAGE_FIGURE,
-                                    title=title)]
+            written = []
+            if animation is not None:
+                written.append(episode_animation(task.render(agent=False), episode.first_seen, episode.poses,
+                                                 animation, fps=args.fps or 4, title=f"{task.name}, {args.agent}"))
+            if args.no_figures:
+                return written
+            agent, places, exits = episode.agent, None, ()
+            if agent.place_map is not None:
+                places = places_in_world(agent.place_map, agent.cell_map, task.truth)
+                exits = agent.place_map.exits()
+            return written + [
+                episode_figure(task.render(agent=False), episode.seen, episode.poses, out / EPISODE_FIGURE,
+                               title=title + " (shaded: never seen)", places=places, exits=exits),
+                coverage_figure({task.name: {args.agent: [episode.coverage_curve()]}}, out / COVERAGE_FIGURE,
+                                title=title)]
 
         written = write_episode(out, summary, episode.steps, write_rest)
     print("\n".join(summary_lines(summary)))

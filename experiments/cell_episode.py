@@ -124,6 +124,7 @@ class CellEpisode:
         actions: the action taken at each step but the last.
         seen_count: reachable cells seen by each step.
         seen: ``(W, H)`` bools, the world cells seen by the end.
+        first_seen: ``(W, H)`` ints, the step at which each world cell was first seen (-1: never).
     """
 
     summary: dict
@@ -132,6 +133,7 @@ class CellEpisode:
     actions: list[int] = field(default_factory=list)
     seen_count: list[int] = field(default_factory=list)
     seen: np.ndarray | None = None
+    first_seen: np.ndarray | None = None
 
     def coverage_curve(self) -> tuple[list[int], list[float]]:
         """``(steps, coverage)``: the steps at which the coverage changed (step 0 first) and its value from
@@ -173,10 +175,13 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
     if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
         raise ValueError(f"max_steps must be None or an int >= 1, got {max_steps!r}")
     seen = np.zeros(task.shape, dtype=bool)
+    first_seen = np.full(task.shape, -1, dtype=np.int64)
     episode = CellEpisode(summary={}, agent=None)  # type: ignore[arg-type]
 
     def look() -> int:
         xs, ys = task.seen()
+        fresh = ~seen[xs, ys]
+        first_seen[xs[fresh], ys[fresh]] = len(episode.actions)
         seen[xs, ys] = True
         episode.poses.append(task.pose)
         episode.seen_count.append(int((seen & truth.reachable).sum()))
@@ -206,7 +211,7 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
             steps_coverage = len(episode.actions)
         if on_step is not None:
             on_step(len(episode.actions), limit)
-    episode.seen = seen
+    episode.seen, episode.first_seen = seen, first_seen
     scored = ({"map_correct": None, "rooms_mapped_twice": None, "false_edges": None, "places": None}
               if explorer.place_map is None else place_map_errors(explorer.place_map, explorer.cell_map, truth))
     episode.summary = {

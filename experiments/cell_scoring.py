@@ -18,6 +18,17 @@ from aifgraph.envs.cell_truth import CellTruth
 from aifgraph.models.cells import CellMap, PlaceMap
 
 
+def places_in_world(place_map: PlaceMap, cell_map: CellMap, truth: CellTruth) -> np.ndarray:
+    """``(W, H)`` ints over the true grid: the agent's place of each world cell (module docstring's frame), -1
+    where it has none (for drawing the agent's map over the world)."""
+    world = np.full(truth.room.shape, -1, dtype=np.int64)
+    i, j = np.nonzero(place_map.cell_place >= 0)
+    x, y = i - cell_map.origin[0] + truth.start[0], j - cell_map.origin[1] + truth.start[1]
+    inside = (x >= 0) & (x < world.shape[0]) & (y >= 0) & (y < world.shape[1])
+    world[x[inside], y[inside]] = place_map.cell_place[i[inside], j[inside]]
+    return world
+
+
 def place_map_errors(place_map: PlaceMap, cell_map: CellMap, truth: CellTruth) -> dict:
     """``{"map_correct", "rooms_mapped_twice", "false_edges", "places", "rooms_without_place"}`` (module
     docstring)."""

@@ -234,8 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--world/--layout: the world built tile by tile) the agent sees only MiniGrid's egocentric view and "
         "acts with its primitive actions; DIR/summary.json then holds coverage, steps_coverage and CPU per "
         "step, and the figures are the path over the world with the cells never seen shaded and the "
-        "coverage curve; only --seed, --max-steps (default 20 x the reachable cells), --out, --no-figures "
-        "and --no-progress apply there.", agents_listed=True)
+        "coverage curve (for an agent with a map of places, its places and exits drawn over the world); only "
+        "--seed, --max-steps (default 20 x the reachable cells), --out, --no-figures, --animate, --fps and "
+        "--no-progress apply there.", agents_listed=True)
     _add_world_arguments(explore, required=False)
     explore.add_argument("--agent", default="ours", choices=[*AGENTS, *CELL_AGENTS], metavar="AGENT",
                          help="the agent (default: ours; the list below)")
@@ -578,7 +579,7 @@ def _clean_map_text(summary: dict) -> str:
 def cmd_explore(args) -> int:
     if cell_cli.is_cell_level(args):
         try:
-            return cell_cli.explore(args, _write_episode, _output_dir)
+            return cell_cli.explore(args, _write_episode, _output_dir, _animation_file)
         except cell_cli.CellUsageError as error:
             raise UsageError(str(error)) from None
     if args.world is None and args.layout is None:

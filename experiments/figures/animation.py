@@ -57,7 +57,8 @@ def check_animation_path(path: str | Path) -> Path:
     return path
 
 
-def _writer(path: Path, fps: int):
+def animation_writer(path: Path, fps: int):
+    """The matplotlib writer of an animation file (its suffix, checked by :func:`check_animation_path`)."""
     if path.suffix.lower() == ".gif":
         return _Pillow(fps=fps)
     return FFMpegWriter(fps=fps, extra_args=["-f", "mp4"])
@@ -87,7 +88,7 @@ def episode_animation(world: World, start: Cell, poses: Sequence[Cell], maps: Se
     steps = len(poses)
     figure = Figure(figsize=FIGURE_INCHES, dpi=DPI)  # a fixed layout: constrained layout per frame is slow
     with atomic_path(path) as temporary:
-        writer = _writer(path, int(fps))
+        writer = animation_writer(path, int(fps))
         with writer.saving(figure, str(temporary), DPI):
             for t in range(steps):
                 here = tuple(int(v) for v in poses[t])

@@ -134,3 +134,35 @@ def test_the_sweep_runs_resumes_and_reports(capsys, tmp_path):
     assert run_cli(*argv, "--resume") == 0
     assert len(read_runs(out / RUNS_FILE)) == 8
     assert run_cli("sweep", "--envs", "grid_3x3@4", "--out", tmp_path / "bad") == 2
+
+
+def test_explore_at_cell_level_animates_a_frame_per_step_and_draws_its_places(capsys, tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "anim"
+    assert run_cli("explore", "--world", "grid_3x3", "--room-size", "3", "--agent", "hierarchical", "--seed", "1",
+                   "--out", out, "--animate", "--fps", "8", "--no-progress") == 0
+    summary = json.loads((out / "summary.json").read_text())
+    with Image.open(out / "episode.gif") as gif:
+        assert gif.n_frames == summary["steps_run"] + 1
+    assert (out / "path.png").stat().st_size > 0
+    assert run_cli("explore", "--world", "grid_3x3", "--room-size", "3", "--agent", "frontier", "--fps", "3",
+                   "--out", tmp_path / "b", "--no-progress") == 2
+    assert "--fps is the frame rate of --animate" in capsys.readouterr().err
+
+
+def test_the_episode_figure_draws_a_node_per_place_and_a_line_per_exit():
+    from matplotlib.figure import Figure
+
+    from aifgraph.experiments.cell_scoring import places_in_world
+    from aifgraph.experiments.figures.cells import draw_episode
+
+    task = make_task("grid_3x3@3")
+    episode = run_cell_episode(task, "hierarchical", 2)
+    agent = episode.agent
+    places = places_in_world(agent.place_map, agent.cell_map, task.truth)
+    ax = Figure().add_subplot()
+    draw_episode(ax, task.render(agent=False), episode.seen, episode.poses, places, agent.place_map.exits())
+    nodes = [c for c in ax.collections if c.get_label() == "place"][0]
+    assert len(nodes.get_offsets()) == task.truth.n_rooms == len(agent.place_map.places)
+    assert len(ax.lines) == len(agent.place_map.exits()) == len(task.truth.room_edges)
