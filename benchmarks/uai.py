@@ -62,6 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
+import aifgraph
 from aifgraph.factorgraph import io
 from aifgraph.factorgraph.decode import log_joint
 from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES
@@ -179,13 +180,19 @@ def answer_files(model: Path, answers: list[Path]) -> dict[str, Path]:
     return found
 
 
+def same_code() -> dict[str, str]:
+    """The environment of a child that imports the very ``aifgraph`` this process runs."""
+    root = str(Path(aifgraph.__file__).resolve().parents[1])
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
+
+
 def supervise(command: list[str], timeout: float) -> tuple[list[dict], bool, float | None, float]:
     """Run ``command`` with a wall-clock limit: its JSON lines, whether it was killed at the limit,
     its last peak RSS read from ``/proc`` (MiB) and its wall seconds. Any other failure is the last
     line of its standard error, as a row with a ``status``."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         start = time.perf_counter()
-        child = subprocess.Popen(command, stdout=out, stderr=err, text=True)
+        child = subprocess.Popen(command, stdout=out, stderr=err, text=True, env=same_code())
         peak, killed = None, False
         while True:
             peak = peak_rss_mib(child.pid) or peak
