@@ -59,3 +59,20 @@ def test_a_child_past_its_time_limit_is_killed_and_recorded():
     late = uai.measure(MODEL, [], uai.Settings(timeout=0.2, bp_max_iters=1), None)
     assert late["status"] == "timeout after 0.2 s"
     assert late["wall_seconds"] < 5
+
+
+def test_a_libdai_driver_is_run_beside_and_its_answers_compared(tmp_path):
+    """A stand-in driver (libDAI is not installed here) that answers with the published MAR."""
+    driver = tmp_path / "driver"
+    driver.write_text(
+        f"#!{sys.executable}\n"
+        "import json, sys\n"
+        "from aifgraph.factorgraph import io\n"
+        "marginals = [m.tolist() for m in io.read_marginals(sys.argv[1] + '.MAR')]\n"
+        "print(json.dumps({'log_z': -39.64, 'marginals': marginals, 'seconds': 0.25, 'peak_mib': 100.0}))\n")
+    driver.chmod(0o755)
+    side = uai.measure(MODEL, [], QUICK, str(driver))["libdai"]
+    assert side["status"] == "exact"
+    assert side["marginal_error"] == 0.0
+    assert side["log_z_difference"] == pytest.approx(0.00014, abs=1e-5)
+    assert side["ours_over_libdai_seconds"] > 0
