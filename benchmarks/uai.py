@@ -4,18 +4,22 @@ For every ``NAME.uai`` of ``--folder`` (the user fetches the competition files, 
 the public ``mroavi/uai`` repository), with its evidence ``NAME.uai.evid`` when there is one, in a
 fresh process of its own (``--instance``) with a wall-clock limit (``--timeout``):
 
-1. **predict**: the clique tree of the default order search (:meth:`FactorGraph.clique_tree`), no
-   table allocated; an instance whose largest clique table is above ``--max-clique-entries`` (default:
-   exact inference's own limit) is skipped, recorded as ``over the limit: N entries``; one whose
-   predicted tables total more than ``--max-gib`` is skipped as ``over the memory budget``.
+1. **predict**: the clique tree of the default order search, no table allocated, searched as exact
+   inference searches it under its limit (:func:`~factorgraph.elimination.fitting_clique_tree`: each
+   greedy run stops at its first clique above ``--max-clique-entries``, default exact inference's own
+   limit). An instance that no order fits is skipped, recorded as ``over the limit: at least N
+   entries`` (the smallest clique at which a run stopped: the whole order needs at least that); one
+   whose predicted tables total more than ``--max-gib`` is skipped as ``over the memory budget``.
 2. **exact**: ``infer("exact")``. ``log_z_error`` is ``|ln Z - ln 10 * PR|`` against ``NAME.uai.PR``
    (a PR file holds ``log10 Z``, printed to a few digits: ``log_z_published_precision`` is half a
    unit of its last printed digit, in natural log); ``marginal_error`` is the largest absolute
    difference between our marginals and ``NAME.uai.MAR``'s over every variable and state (the
    MAR files print 6 significant digits, so agreement to 1e-6 is the best a file can show).
 3. **MAP** (only when ``NAME.uai.MAP`` is found): ``infer("exact", semiring="max")``;
-   ``map_log_p_gap`` is ``ln p(ours) - ln p(published)`` (unnormalised, evidence included; >= 0 up to
-   rounding when ours is a true maximiser), and whether the assignments are equal (ties may differ).
+   ``map_log_p_gap`` is ``ln p(ours) - ln p(published)`` (unnormalised, evidence included), and whether
+   the assignments are equal (ties may differ). Ours is an exact maximiser, so the gap is >= 0 up to
+   rounding; it agrees when the gap is >= -1e-6, and a gap above 1e-6 says the published assignment is
+   not a maximiser.
 4. **loopy BP** (a second column, cheap): ``infer("bp", max_iters=--bp-max-iters, tol=1e-9)``; its
    largest marginal difference to the published MAR, whether it converged, its seconds.
 
@@ -53,6 +57,7 @@ import decimal
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -63,8 +68,9 @@ from pathlib import Path
 import numpy as np
 
 import aifgraph
-from aifgraph.factorgraph import io
+from aifgraph.factorgraph import EliminationConfig, io
 from aifgraph.factorgraph.decode import log_joint
+from aifgraph.factorgraph.elimination import fitting_clique_tree
 from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES
 from results_file import RESULTS_DIR, write_results
 
@@ -72,7 +78,7 @@ MARGINAL_AGREEMENT = 1e-6
 """Marginals agree with a MAR file when no entry differs by more (its 6 significant digits allow it)."""
 
 MAP_AGREEMENT = 1e-6
-"""Our MAP agrees with a MAP file when ``ln p`` of the two assignments differ by no more."""
+"""Our MAP agrees with a MAP file when its ``ln p`` is at least the published assignment's less this."""
 
 POLL_SECONDS = 0.1
 """How often the parent reads a running child's peak RSS and checks its time limit."""
@@ -127,35 +133,22 @@ def run_instance(model: Path, answers: dict[str, Path], settings: Settings) -> N
     emit({"stage": "read", "variables": len(graph.variables), "factors": len(graph.factors),
           "read_seconds": time.perf_counter() - start})
     start = time.perf_counter()
-    tree = graph.clique_tree()
-    entries, predicted = tree.largest_clique_entries, tree.predicted_bytes
-    emit({"stage": "order", "order_seconds": time.perf_counter() - start,
-          "largest_clique_variables": tree.largest_clique, "largest_clique_entries": entries,
-          "predicted_gib": predicted / 2**30, "heuristic": tree.heuristic})
+    names = [v.name for v in graph.variables]
     published = io.read_marginals(answers["MAR"]) if "MAR" in answers else None
-    if entries > settings.max_clique_entries:
-        emit({"stage": "skip", "status": f"over the limit: {entries:.4g} entries"})
-    elif predicted > settings.max_gib * 2**30:
-        emit({"stage": "skip", "status": f"over the memory budget: {predicted / 2**30:.3g} GiB predicted"})
+    try:
+        tree = fitting_clique_tree(graph.compile(), EliminationConfig(), settings.max_clique_entries, names)
+    except ValueError as refusal:
+        entries = float(re.search(r"a clique table of (\S+) entries", str(refusal)).group(1))
+        emit({"stage": "skip", "order_seconds": time.perf_counter() - start, "largest_clique_entries_at_least": entries,
+              "status": f"over the limit: at least {entries:.4g} entries"})
     else:
-        start = time.perf_counter()
-        result = graph.infer("exact", max_clique_entries=settings.max_clique_entries)
-        row = {"stage": "exact", "exact_seconds": time.perf_counter() - start, "log_z": result.log_z,
-               "possible": result.possible, "peak_mib": peak_rss_mib()}
-        if "PR" in answers:
-            row["log_z_published"] = io.read_partition(answers["PR"])
-            row["log_z_error"] = abs(result.log_z - row["log_z_published"])
-            row["log_z_published_precision"] = published_precision(answers["PR"])
-        if published is not None and result.possible:
-            row["marginal_error"] = largest_difference([result.marginal(v) for v in graph.variables], published)
-        emit(row)
-        if "MAP" in answers:
-            start = time.perf_counter()
-            best = graph.infer("exact", semiring="max", max_clique_entries=settings.max_clique_entries)
-            theirs = io.read_map(answers["MAP"])
-            emit({"stage": "map", "map_seconds": time.perf_counter() - start, "map_log_p": best.log_z,
-                  "map_log_p_gap": best.log_z - log_joint(best.problem, theirs),
-                  "map_same_assignment": bool(np.array_equal(best.assignment, theirs))})
+        emit({"stage": "order", "order_seconds": time.perf_counter() - start,
+              "largest_clique_variables": tree.largest_clique, "largest_clique_entries": tree.largest_clique_entries,
+              "predicted_gib": tree.predicted_bytes / 2**30, "heuristic": tree.heuristic})
+        if tree.predicted_bytes > settings.max_gib * 2**30:
+            emit({"stage": "skip", "status": f"over the memory budget: {tree.predicted_bytes / 2**30:.3g} GiB predicted"})
+        else:
+            exact_stages(graph, answers, published, settings)
     start = time.perf_counter()
     bp = graph.infer("bp", max_iters=settings.bp_max_iters, tol=settings.bp_tol)
     row = {"stage": "bp", "bp_seconds": time.perf_counter() - start, "bp_converged": bp.converged,
@@ -163,6 +156,28 @@ def run_instance(model: Path, answers: dict[str, Path], settings: Settings) -> N
     if published is not None and bp.possible:
         row["bp_marginal_error"] = largest_difference([bp.marginal(v) for v in graph.variables], published)
     emit(row)
+
+
+def exact_stages(graph, answers: dict[str, Path], published: list[np.ndarray] | None, settings: Settings) -> None:
+    """The exact stage (log Z and marginals against PR and MAR) and, with a MAP file, the MAP stage."""
+    start = time.perf_counter()
+    result = graph.infer("exact", max_clique_entries=settings.max_clique_entries)
+    row = {"stage": "exact", "exact_seconds": time.perf_counter() - start, "log_z": result.log_z,
+           "possible": result.possible, "peak_mib": peak_rss_mib()}
+    if "PR" in answers:
+        row["log_z_published"] = io.read_partition(answers["PR"])
+        row["log_z_error"] = abs(result.log_z - row["log_z_published"])
+        row["log_z_published_precision"] = published_precision(answers["PR"])
+    if published is not None and result.possible:
+        row["marginal_error"] = largest_difference([result.marginal(v) for v in graph.variables], published)
+    emit(row)
+    if "MAP" in answers:
+        start = time.perf_counter()
+        best = graph.infer("exact", semiring="max", max_clique_entries=settings.max_clique_entries)
+        theirs = io.read_map(answers["MAP"])
+        emit({"stage": "map", "map_seconds": time.perf_counter() - start, "map_log_p": best.log_z,
+              "map_log_p_gap": best.log_z - log_joint(best.problem, theirs),
+              "map_same_assignment": bool(np.array_equal(best.assignment, theirs))})
 
 
 def answer_files(model: Path, answers: list[Path]) -> dict[str, Path]:
@@ -241,14 +256,15 @@ def measure(model: Path, answers: list[Path], settings: Settings, driver: str | 
 
 def agrees(row: dict) -> bool:
     """Whether the exact answers match every published one found (log Z to the PR file's printed
-    precision, marginals to :data:`MARGINAL_AGREEMENT`, MAP ``ln p`` to :data:`MAP_AGREEMENT`)."""
+    precision, marginals to :data:`MARGINAL_AGREEMENT`, the MAP's ``ln p`` at least the published
+    assignment's, to :data:`MAP_AGREEMENT`)."""
     checks = []
     if "log_z_error" in row:
         checks.append(row["log_z_error"] <= row["log_z_published_precision"] + 1e-12)
     if "marginal_error" in row:
         checks.append(row["marginal_error"] <= MARGINAL_AGREEMENT)
     if "map_log_p_gap" in row:
-        checks.append(abs(row["map_log_p_gap"]) <= MAP_AGREEMENT)
+        checks.append(row["map_log_p_gap"] >= -MAP_AGREEMENT)
     return bool(checks) and all(checks)
 
 
@@ -294,7 +310,9 @@ def summary(rows: dict[str, dict], settings: Settings) -> dict:
             rows[name].get("log_z_error", math.inf) <= rows[name].get("log_z_published_precision", 0.0) + 1e-12
             for name in solved),
         "map_checked": sum("map_log_p_gap" in rows[name] for name in solved),
-        "map_within_1e-6": sum(abs(rows[name].get("map_log_p_gap", math.inf)) <= MAP_AGREEMENT for name in solved),
+        "map_at_least_as_good": sum(rows[name].get("map_log_p_gap", -math.inf) >= -MAP_AGREEMENT for name in solved),
+        "map_better_than_published": sum(rows[name].get("map_log_p_gap", -math.inf) > MAP_AGREEMENT
+                                         for name in solved),
         "timeout_seconds": settings.timeout,
     }
 
@@ -306,7 +324,8 @@ def summary_line(s: dict) -> str:
             f"{s['agree_with_published']} of {s['solved_with_published_answers']} agree with every published answer "
             f"(marginals to 1e-6: {s['marginals_within_1e-6']}; log Z to the PR file's printed precision: "
             f"{s['log_z_within_published_precision']}, to 1e-6: {s['log_z_within_1e-6']}; "
-            f"MAP ln p to 1e-6: {s['map_within_1e-6']} of {s['map_checked']})")
+            f"MAP at least as probable as the published one: {s['map_at_least_as_good']} of {s['map_checked']}, "
+            f"more probable by over 1e-6 in ln p: {s['map_better_than_published']})")
 
 
 def cell(value, form: str) -> str:
@@ -336,7 +355,8 @@ def markdown(report: dict) -> str:
     ]
     for name, row in report["instances"].items():
         clique = (f"{row['largest_clique_variables']} / {row['largest_clique_entries']:.3g}"
-                  if "largest_clique_entries" in row else "")
+                  if "largest_clique_entries" in row else
+                  f">= {row['largest_clique_entries_at_least']:.3g}" if "largest_clique_entries_at_least" in row else "")
         bp = cell(row.get("bp_marginal_error"), ".2g")
         if "bp_converged" in row and not row["bp_converged"]:
             bp += " (not converged)"
@@ -358,7 +378,8 @@ def main(folder: Path, answers: list[Path], settings: Settings, name: str, drive
     rows = {}
     for model in models:
         rows[model.name] = row = measure(model, answers, settings, driver)
-        print(f"{model.name:<28} V={row.get('variables', '?'):<6} clique {row.get('largest_clique_entries', math.nan):9.3g}"
+        entries = row.get("largest_clique_entries", row.get("largest_clique_entries_at_least", math.nan))
+        print(f"{model.name:<28} V={row.get('variables', '?'):<6} clique {entries:9.3g}"
               f"  lnZ err {row.get('log_z_error', math.nan):8.2g}  mar err {row.get('marginal_error', math.nan):8.2g}"
               f"  {row.get('exact_seconds', math.nan):7.2f} s  {row.get('peak_mib') or math.nan:6.0f} MiB"
               f"  bp err {row.get('bp_marginal_error', math.nan):8.2g}  {row['status']}", flush=True)

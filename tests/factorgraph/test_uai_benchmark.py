@@ -51,7 +51,8 @@ def test_peak_memory_and_times_are_recorded(row):
 
 def test_an_instance_above_the_clique_limit_is_skipped_before_any_table():
     skipped = uai.measure(MODEL, [], uai.Settings(max_clique_entries=2**20, bp_max_iters=1), None)
-    assert skipped["status"] == "over the limit: 2.097e+06 entries"
+    assert skipped["status"].startswith("over the limit: at least ")
+    assert skipped["largest_clique_entries_at_least"] > 2**20
     assert "log_z" not in skipped and "agrees" not in skipped
 
 
