@@ -300,6 +300,7 @@ def summary(rows: dict[str, dict], settings: Settings) -> dict:
         "over_the_memory_budget": sum(row["status"].startswith("over the memory") for row in rows.values()),
         "timed_out_before_exact": sum(row["status"].startswith("timeout") and "log_z" not in row
                                       for row in rows.values()),
+        "timed_out_after_exact": sum(row["status"].startswith("timeout") and "log_z" in row for row in rows.values()),
         "failed": sum(row["status"].startswith("failed") for row in rows.values()),
         "solved_with_published_answers": len(checked),
         "agree_with_published": sum(rows[name]["agrees"] for name in checked),
@@ -320,7 +321,8 @@ def summary(rows: dict[str, dict], settings: Settings) -> dict:
 def summary_line(s: dict) -> str:
     return (f"{s['solved_exactly_within_limit']} of {s['instances']} solved exactly within {s['timeout_seconds']:g} s "
             f"({s['over_the_clique_limit']} over the clique limit, {s['over_the_memory_budget']} over the memory "
-            f"budget, {s['timed_out_before_exact']} timed out, {s['failed']} failed); "
+            f"budget, {s['timed_out_before_exact']} timed out, {s['failed']} failed; "
+            f"{s['timed_out_after_exact']} of the solved timed out later, in the MAP or BP stage); "
             f"{s['agree_with_published']} of {s['solved_with_published_answers']} agree with every published answer "
             f"(marginals to 1e-6: {s['marginals_within_1e-6']}; log Z to the PR file's printed precision: "
             f"{s['log_z_within_published_precision']}, to 1e-6: {s['log_z_within_1e-6']}; "
@@ -341,7 +343,10 @@ def markdown(report: dict) -> str:
         f"killed after {settings['timeout']:g} s; clique limit {settings['max_clique_entries']:.4g} entries, "
         f"memory budget {settings['max_gib']:g} GiB predicted. Errors are absolute: log Z in natural log against "
         "the PR file (printed to 4-6 digits, so agreement is to its printed precision, not 1e-6); marginals, the "
-        "largest difference to the MAR file over every variable and state (6 significant digits). Seconds: the "
+        "largest difference to the MAR file over every variable and state (6 significant digits). MAP ln p gap: "
+        "ln p of our exact MAP less that of the MAP file's assignment (positive: the published one is not a "
+        "maximiser). A largest clique `>= N`: no order fits the limit, N is where the search stopped. "
+        f"Published answers next to the models, then in {', '.join(report['answers']) or 'no other folder'}. Seconds: the "
         "exact run (order search apart, in `order s`). Peak MiB: the child's peak RSS. BP: loopy BP "
         f"(max_iters={settings['bp_max_iters']}, tol={settings['bp_tol']:g}), its largest marginal error. "
         f"Load average {report['load_average_before']} before, {report['load_average_after']} after; "
