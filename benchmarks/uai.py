@@ -146,7 +146,8 @@ def run_instance(model: Path, answers: dict[str, Path], settings: Settings) -> N
               "largest_clique_variables": tree.largest_clique, "largest_clique_entries": tree.largest_clique_entries,
               "predicted_gib": tree.predicted_bytes / 2**30, "heuristic": tree.heuristic})
         if tree.predicted_bytes > settings.max_gib * 2**30:
-            emit({"stage": "skip", "status": f"over the memory budget: {tree.predicted_bytes / 2**30:.3g} GiB predicted"})
+            gib = tree.predicted_bytes / 2**30
+            emit({"stage": "skip", "status": f"over the memory budget: {gib:.3g} GiB predicted"})
         else:
             exact_stages(graph, answers, published, settings)
     start = time.perf_counter()
@@ -346,7 +347,8 @@ def markdown(report: dict) -> str:
         "largest difference to the MAR file over every variable and state (6 significant digits). MAP ln p gap: "
         "ln p of our exact MAP less that of the MAP file's assignment (positive: the published one is not a "
         "maximiser). A largest clique `>= N`: no order fits the limit, N is where the search stopped. "
-        f"Published answers next to the models, then in {', '.join(report['answers']) or 'no other folder'}. Seconds: the "
+        f"Published answers next to the models, then in {', '.join(report['answers']) or 'no other folder'}. "
+        "Seconds: the "
         "exact run (order search apart, in `order s`). Peak MiB: the child's peak RSS. BP: loopy BP "
         f"(max_iters={settings['bp_max_iters']}, tol={settings['bp_tol']:g}), its largest marginal error. "
         f"Load average {report['load_average_before']} before, {report['load_average_after']} after; "
@@ -359,9 +361,10 @@ def markdown(report: dict) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row in report["instances"].items():
-        clique = (f"{row['largest_clique_variables']} / {row['largest_clique_entries']:.3g}"
-                  if "largest_clique_entries" in row else
-                  f">= {row['largest_clique_entries_at_least']:.3g}" if "largest_clique_entries_at_least" in row else "")
+        if "largest_clique_entries" in row:
+            clique = f"{row['largest_clique_variables']} / {row['largest_clique_entries']:.3g}"
+        else:
+            clique = f">= {row['largest_clique_entries_at_least']:.3g}" if "largest_clique_entries_at_least" in row else ""
         bp = cell(row.get("bp_marginal_error"), ".2g")
         if "bp_converged" in row and not row["bp_converged"]:
             bp += " (not converged)"
