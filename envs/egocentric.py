@@ -52,6 +52,15 @@ def openable(cells: np.ndarray) -> np.ndarray:
     return (cells[..., 0] == DOOR) & (cells[..., 2] == CLOSED)
 
 
+def ahead_of(mask: np.ndarray) -> np.ndarray:
+    """``(W, H, 4)`` bools: for each cell ``[x, y]`` of ``mask`` ``(W, H)`` and each heading, ``mask`` at the cell
+    ahead (False beyond the grid's edge)."""
+    mask = np.asarray(mask, dtype=bool)
+    width, height = mask.shape
+    padded = np.pad(mask, 1, constant_values=False)
+    return np.stack([padded[1 + dx:1 + dx + width, 1 + dy:1 + dy + height] for dx, dy in HEADING_VECTORS], axis=2)
+
+
 def view_offsets(view_size: int) -> tuple[np.ndarray, np.ndarray]:
     """``(ahead, right)``, two ``(V, V)`` int arrays indexed like ``image[i, j]``: how far each view cell is in
     front of the agent and to its right."""

@@ -8,7 +8,6 @@ The commands' parsers are built in `experiments.cli`; this module runs them (``U
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Sequence
 from importlib.metadata import version as package_version
 from pathlib import Path
@@ -23,7 +22,7 @@ from aifgraph.experiments import agents, files
 from aifgraph.experiments.agents import source_hash
 from aifgraph.experiments.cell_episode import CELL_AGENTS, run_cell_episode
 from aifgraph.experiments.cell_scoring import places_in_world
-from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of, run_sweep
+from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of
 
 DEFAULT_ROOM_SIZE = 5
 """Floor tiles per room side of a project world built at tile level when ``--room-size`` is not given."""
@@ -227,28 +226,14 @@ def check_env_list(text: str) -> list[str]:
     return names
 
 
-def sweep(args, output_dir) -> int:
-    """``sweep``: run, resume and report (``summary.md``, ``coverage.png``)."""
+def sweep(args, output_dir, swept) -> int:
+    """``sweep``: run, resume and report (``summary.md``, ``coverage.png``). ``output_dir`` and ``swept(command,
+    specs, run, out, args, **options)`` (the sweep with its progress and warnings) are the command line's own
+    (`experiments.cli`)."""
     specs = sweep_specs(args.envs, args.agents, args.runs, args.max_steps)
     out = output_dir(args.out or Path("results", "sweep"), "--out")
     with files.DirectoryLock(out):
-        runs_file = out / RUNS_FILE
-        if runs_file.exists() and not args.resume and runs_file.read_bytes().strip():
-            raise CellUsageError(f"{runs_file} already holds runs: pass --resume to continue it, or choose --out")
-        bar = tqdm(desc="sweep", unit="run", disable=args.no_progress)
-
-        def progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
-
-        def warn(message: str) -> None:
-            print(f"aifgraph sweep: warning: {message}", file=sys.stderr)
-
-        try:
-            records = run_sweep(specs, run_spec, out, resume=args.resume, jobs=args.jobs, progress=progress,
-                                fingerprint=fingerprint, fields=RUN_FIELDS, warn=warn)
-        finally:
-            bar.close()
+        records = swept("sweep", specs, run_spec, out, args, fingerprint=fingerprint, fields=RUN_FIELDS)
         table = summary_table(records)
         files.write_text(out / "summary.md", summary_markdown(records, table, figure=not args.no_figures))
         paths = [out / RUNS_FILE, out / "summary.md"]

@@ -123,7 +123,6 @@ class CellEpisode:
         poses: the true ``(x, y, heading)`` at each step (index ``t`` = step ``t``).
         actions: the action taken at each step but the last.
         seen_count: reachable cells seen by each step.
-        seen: ``(W, H)`` bools, the world cells seen by the end.
         first_seen: ``(W, H)`` ints, the step at which each world cell was first seen (-1: never).
     """
 
@@ -132,8 +131,12 @@ class CellEpisode:
     poses: list[tuple[int, int, int]] = field(default_factory=list)
     actions: list[int] = field(default_factory=list)
     seen_count: list[int] = field(default_factory=list)
-    seen: np.ndarray | None = None
     first_seen: np.ndarray | None = None
+
+    @property
+    def seen(self) -> np.ndarray:
+        """``(W, H)`` bools: the world cells seen by the end."""
+        return self.first_seen >= 0
 
     def coverage_curve(self) -> tuple[list[int], list[float]]:
         """``(steps, coverage)``: the steps at which the coverage changed (step 0 first) and its value from
@@ -164,7 +167,8 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         left to explore), ``terminated`` (the episode ended), ``map_correct`` / ``rooms_mapped_twice`` /
         ``false_edges`` / ``places`` / ``rooms_without_place`` of the final map of places
         (`experiments.cell_scoring`; the first four None for an agent with no map of places),
-        ``pose_conflicts`` (views that disagreed with the agent's map), ``cpu_ms_per_step_median`` and ``cpu_seconds`` (the agent's).
+        ``pose_conflicts`` (views that disagreed with the agent's map), ``cpu_ms_per_step_median`` and
+        ``cpu_seconds`` (the agent's).
     """
     check_agent_name(agent)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -174,17 +178,16 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
     limit = default_step_limit(task) if max_steps is None else max_steps
     if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
         raise ValueError(f"max_steps must be None or an int >= 1, got {max_steps!r}")
-    seen = np.zeros(task.shape, dtype=bool)
     first_seen = np.full(task.shape, -1, dtype=np.int64)
-    episode = CellEpisode(summary={}, agent=None)  # type: ignore[arg-type]
+    episode = CellEpisode(summary={}, agent=None, first_seen=first_seen)  # type: ignore[arg-type]
 
     def look() -> int:
         xs, ys = task.seen()
-        fresh = ~seen[xs, ys]
+        fresh = first_seen[xs, ys] < 0
         first_seen[xs[fresh], ys[fresh]] = len(episode.actions)
-        seen[xs, ys] = True
         episode.poses.append(task.pose)
-        episode.seen_count.append(int((seen & truth.reachable).sum()))
+        before = episode.seen_count[-1] if episode.seen_count else 0
+        episode.seen_count.append(before + int(truth.reachable[xs[fresh], ys[fresh]].sum()))
         return episode.seen_count[-1]
 
     began = time.process_time()
@@ -211,13 +214,12 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
             steps_coverage = len(episode.actions)
         if on_step is not None:
             on_step(len(episode.actions), limit)
-    episode.seen, episode.first_seen = seen, first_seen
     scored = ({"map_correct": None, "rooms_mapped_twice": None, "false_edges": None, "places": None}
               if explorer.place_map is None else place_map_errors(explorer.place_map, explorer.cell_map, truth))
     episode.summary = {
         "env": task.name, "agent": agent, "description": CELL_AGENTS[agent], "seed": int(seed),
         "start": list(truth.start), "reachable_cells": truth.n_reachable, "rooms": truth.n_rooms,
-        "coverage": truth.coverage(seen), "steps_coverage": steps_coverage, "steps_run": len(episode.actions),
+        "coverage": truth.coverage(episode.seen), "steps_coverage": steps_coverage, "steps_run": len(episode.actions),
         "max_steps": int(limit), "finished": finished, "terminated": bool(terminated),
         **scored, "pose_conflicts": explorer.cell_map.conflicts,
         "cpu_ms_per_step_median": float(np.median(cpu)) * 1e3, "cpu_seconds": float(np.sum(cpu)),

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from minigrid.core.constants import OBJECT_TO_IDX
 
-from aifgraph.envs.egocentric import FLOOR, GOAL, HEADING_VECTORS, openable, standable
+from aifgraph.envs.egocentric import FLOOR, GOAL, HEADING_VECTORS, ahead_of, openable, standable
 from aifgraph.envs.minigrid_cells import MiniGridTask
 from aifgraph.envs.palette import COLOUR_NAMES
 from aifgraph.experiments.cell_episode import run_cell_episode
@@ -61,11 +61,7 @@ class Goal:
 
     def facing(self, codes: np.ndarray) -> np.ndarray:
         """``(W, H, 4)`` bools: the poses facing a goal cell from the cell before it."""
-        cells = self.cells(codes)
-        padded = np.pad(cells, 1, constant_values=False)
-        width, height = cells.shape
-        return np.stack([padded[1 + dx:1 + dx + width, 1 + dy:1 + dy + height] for dx, dy in HEADING_VECTORS],
-                        axis=2)
+        return ahead_of(self.cells(codes))
 
 
 def parse_goal(text: str | int) -> Goal:
@@ -134,7 +130,8 @@ def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int
     shortest = shortest_moves(grid, start, target)
     limit = GOAL_STEPS_PER_CELL * task.truth.n_reachable if max_steps is None else max_steps
     agent.seek(target)
-    steps, reached = 0, _reached(task, target)
+    reach = target.poses(grid)  # the goal's cells do not move; only doors change as the agent opens them
+    steps, reached = 0, bool(reach[task.pose])
     while not reached and steps < limit:
         action = agent.act()
         if action is None:
@@ -142,7 +139,7 @@ def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int
         obs, *_ = task.env.step(action)
         agent.observe(action, obs)
         steps += 1
-        reached = _reached(task, target)
+        reached = bool(reach[task.pose])
     return {"env": task.name, "goal": target.name, "seed": int(seed), "explore_steps": explored.summary["steps_run"],
             "map_correct": explored.summary["map_correct"], "start": list(start), "reached": bool(reached),
             "steps": steps, "shortest": shortest,
@@ -151,14 +148,4 @@ def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int
 
 
 def _within_reach(task: MiniGridTask) -> np.ndarray:
-    padded = np.pad(task.truth.reachable, 1, constant_values=False)
-    width, height = task.truth.reachable.shape
-    near = task.truth.reachable.copy()
-    for dx, dy in HEADING_VECTORS:
-        near |= padded[1 + dx:1 + dx + width, 1 + dy:1 + dy + height]
-    return near
-
-
-def _reached(task: MiniGridTask, goal: Goal) -> bool:
-    x, y, heading = task.pose
-    return bool(goal.poses(task.grid_codes())[x, y, heading])
+    return task.truth.reachable | ahead_of(task.truth.reachable).any(axis=2)

@@ -730,29 +730,36 @@ def cmd_reproduce(args) -> int:
     specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
     out = _output_dir(args.out or Path("results", "quick" if args.quick else "reproduce"), "--out")
     with files.DirectoryLock(out):  # held across the sweep and its reports
-        runs_file = out / RUNS_FILE
-        if runs_file.exists() and not args.resume and runs_file.read_bytes().strip():
-            raise UsageError(f"{runs_file} already holds runs: pass --resume to continue it, or choose --out")
-        bar = tqdm(desc="reproduce", unit="run", disable=args.no_progress, smoothing=0.1)
-
-        def progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
-
-        def warn(message: str) -> None:
-            print(f"{PROG} reproduce: warning: {message}", file=sys.stderr)
-
-        try:
-            records = run_sweep(specs, agents.run_spec, out, resume=args.resume, jobs=args.jobs,
-                                executor=args.executor, scheduler=args.scheduler, progress=progress,
-                                fingerprint=agents.fingerprint, fields=agents.RUN_FIELDS, warn=warn)
-        finally:
-            bar.close()
+        records = _swept("reproduce", specs, agents.run_spec, out, args, executor=args.executor,
+                         scheduler=args.scheduler, fingerprint=agents.fingerprint, fields=agents.RUN_FIELDS)
         paths = write_reports(records, out, figures=not args.no_figures, quick=args.quick)
     cells = summarise(records, label="label")
     print(markdown_table(cells, oracle_by_world(records)))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
+
+
+def _swept(command: str, specs: list[RunSpec], run, out: Path, args, **options) -> list[dict]:
+    """The records of a sweep command's ``run_sweep`` into ``out`` (held by the caller), with its progress bar
+    and one-line warnings; a ``runs.jsonl`` already holding runs is refused unless ``args.resume``.
+    ``options`` go to ``run_sweep`` (the executor, the fingerprint, the fields)."""
+    runs_file = out / RUNS_FILE
+    if runs_file.exists() and not args.resume and runs_file.read_bytes().strip():
+        raise UsageError(f"{runs_file} already holds runs: pass --resume to continue it, or choose --out")
+    bar = tqdm(desc=command, unit="run", disable=args.no_progress, smoothing=0.1)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    def warn(message: str) -> None:
+        print(f"{PROG} {command}: warning: {message}", file=sys.stderr)
+
+    try:
+        return run_sweep(specs, run, out, resume=args.resume, jobs=args.jobs, progress=progress, warn=warn,
+                         **options)
+    finally:
+        bar.close()
 
 
 def write_reports(records: list[dict], out: Path, *, figures: bool = True, quick: bool = False) -> list[Path]:
@@ -871,7 +878,7 @@ def cmd_goal(args) -> int:
 
 def cmd_sweep(args) -> int:
     try:
-        return cell_cli.sweep(args, _output_dir)
+        return cell_cli.sweep(args, _output_dir, _swept)
     except cell_cli.CellUsageError as error:
         raise UsageError(str(error)) from None
 

@@ -92,8 +92,9 @@ class HierarchicalAgent:
     def act(self) -> int | None:
         if self._goal is not None:
             return self._seek()
-        if self.top is None or not self.cell_map.frontier_poses().any():  # nothing left unseen: finished
-            return self.motion.choose(self.cell_map, self.rng)
+        frontier = self.cell_map.frontier_poses()
+        if self.top is None or not frontier.any():  # nothing left unseen: finished
+            return self.motion.choose(self.cell_map, self.rng, frontier)
         i, j, _ = self.cell_map.canvas_pose
         here = self.place_map.place_at(i, j)
         if self._exit is not None and here >= 0 and here != self._exit[1]:
@@ -102,7 +103,7 @@ class HierarchicalAgent:
         if self._roaming_from is not None and here >= 0 and here != self._roaming_from:
             self._roaming_from = None
         if self._exit is None and self._roaming_from is None and here >= 0:
-            inside = self.cell_map.frontier_poses() & (self.place_map.cell_place == here)[..., None]
+            inside = frontier & (self.place_map.cell_place == here)[..., None]
             if inside.any():
                 action = self.motion.choose(self.cell_map, self.rng, inside)
                 if action is not None:
@@ -117,7 +118,7 @@ class HierarchicalAgent:
             if action is not None:
                 return action
             self._roaming_from, self._exit = self._exit[1], None
-        return self.motion.choose(self.cell_map, self.rng)
+        return self.motion.choose(self.cell_map, self.rng, frontier)
 
     def _seek(self) -> int | None:
         reach = self._goal.poses(self.cell_map.code)

@@ -19,8 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aifgraph.envs.egocentric import FORWARD, TOGGLE, openable
-from aifgraph.models.cells import MINIGRID_ACTION, CellMap, PoseGraph, revealed
+from aifgraph.models.cells import MINIGRID_ACTION, CellMap, PoseGraph, revealed, through_doors
 
 
 def reachable_poses(graph: PoseGraph, start: int, until: np.ndarray | None = None
@@ -63,8 +62,6 @@ class NearestViewExplorer:
     def __init__(self, epistemic: bool = True) -> None:
         self.epistemic = bool(epistemic)
         self._target: tuple[int, int, int] | None = None
-        self.last_value = 0
-        """Cells the chosen view is expected to reveal (0 without ``epistemic``)."""
 
     def choose(self, cell_map: CellMap, rng: np.random.Generator, targets: np.ndarray | None = None) -> int | None:
         """MiniGrid's next action toward the chosen view, or None when none is reachable; ``targets``
@@ -80,7 +77,7 @@ class NearestViewExplorer:
             states, _, first = reachable_poses(graph, start, until)
             found = np.flatnonzero(states == kept)
             if found.size:
-                return self._action(cell_map, first[found[0]])
+                return through_doors(cell_map, MINIGRID_ACTION[first[found[0]]])
         states, depth, first = reachable_poses(graph, start, frontier.reshape(-1))
         targets = frontier.reshape(-1)[states]
         if not targets.any():
@@ -94,15 +91,9 @@ class NearestViewExplorer:
             value = revealed(cell_map, poses, doors_opened=True).astype(float)
         best = nearest[value == value.max()]
         index = int(best[0] if best.size == 1 else best[rng.integers(best.size)])
-        self.last_value = int(value.max())
         i, j, heading = graph.pose(states[index])
         self._target = (i - cell_map.origin[0], j - cell_map.origin[1], heading)
-        return self._action(cell_map, first[index])
-
-    @staticmethod
-    def _action(cell_map: CellMap, move: int) -> int:
-        action = MINIGRID_ACTION[move]
-        return TOGGLE if action == FORWARD and openable(cell_map.ahead()) else action
+        return through_doors(cell_map, MINIGRID_ACTION[first[index]])
 
     def _kept(self, cell_map: CellMap, graph: PoseGraph, frontier: np.ndarray, start: int) -> int | None:
         """The state of the target kept from an earlier step, while it is still a frontier pose other than the

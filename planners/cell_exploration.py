@@ -17,15 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from aifgraph.envs.egocentric import FORWARD, HEADING_VECTORS, LEFT, RIGHT, TOGGLE, openable, standable
-from aifgraph.models.cells import MINIGRID_ACTION, CellMap, PoseGraph
+from aifgraph.envs.egocentric import FORWARD, HEADING_VECTORS, LEFT, RIGHT, openable, standable
+from aifgraph.models.cells import MINIGRID_ACTION, CellMap, PoseGraph, through_doors
 
 from .frontier import FrontierPlanner
-
-
-def _through_doors(cell_map: CellMap, action: int) -> int:
-    """``toggle`` in place of ``forward`` when a closed door is ahead."""
-    return TOGGLE if action == FORWARD and openable(cell_map.ahead()) else action
 
 
 class NearestFrontier:
@@ -42,7 +37,7 @@ class NearestFrontier:
         plan = self._search.plan(graph, start, np.ones(graph.num_actions, dtype=bool), rng)
         if plan is None:
             return None
-        return _through_doors(cell_map, MINIGRID_ACTION[plan.action])
+        return through_doors(cell_map, MINIGRID_ACTION[plan.action])
 
 
 class NoveltyWalker:
@@ -62,7 +57,7 @@ class NoveltyWalker:
         counts = np.asarray(counts)
         least = np.flatnonzero(counts == counts.min())
         action = actions[int(least[0] if least.size == 1 else least[rng.integers(least.size)])]
-        return _through_doors(cell_map, action)
+        return through_doors(cell_map, action)
 
 
 class RandomWalk:
@@ -73,4 +68,4 @@ class RandomWalk:
     def choose(self, cell_map: CellMap, rng: np.random.Generator) -> int:
         ahead = cell_map.ahead()
         actions = [LEFT, RIGHT] + ([FORWARD] if standable(ahead) or openable(ahead) else [])
-        return _through_doors(cell_map, actions[int(rng.integers(len(actions)))])
+        return through_doors(cell_map, actions[int(rng.integers(len(actions)))])

@@ -9,7 +9,8 @@ own frame, the start at ``(0, 0)``.
 
 from .cell_map import CellMap
 from .places import PlaceMap
-from .pose_graph import MINIGRID_ACTION, POSE_MOVES, PoseGraph
+from .pose_graph import MINIGRID_ACTION, POSE_MOVES, PoseGraph, through_doors
 from .visibility import revealed, view_coordinates, visible
 
-__all__ = ["MINIGRID_ACTION", "POSE_MOVES", "CellMap", "PlaceMap", "PoseGraph", "revealed", "view_coordinates", "visible"]
+__all__ = ["MINIGRID_ACTION", "POSE_MOVES", "CellMap", "PlaceMap", "PoseGraph", "revealed", "through_doors",
+           "view_coordinates", "visible"]

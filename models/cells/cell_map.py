@@ -21,7 +21,8 @@ import numpy as np
 from scipy import ndimage
 
 from aifgraph.envs.egocentric import (
-    DOOR, FORWARD, HEADING_VECTORS, LEFT, RIGHT, UNSEEN, check_observation, openable, standable, view_to_world)
+    DOOR, FORWARD, HEADING_VECTORS, LEFT, RIGHT, UNSEEN, ahead_of, check_observation, openable, standable,
+    view_to_world)
 
 _FOUR_NEIGHBOURS = ndimage.generate_binary_structure(2, 1)
 GROWTH_MARGIN = 8
@@ -156,11 +157,4 @@ class CellMap:
     def frontier_poses(self) -> np.ndarray:
         """``(W, H, 4)`` bools: passable cells whose cell ahead at that heading is unseen (Yamauchi's frontier,
         facing the unknown)."""
-        seen = np.pad(self.seen(), 1, constant_values=False)
-        passable = self.passable()
-        width, height = self.shape
-        poses = np.zeros((width, height, 4), dtype=bool)
-        for heading, (dx, dy) in enumerate(HEADING_VECTORS):
-            ahead_seen = seen[1 + dx:1 + dx + width, 1 + dy:1 + dy + height]
-            poses[..., heading] = passable & ~ahead_seen
-        return poses
+        return self.passable()[..., None] & ~ahead_of(self.seen())

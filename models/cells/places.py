@@ -2,9 +2,9 @@
 what it looks like, and the exits between them.
 
 At each step the passable cells of the :class:`CellMap` are cut into places at their doors and one-cell gaps
-(`envs.grid_regions`; a goal counts as floor, a cell never seen as a wall). A place found now is *recognised* as the known
-place whose cells it covers most (its dead-reckoned position: rooms that look alike are told apart by where
-they are); a place found now that covers no known place is new, and one that covers two known places (an
+(`envs.grid_regions`; a goal counts as floor, a cell never seen as a wall). A place found now is *recognised* as
+the known place whose cells it covers most (its dead-reckoned position: rooms that look alike are told apart by
+where they are); a place found now that covers no known place is new, and one that covers two known places (an
 opening seen late) keeps the older identity and absorbs the other. A known place split in two keeps its
 identity in the larger part.
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aifgraph.envs.egocentric import FORWARD, HEADING_VECTORS, LEFT, RIGHT
+from aifgraph.envs.egocentric import FORWARD, HEADING_VECTORS, LEFT, RIGHT, TOGGLE, openable
 
 from .cell_map import CellMap
 
@@ -17,6 +17,12 @@ POSE_MOVES = (0, 1, 2)
 """The graph's moves: turn left, turn right, forward."""
 MINIGRID_ACTION = (LEFT, RIGHT, FORWARD)
 """MiniGrid's action for each of :data:`POSE_MOVES`."""
+
+
+def through_doors(cell_map: CellMap, action: int) -> int:
+    """MiniGrid's ``action`` as carried out from ``cell_map``'s last view: ``toggle`` in place of ``forward``
+    when a closed door is ahead (a forward move into it, in the graph, is opening it and stepping in)."""
+    return TOGGLE if action == FORWARD and openable(cell_map.ahead()) else action
 
 
 class PoseGraph:
