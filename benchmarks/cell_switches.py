@@ -8,8 +8,12 @@ stopping at full coverage):
   (``NearestViewExplorer(epistemic=False)``);
 - ``+ EFE``: among the nearest frontier poses, the one whose view would reveal the most cells (the motion
   level of the hierarchical agent, alone: agent ``motion_places``);
-- ``+ cognitive map (hierarchical)``: the motion level explores the current place, the paper's model over
-  places names the exit to take once it is explored (agent ``hierarchical``).
+- ``+ cognitive map``: the motion level explores the current place, the paper's model over places names the
+  exit to take once it is explored (``HierarchicalAgent`` with neither switch below);
+- ``+ exit costs``: the cognitive map is told the motion level's cost of each exit, and of the nearest
+  unvisited places it prefers takes one behind the cheapest exit;
+- ``+ dead ends by sight (hierarchical)``: a dead end seen whole from outside is taken in by the cognitive map
+  without being walked into (agent ``hierarchical``; `experiments.hierarchical` describes both switches).
 
 For each world: mean primitive steps to full coverage, the paired ratio to ``frontier``, the share of seeds
 where the variant took fewer / more steps, and the median CPU ms per step. Writes
@@ -29,18 +33,24 @@ from pathlib import Path
 import numpy as np
 
 from aifgraph.envs.minigrid_cells import make_task
-from aifgraph.experiments.cell_episode import run_cell_episode
+from aifgraph.experiments.cell_episode import Explorer, run_cell_episode
+from aifgraph.experiments.hierarchical import HierarchicalAgent
 from aifgraph.experiments.summary import PAPER_WORLDS
 from aifgraph.planners.cell_efe import NearestViewExplorer
 
 RESULTS = Path(__file__).resolve().parent / "results"
 ENVS = ("MiniGrid-MultiRoom-N6-v0", "MiniGrid-FourRooms-v0", *(f"{w}@5" for w in PAPER_WORLDS))
 VARIANTS = {
-    "frontier": ("frontier", lambda: None),
-    "+ kept target": ("motion_places", lambda: NearestViewExplorer(epistemic=False)),
-    "+ EFE": ("motion_places", lambda: None),
-    "+ cognitive map (hierarchical)": ("hierarchical", lambda: None),
+    "frontier": ("frontier", None),
+    "+ kept target": ("motion_places",
+                      lambda obs, seed: Explorer("motion_places", obs, seed, NearestViewExplorer(epistemic=False))),
+    "+ EFE": ("motion_places", None),
+    "+ cognitive map": ("hierarchical",
+                        lambda obs, seed: HierarchicalAgent(obs, seed, exit_costs=False, dead_ends_by_sight=False)),
+    "+ exit costs": ("hierarchical", lambda obs, seed: HierarchicalAgent(obs, seed, dead_ends_by_sight=False)),
+    "+ dead ends by sight (hierarchical)": ("hierarchical", None),
 }
+"""Each variant: the agent it is (a name of ``CELL_AGENTS``) and how it is built (None: as that agent)."""
 
 
 def measure(envs, seeds: int) -> list[dict]:
@@ -48,8 +58,8 @@ def measure(envs, seeds: int) -> list[dict]:
     for env in envs:
         task = make_task(env)
         for seed in range(seeds):
-            for variant, (agent, policy) in VARIANTS.items():
-                summary = run_cell_episode(task, agent, seed, policy=policy()).summary
+            for variant, (agent, build) in VARIANTS.items():
+                summary = run_cell_episode(task, agent, seed, build=build).summary
                 records.append({"env": env, "variant": variant, "seed": seed,
                                 "steps_coverage": summary["steps_coverage"],
                                 "map_correct": summary["map_correct"],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from aifgraph.envs.generate import random_world_of_spec
 from aifgraph.envs.layout import parse_layout
 from aifgraph.envs.world import World
 
@@ -71,8 +72,9 @@ def named_world(name: str) -> World:
 
 
 def resolve_world(world: World | str | None = None, layout: str | None = None) -> World:
-    """The world an environment is asked for: ``world`` (a `World` or a name in `WORLD_NAMES`) or ``layout``
-    (layout text for `parse_layout`), exactly one of the two."""
+    """The world an environment is asked for: ``world`` (a `World`, a name in `WORLD_NAMES` or a random world's
+    spec ``random:ROWSxCOLS:COLOURS:SEED``, `envs.generate.random_world_of_spec`) or ``layout`` (layout text for
+    `parse_layout`), exactly one of the two."""
     if (world is None) == (layout is None):
         raise ValueError(
             "give exactly one of world (a World or one of the names " + ", ".join(WORLD_NAMES) + ") "
@@ -83,5 +85,5 @@ def resolve_world(world: World | str | None = None, layout: str | None = None) -
     if isinstance(world, World):
         return world
     if isinstance(world, str):
-        return named_world(world)
+        return random_world_of_spec(world) if world.startswith("random:") else named_world(world)
     raise TypeError(f"world must be a World or a world name, got {type(world).__name__}")

@@ -95,13 +95,12 @@ class Explorer:
             self.place_map.update(self.cell_map)
 
 
-def make_agent(name: str, obs, seed: int, policy=None) -> CellAgent:
-    """The cell-level agent ``name`` (a key of :data:`CELL_AGENTS`) from its first observation; ``policy``
-    replaces the choice of an :class:`Explorer` (for ablations)."""
+def make_agent(name: str, obs, seed: int) -> CellAgent:
+    """The cell-level agent ``name`` (a key of :data:`CELL_AGENTS`) from its first observation."""
     check_agent_name(name)
-    if name == "hierarchical" and policy is None:
+    if name == "hierarchical":
         return HierarchicalAgent(obs, seed)
-    return Explorer(name, obs, seed, policy)
+    return Explorer(name, obs, seed)
 
 
 def check_agent_name(name: str) -> str:
@@ -156,9 +155,11 @@ class CellEpisode:
 
 def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int | None = None,
                      stop_at_full_coverage: bool = True,
-                     on_step: Callable[[int, int], None] | None = None, policy=None) -> CellEpisode:
+                     on_step: Callable[[int, int], None] | None = None,
+                     build: Callable[[object, int], CellAgent] | None = None) -> CellEpisode:
     """Run ``agent`` (a name of :data:`CELL_AGENTS`) in ``task`` reset with ``seed`` (module docstring);
-    ``policy`` replaces the agent's choice (:class:`Explorer`).
+    ``build(obs, seed)`` makes the agent in place of :func:`make_agent` (a variant of ``agent``, for
+    ablations; the summary still names ``agent``).
 
     Returns:
         the :class:`CellEpisode`; its summary holds ``env``, ``agent``, ``seed``, ``start`` (true ``x, y``),
@@ -191,7 +192,7 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         return episode.seen_count[-1]
 
     began = time.process_time()
-    explorer = make_agent(agent, obs, int(seed), policy)
+    explorer = make_agent(agent, obs, int(seed)) if build is None else build(obs, int(seed))
     cpu = [time.process_time() - began]
     episode.agent = explorer
     steps_coverage = 0 if look() == truth.n_reachable else None

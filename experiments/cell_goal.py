@@ -110,8 +110,11 @@ def shortest_moves(grid: np.ndarray, pose: tuple[int, int, int], goal: Goal) -> 
     return None
 
 
-def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int | None = None) -> dict:
-    """Explore ``task`` reset with ``seed``, then reach ``goal`` (module docstring). Returns the summary:
+def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int | None = None,
+                  build=None) -> dict:
+    """Explore ``task`` reset with ``seed``, then reach ``goal`` (module docstring); ``build(obs, seed)`` makes
+    the hierarchical agent in place of the default one (a variant, `experiments.cell_episode.run_cell_episode`).
+    Returns the summary:
     ``env``, ``goal``, ``seed``, ``explore_steps``, ``map_correct``, ``start`` (the true pose where the goal
     phase began), ``reached`` (bool), ``steps`` (actions of the goal phase until reached, or until the agent
     stopped), ``shortest``, ``ratio`` (None when not reached; 1 for no step where none was needed),
@@ -121,7 +124,7 @@ def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int
         ValueError: an unknown goal, or one the world does not hold within reach.
     """
     target = parse_goal(goal)
-    explored = run_cell_episode(task, "hierarchical", seed, stop_at_full_coverage=False)
+    explored = run_cell_episode(task, "hierarchical", seed, stop_at_full_coverage=False, build=build)
     agent = explored.agent
     grid = task.grid_codes()
     if not (target.cells(grid) & _within_reach(task)).any():

@@ -3,11 +3,14 @@
 The model is seen through :class:`SparseGraph`: for a batch of states, the state each move leads to (or -1
 where the move leads nowhere known: a wall, or nothing learnt), which states are targets, and a preference
 between targets. Cost is proportional to the states within the distance of the nearest target, not to the
-size of the graph (beyond one ``(num_states,)`` scratch array per plan).
+size of the graph (beyond a few ``(num_states,)`` scratch arrays per plan).
 
 The plan: breadth-first from ``start``, layer by layer; at the first layer holding a target, the targets of
-highest preference; among those, one drawn uniformly with the caller's generator (drawn from only where there
-is a tie); the path back to ``start`` by the first parent found (moves in the graph's order). The first
+highest preference; with ``first_move_cost`` (the cost of each first move as the caller reckons it, e.g. a
+hierarchical agent's lower level: the primitive steps to each exit), those that a shortest path reaches with a
+first move of least cost; among those, one drawn uniformly with the caller's generator (drawn from only where
+there is a tie); the path back to ``start`` by the first parent found (moves in the graph's order; with
+``first_move_cost``, the first found among the parents on paths of cheapest first move). The first
 move of the path must be ``allowed``; later moves may be any of the graph's. When ``start`` is itself a target,
 or no target is within ``max_steps``, or the nearest is nearer than ``min_steps``, the plan is None (the caller
 decides what to do then; the generator is not drawn from).
@@ -59,16 +62,25 @@ class FrontierPlanner:
             raise ValueError(f"max_steps must be None or an int >= 1, got {max_steps!r}")
         self.max_steps = max_steps
 
-    def plan(self, graph: SparseGraph, start: int, allowed: np.ndarray, rng: np.random.Generator) -> Plan | None:
+    def plan(self, graph: SparseGraph, start: int, allowed: np.ndarray, rng: np.random.Generator,
+             first_move_cost: np.ndarray | None = None) -> Plan | None:
         """The :class:`Plan` of the first move toward the nearest target from ``start``, or None.
 
         Args:
             start: the state the agent is in.
             allowed: ``(num_actions,)`` bools, the actions allowed as the first move.
+            first_move_cost: ``(num_actions,)`` floats >= 0 (``inf`` allowed), or None: among the nearest
+                most-preferred targets, those reached by a first move of least cost are chosen from.
         """
         allowed = np.asarray(allowed, dtype=bool)
         if allowed.shape != (graph.num_actions,):
             raise ValueError(f"allowed must have shape ({graph.num_actions},), got {allowed.shape}")
+        if first_move_cost is not None:
+            first_move_cost = np.asarray(first_move_cost, dtype=float)
+            if first_move_cost.shape != (graph.num_actions,) or np.isnan(first_move_cost).any() \
+                    or (first_move_cost < 0).any():
+                raise ValueError(f"first_move_cost must be ({graph.num_actions},) floats >= 0 (inf allowed, no "
+                                 f"NaN), got {first_move_cost!r}")
         if not 0 <= int(start) < graph.num_states:
             raise ValueError(f"start must be a state in [0, {graph.num_states}), got {start!r}")
         start = int(start)
@@ -77,6 +89,7 @@ class FrontierPlanner:
         moves = np.asarray(graph.moves, dtype=np.int64)
         parent = np.full(graph.num_states, -1, dtype=np.int64)
         via = np.full(graph.num_states, -1, dtype=np.int64)
+        first = np.full(graph.num_states, -1, dtype=np.int64)  # the first move of the path to each state
         parent[start] = start
         layer = np.array([start])
         first_moves = allowed[moves]
@@ -89,9 +102,14 @@ class FrontierPlanner:
             nxt = successors[prev, column]
             fresh = parent[nxt] < 0
             prev, column, nxt = prev[fresh], column[fresh], nxt[fresh]
-            nxt, first = np.unique(nxt, return_index=True)  # the first parent found, in the graph's move order
-            parent[nxt] = layer[prev[first]]
-            via[nxt] = moves[column[first]]
+            begins = moves[column] if depth == 0 else first[layer[prev]]
+            if first_move_cost is not None:  # each state's parent: on a path of cheapest first move
+                order = np.argsort(first_move_cost[begins], kind="stable")
+                prev, column, nxt, begins = prev[order], column[order], nxt[order], begins[order]
+            nxt, pick = np.unique(nxt, return_index=True)  # else the first parent found, in the graph's move order
+            parent[nxt] = layer[prev[pick]]
+            via[nxt] = moves[column[pick]]
+            first[nxt] = begins[pick]
             depth += 1
             reached += nxt.size
             targets = nxt[graph.is_target(nxt)]
@@ -100,6 +118,9 @@ class FrontierPlanner:
             if targets.size:
                 preference = graph.preference(targets)
                 best = targets[preference == preference.max()]
+                if first_move_cost is not None:
+                    cost = first_move_cost[first[best]]
+                    best = best[cost == cost.min()]
                 goal = int(best[0] if best.size == 1 else best[int(rng.integers(best.size))])
                 return _plan(graph.num_actions, goal, start, parent, via, reached)
             layer = nxt

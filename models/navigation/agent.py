@@ -245,35 +245,49 @@ class NavigationAgent:
 
     # --- the step ----------------------------------------------------------------------------------------
 
-    def step(self, observation) -> int:
-        """Take in one observation (see the module docstring) and return the next action."""
+    def step(self, observation, move_costs=None) -> int:
+        """Take in one observation (see the module docstring) and return the next action.
+
+        ``move_costs``: ``(4,)`` floats >= 0 (``inf`` allowed), the cost of each of ``LEFT, RIGHT, UP, DOWN``
+        from here as a level below reckons it (a hierarchical agent's motion level: primitive steps to each
+        exit), or None. The frontier rule (``config.seek_frontier``) chooses, among the nearest unvisited
+        states it prefers, one reached by a first move of least cost; no other planner reads it.
+        """
         colour, open_moves, moved_flag = self._parse(observation)
+        costs = None
+        if move_costs is not None:
+            given = np.asarray(move_costs, dtype=float)
+            if given.shape != (len(MOVES),) or np.isnan(given).any() or (given < 0).any():
+                raise ValueError(f"move_costs must be (4,) floats >= 0 for LEFT, RIGHT, UP, DOWN (inf allowed, "
+                                 f"no NaN), got {move_costs!r}")
+            costs = np.zeros(NUM_ACTIONS)
+            costs[list(MOVES)] = given
         if self.model is None:
             self._begin(colour, open_moves)
             if self._filter is not None:
                 self._filter.record(self.pose, colour, open_moves, 0)
-            return self._act(colour, open_moves)
+            return self._act(colour, open_moves, costs)
         config = self.config
         action = self.last_action
         if not config.kidnap_detection:
             did_move = action != STAY and (moved_flag if moved_flag is not None else True)
             self._step_as_authors(self._padded(self.belief), colour, open_moves, action, did_move)
-            return self._act(colour, open_moves)
+            return self._act(colour, open_moves, costs)
         step = self._window_step(action, moved_flag, colour, open_moves)
         if config.pose_tracking and self.pose is not None:
             self._step_on_window(step)
-            return self._act(colour, open_moves)
+            return self._act(colour, open_moves, costs)
         index = len(self.believed_states)
         if self._filter is not None:
             self._keep_checkpoint(index, step)
             if self._watch_before(index, step):
-                return self._act(colour, open_moves)
+                return self._act(colour, open_moves, costs)
         self._dead_reckoned_step(step)
         if self._filter is not None:
             self._watch_after(index, step)
         if config.pose_tracking and self.pose is not None:  # re-localised after being lost
             self._restart_window(step)
-        return self._act(colour, open_moves)
+        return self._act(colour, open_moves, costs)
 
     def _localise(self, previous: np.ndarray, colour: int, open_moves, action: int, did_move: bool) -> None:
         """Steps 2-3 of the module docstring at ``self.pose`` (reached by ``action``): where am I, then
@@ -704,14 +718,14 @@ class NavigationAgent:
         new_pose = model.pose_likelihood(model.poses[int(model.state_pose[created])])
         return self._solve_per_policy(steps, transitions, save=False, pose_only=True, extra=(new_pose, move))
 
-    def _act(self, colour: int, open_moves) -> int:
+    def _act(self, colour: int, open_moves, move_costs: np.ndarray | None = None) -> int:
         model = self.model
         belief = self._padded(self.belief)
         self.belief = belief
         allowed = np.ones(NUM_ACTIONS, dtype=bool)
         if open_moves is not None:
             allowed[list(MOVES)] = open_moves
-        frontier = self._plan_frontier(allowed)
+        frontier = self._plan_frontier(allowed, move_costs)
         if frontier is not None:
             plan = frontier
         elif isinstance(self.planner, ViterbiPlanner):
@@ -735,16 +749,17 @@ class NavigationAgent:
             self.done = True
         return plan.action
 
-    def _plan_frontier(self, allowed: np.ndarray) -> Plan | None:
+    def _plan_frontier(self, allowed: np.ndarray, move_costs: np.ndarray | None) -> Plan | None:
         """With ``config.seek_frontier`` and the policy planner, exploring with a pose: the first move of a
         shortest path on the learnt graph to the nearest unvisited state (`planners.frontier`,
-        `models.navigation.planning.FrontierView`); None when the rule does not apply or no unvisited state is
-        reachable."""
+        `models.navigation.planning.FrontierView`), ties broken by ``move_costs`` ``(NUM_ACTIONS,)`` when
+        given; None when the rule does not apply or no unvisited state is reachable."""
         config = self.config
         if not config.seek_frontier or config.planner != "policies" or config.goal_colour is not None \
                 or self.pose is None:
             return None
-        return FrontierPlanner().plan(FrontierView(self.model), int(np.argmax(self.belief)), allowed, self.rng)
+        return FrontierPlanner().plan(FrontierView(self.model), int(np.argmax(self.belief)), allowed, self.rng,
+                                      move_costs)
 
     def _advance_window_prior(self, plan: Plan) -> None:
         """Per-policy MMP: once ``mmp_window`` plans were made, the window's first prior becomes the

@@ -125,3 +125,15 @@ def test_bad_input_is_refused_clearly():
         check_observation({"image": np.full((7, 7, 3), 99, dtype=np.uint8), "direction": 0})
     with pytest.raises(ValueError, match="direction"):
         check_observation({"image": np.zeros((7, 7, 3), dtype=np.uint8), "direction": 4})
+
+
+def test_a_random_world_is_built_tile_by_tile_from_its_spec():
+    from aifgraph.envs.generate import random_world
+
+    task = make_task("random:3x4:5:2@3")
+    assert task.name == "random:3x4:5:2@3"
+    task.env.reset(seed=0)
+    world = random_world(3, 4, 5, seed=2)
+    assert task.truth.n_rooms == world.n_rooms == 12
+    with pytest.raises(ValueError, match="random world"):
+        make_task("random:3x4@3")

@@ -9,6 +9,7 @@ from aifgraph.envs.egocentric import CLOSED, DOOR, EMPTY, GOAL, WALL
 from aifgraph.envs.minigrid_cells import make_task
 from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal, shortest_moves
 from aifgraph.experiments.cli import main
+from aifgraph.experiments.hierarchical import HierarchicalAgent
 
 
 def grid_of(rows):
@@ -39,7 +40,8 @@ def test_the_shortest_path_by_hand():
                                                    ("MiniGrid-FourRooms-v0", "goal", 3, False),
                                                    ("grid_3x3@5", "khaki", 0, False),
                                                    ("grid_donut@5", "purple", 5, True),
-                                                   ("grid_donut@5", "khaki", 13, True)])
+                                                   ("grid_donut@5", "khaki", 13, False),
+                                                   ("grid_donut@5", "purple", 7, True)])
 def test_a_goal_is_reached_on_what_was_learnt_by_about_the_shortest_path(spec, goal, seed, by_map):
     """By the motion level, or (where exploration ended in a place the cognitive map took in) by the
     cognitive map in goal mode."""
@@ -47,6 +49,21 @@ def test_a_goal_is_reached_on_what_was_learnt_by_about_the_shortest_path(spec, g
     assert summary["reached"] and summary["map_correct"]
     assert summary["ratio"] <= 1.1
     assert summary["by_cognitive_map"] == by_map
+
+
+def test_the_papers_policies_go_the_long_way_round_the_donut_where_viterbi_does_not():
+    """grid_donut, seed 7, goal purple: exploration ends in a place the cognitive map took in; its goal route
+    with the paper's policies (six places ahead) is 1.59x the shortest path, with the Viterbi planner the
+    shortest."""
+    ratios = {}
+    for planner in ("viterbi", "policies"):
+        summary = run_cell_goal(make_task("grid_donut@5"), "purple", 7,
+                                build=lambda obs, seed, p=planner: HierarchicalAgent(obs, seed, goal_planner=p))
+        assert summary["reached"] and summary["by_cognitive_map"]
+        ratios[planner] = summary["ratio"]
+    assert ratios["viterbi"] == 1.0 and ratios["policies"] > 1.5
+    with pytest.raises(ValueError, match="goal_planner"):
+        HierarchicalAgent(make_task("grid_3x3@3").env.reset(seed=0)[0], 0, goal_planner="tree")
 
 
 def test_goals_are_parsed_and_bad_ones_refused():

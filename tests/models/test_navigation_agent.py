@@ -7,8 +7,8 @@ import pytest
 
 from aifgraph.envs import RoomsEnv, named_world, parse_layout
 from aifgraph.models.navigation.agent import NavigationAgent
-from aifgraph.models.navigation.config import EXPLORER, PAPER
-from aifgraph.models.navigation.model import STAY
+from aifgraph.models.navigation.config import EXPLORER, IMPROVED, PAPER
+from aifgraph.models.navigation.model import LEFT, RIGHT, STAY
 
 
 def record_run(world, config, seed, start, steps):
@@ -99,3 +99,16 @@ def test_a_start_pose_with_no_state_in_the_map_is_refused():
     agent.step({"colour": 0, "doors": np.array([0, 1, 0, 0])})
     with pytest.raises(ValueError, match="has no state"):
         NavigationAgent(PAPER, seed=0, model=agent.model, pose=(5, 5))
+
+
+def test_move_costs_choose_between_equally_near_unvisited_rooms_and_bad_ones_are_refused():
+    """``IMPROVED`` in a first room with doors LEFT and RIGHT: its frontier rule draws between the two rooms
+    imagined behind them, unless told what each move costs."""
+    doors = {"colour": 0, "doors": np.array([1, 1, 0, 0])}
+    drawn = {NavigationAgent(IMPROVED, seed=s).step(doors) for s in range(20)}
+    assert drawn == {LEFT, RIGHT}
+    for costs, cheapest in (([1, 6, np.inf, np.inf], LEFT), ([6, 1, np.inf, np.inf], RIGHT)):
+        assert {NavigationAgent(IMPROVED, seed=s).step(doors, costs) for s in range(20)} == {cheapest}
+    for bad in ([1, 2, 3], [1, np.nan, 0, 0], [1, -2, 0, 0]):
+        with pytest.raises(ValueError, match="move_costs"):
+            NavigationAgent(IMPROVED, seed=0).step(doors, bad)

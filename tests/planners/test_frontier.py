@@ -76,6 +76,69 @@ def test_the_plan_is_a_shortest_path_to_a_nearest_target_of_highest_preference(s
     assert plan.action_probabilities[plan.action] == 1.0
 
 
+@pytest.mark.parametrize("seed", range(60))
+def test_with_first_move_costs_the_plan_begins_with_the_cheapest_first_move_to_a_nearest_preferred_target(seed):
+    """Brute force: of every shortest path (first move allowed) to a nearest target of highest preference,
+    the least cost of its first move; the plan is a shortest path to such a target that begins so (one
+    preference in two graphs, for many ties)."""
+    graph, rng = random_graph(seed)
+    if seed % 2:
+        graph.pref = np.zeros(graph.num_states)
+    start = int(rng.integers(graph.num_states))
+    allowed = np.append(rng.random(NUM_MOVES) < 0.8, True)
+    cost = np.append(rng.integers(0, 4, NUM_MOVES).astype(float), 0.0)
+    cost[rng.integers(NUM_MOVES)] = np.inf
+    plan = FrontierPlanner().plan(graph, start, allowed, np.random.default_rng(seed), first_move_cost=cost)
+    d = distances(graph.table, allowed[:NUM_MOVES], start)
+    reachable = graph.targets & np.isfinite(d)
+    if graph.targets[start] or not reachable.any():
+        assert plan is None
+        return
+    nearest = d[reachable].min()
+    candidates = np.flatnonzero(reachable & (d == nearest))
+    best = candidates[graph.pref[candidates] == graph.pref[candidates].max()]
+    n = graph.num_states
+    prev, move = np.nonzero(graph.table >= 0)
+    matrix = coo_matrix((np.ones(prev.size), (prev, graph.table[prev, move])), shape=(n, n)).tocsr()
+    from_all = shortest_path(matrix, unweighted=True, directed=True)
+    cheapest = {int(t): min(cost[m] for m in range(NUM_MOVES) if allowed[m] and graph.table[start, m] >= 0
+                            and 1 + from_all[graph.table[start, m], t] == nearest) for t in best}
+    least = min(cheapest.values())
+    path = plan.path
+    assert path.actions.size == nearest and cheapest[int(path.states[-1])] == least
+    assert cost[plan.action] == least and allowed[plan.action]
+    for k, action in enumerate(path.actions):
+        assert graph.table[path.states[k], action] == path.states[k + 1]
+
+
+def test_first_move_costs_break_ties_between_targets_and_between_parents():
+    star = np.full((5, NUM_MOVES), -1)
+    star[0] = [1, 2, 3, 4]  # four targets at distance 1
+    graph = TableGraph(star, np.array([False, True, True, True, True]), np.zeros(5))
+    plans = [FrontierPlanner().plan(graph, 0, np.ones(5, bool), np.random.default_rng(s),
+                                    first_move_cost=np.array([3.0, 1, 2, 5, 0])).action for s in range(20)]
+    assert set(plans) == {1}
+    plans = {FrontierPlanner().plan(graph, 0, np.ones(5, bool), np.random.default_rng(s),
+                                    first_move_cost=np.array([1.0, 1, 5, np.inf, 0])).action for s in range(40)}
+    assert plans == {0, 1}
+    diamond = np.full((4, NUM_MOVES), -1)
+    diamond[0, :2] = [1, 2]
+    diamond[1, 0] = diamond[2, 0] = 3  # the one target, reached through 1 (found first) or 2
+    graph = TableGraph(diamond, np.array([False, False, False, True]), np.zeros(4))
+    assert FrontierPlanner().plan(graph, 0, np.ones(5, bool), np.random.default_rng(0)).path.states.tolist() == [
+        0, 1, 3]
+    plan = FrontierPlanner().plan(graph, 0, np.ones(5, bool), np.random.default_rng(0),
+                                  first_move_cost=np.array([4.0, 2, 0, 0, 0]))
+    assert plan.path.states.tolist() == [0, 2, 3] and plan.action == 1
+
+
+def test_first_move_costs_must_be_non_negative_numbers_one_per_action():
+    graph, _ = random_graph(0)
+    for bad in (np.ones(4), np.array([1.0, np.nan, 0, 0, 0]), np.array([1.0, -1, 0, 0, 0])):
+        with pytest.raises(ValueError, match="first_move_cost"):
+            FrontierPlanner().plan(graph, 0, np.ones(5, bool), np.random.default_rng(0), first_move_cost=bad)
+
+
 def test_ties_are_drawn_with_the_callers_generator_and_only_then():
     # a star: four targets at distance 1, equal preference
     table = np.full((5, NUM_MOVES), -1)
