@@ -182,8 +182,10 @@ class HierarchicalAgent:
     def _look_into_dead_ends(self, frontier: np.ndarray) -> None:
         """While the exit being carried out leads into a dead end seen whole (``frontier``: the frontier poses,
         none of them in it), the cognitive map is stepped into it and back and names its next exit (module
-        docstring); ``self._exit`` becomes that exit, or None with the motion level roaming."""
+        docstring); ``self._exit`` becomes that exit, or None with the motion level roaming (also when the
+        cognitive map names a dead end it was just stepped through: its map has nothing left to choose by)."""
         move, start = self._exit
+        taken: set[int] = set()
         while True:
             door = self.place_map.exits_of(start).get(move)
             beyond = -1 if door is None else door[1]
@@ -192,6 +194,10 @@ class HierarchicalAgent:
                     or {side: place for side, (_, place) in self.place_map.exits_of(beyond).items()} != {back: start}:
                 self._exit = (move, start)
                 return
+            if beyond in taken:
+                self._exit, self._roaming_from = None, start
+                return
+            taken.add(beyond)
             self.dead_ends_seen.append(beyond)
             self._ask(beyond)
             self.top.replace_action(back)
