@@ -2,7 +2,8 @@
 tile by tile, ``--world NAME --room-size N``), ``goal`` (explore, then reach a goal) and ``sweep``, the
 resumable sweep of cell-level agents over environments and seeds.
 
-The commands' parsers are built in `experiments.cli`; this module runs them (``UsageError`` for bad input).
+The commands' parsers are built in `experiments.cli`; this module runs them (`experiments.cli_output.UsageError`
+for bad input).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from pathlib import Path
 
 import gymnasium
 import numpy as np
-from tqdm import tqdm
 
 from aifgraph.envs import NOISE_OPTIONS
 from aifgraph.envs.minigrid_cells import WORLD_SPEC_SEPARATOR, MiniGridTask, make_task
@@ -22,6 +22,7 @@ from aifgraph.experiments import agents, files
 from aifgraph.experiments.agents import source_hash
 from aifgraph.experiments.cell_episode import CELL_AGENTS, run_cell_episode
 from aifgraph.experiments.cell_scoring import places_in_world
+from aifgraph.experiments.cli_output import StepBar, UsageError, animation_file, output_dir, swept, write_episode
 from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of
 
 DEFAULT_ROOM_SIZE = 5
@@ -34,10 +35,6 @@ COVERAGE_FIGURE = "coverage.png"
 RUN_FIELDS = ("env", "agent", "seed", "coverage", "steps_coverage", "steps_run", "coverage_steps",
               "coverage_values", "cpu_ms_per_step_median")
 """What every sweep record holds (resume drops records without them)."""
-
-
-class CellUsageError(ValueError):
-    """Bad input to a cell-level command (`experiments.cli` reports it as its ``UsageError``)."""
 
 
 def is_cell_level(args) -> bool:
@@ -58,20 +55,20 @@ def task_of(args) -> MiniGridTask:
     from_world = args.world is not None or args.layout is not None
     if args.env not in (None, *agents.ENVS):
         if from_world or args.room_size is not None:
-            raise CellUsageError(f"--env {args.env} is a MiniGrid environment: give no --world, --layout or "
-                                 "--room-size with it")
+            raise UsageError(f"--env {args.env} is a MiniGrid environment: give no --world, --layout or "
+                             "--room-size with it")
         return MiniGridTask(args.env)
     if not from_world:
-        raise CellUsageError("give --world or --layout (with --room-size), or --env MINIGRID_ID")
+        raise UsageError("give --world or --layout (with --room-size), or --env MINIGRID_ID")
     if args.env is not None:
-        raise CellUsageError(f"--env {args.env} is a room-level environment; at cell level the world is built "
-                             "tile by tile from --world / --layout and --room-size")
+        raise UsageError(f"--env {args.env} is a room-level environment; at cell level the world is built "
+                         "tile by tile from --world / --layout and --room-size")
     size = DEFAULT_ROOM_SIZE if args.room_size is None else args.room_size
     if args.layout is not None:
         try:
             text = Path(args.layout).read_text(encoding="utf-8")
         except OSError as error:
-            raise CellUsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
+            raise UsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
         return MiniGridTask(layout=text, room_size=size, name=f"{Path(args.layout).stem}{WORLD_SPEC_SEPARATOR}{size}")
     return MiniGridTask(world=args.world, room_size=size)
 
@@ -82,36 +79,30 @@ def check_explore_args(args) -> None:
                    if name not in CELL_OPTIONS and value is not None and value is not False)
     if given:
         flags = ", ".join("--" + name.replace("_", "-") for name in given)
-        raise CellUsageError(f"{flags}: room-level option(s), not for an agent in a MiniGrid world at cell level")
+        raise UsageError(f"{flags}: room-level option(s), not for an agent in a MiniGrid world at cell level")
     if args.agent not in CELL_AGENTS:
-        raise CellUsageError(f"--agent {args.agent!r} is a room-level agent; at cell level choose one of "
-                             f"{', '.join(CELL_AGENTS)}")
+        raise UsageError(f"--agent {args.agent!r} is a room-level agent; at cell level choose one of "
+                         f"{', '.join(CELL_AGENTS)}")
     if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
-        raise CellUsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
+        raise UsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
 
 
-def explore(args, write_episode, output_dir, animation_file) -> int:
-    """``explore`` at cell level. ``write_episode(out, summary, steps, write_rest)``, ``output_dir(path,
-    option)`` and ``animation_file(out, given)`` are the command line's own (`experiments.cli`)."""
+def explore(args) -> int:
+    """``explore`` at cell level."""
     check_explore_args(args)
     if args.fps is not None and args.animate is None:
-        raise CellUsageError("--fps is the frame rate of --animate: give --animate too")
+        raise UsageError("--fps is the frame rate of --animate: give --animate too")
     try:
         task = task_of(args)
     except ValueError as error:
-        raise CellUsageError(str(error)) from None
+        raise UsageError(str(error)) from None
     out = output_dir(args.out or Path("results", "explore", f"{task.name.replace('/', '_')}-{args.agent}-s{args.seed}"),
                      "--out")
     animation = None if args.animate is None else animation_file(out, args.animate)
     with files.DirectoryLock(out):
-        bar = tqdm(desc=f"{task.name} {args.agent}", unit="step", disable=args.no_progress, leave=False)
-
-        def on_step(step: int, limit: int) -> None:
-            bar.total = limit
-            bar.update(step - bar.n)
-
+        bar = StepBar(f"{task.name} {args.agent}", args.no_progress, first_step=1)
         try:
-            episode = run_cell_episode(task, args.agent, args.seed, args.max_steps, on_step=on_step)
+            episode = run_cell_episode(task, args.agent, args.seed, args.max_steps, on_step=bar)
         finally:
             bar.close()
         summary = episode.summary
@@ -153,7 +144,7 @@ def summary_lines(summary: dict) -> list[str]:
     ]
 
 
-def goal(args, output_dir) -> int:
+def goal(args) -> int:
     """``goal`` at cell level: explore, then reach ``--goal`` (`experiments.cell_goal`)."""
     from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal
 
@@ -164,23 +155,23 @@ def goal(args, output_dir) -> int:
     if args.close or args.open:
         given.append("--close/--open")
     if given:
-        raise CellUsageError(f"{', '.join(given)}: room-level option(s), not for the goal mode at cell level")
+        raise UsageError(f"{', '.join(given)}: room-level option(s), not for the goal mode at cell level")
     if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
-        raise CellUsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
+        raise UsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
     if args.env == "rooms":
         args.env = None
     try:
         target = parse_goal(args.goal)
         task = task_of(args)
     except ValueError as error:
-        raise CellUsageError(str(error)) from None
+        raise UsageError(str(error)) from None
     out = output_dir(args.out or Path("results", "goal", f"{task.name}-{target.name.replace(' ', '_')}-s{args.seed}"),
                      "--out")
     with files.DirectoryLock(out):
         try:
             summary = run_cell_goal(task, args.goal, args.seed, args.max_steps)
         except ValueError as error:
-            raise CellUsageError(f"--goal: {error}") from None
+            raise UsageError(f"--goal: {error}") from None
         files.remove_stray_temporaries(out)
         files.write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     how = "by its cognitive map" if summary["by_cognitive_map"] else "by its motion level"
@@ -226,10 +217,8 @@ def check_env_list(text: str) -> list[str]:
     return names
 
 
-def sweep(args, output_dir, swept) -> int:
-    """``sweep``: run, resume and report (``summary.md``, ``coverage.png``). ``output_dir`` and ``swept(command,
-    specs, run, out, args, **options)`` (the sweep with its progress and warnings) are the command line's own
-    (`experiments.cli`)."""
+def sweep(args) -> int:
+    """``sweep``: run, resume and report (``summary.md``, ``coverage.png``)."""
     specs = sweep_specs(args.envs, args.agents, args.runs, args.max_steps)
     out = output_dir(args.out or Path("results", "sweep"), "--out")
     with files.DirectoryLock(out):

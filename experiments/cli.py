@@ -13,7 +13,6 @@ before an episode runs, and every file is written by `experiments.files` (replac
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import textwrap
@@ -23,7 +22,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from aifgraph.envs import (NOISE_OPTIONS, RANDOM_SPEC, WORLD_NAMES, World, colour_name, format_layout, named_world,
                            oracle, parse_random_spec)
@@ -32,19 +30,16 @@ from aifgraph.envs.uncertainty import change_schedule
 from aifgraph.experiments import agents, cell_cli, files
 from aifgraph.experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
 from aifgraph.experiments.cell_episode import CELL_AGENTS
+from aifgraph.experiments.cli_output import (ANIMATION_DEFAULT, ANIMATION_IN_OUT, PROG, StepBar, UsageError,
+                                             animation_file, output_dir, output_file, swept, write_episode)
 from aifgraph.experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
                                           write_csv)
-from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, SchedulerUnreachable, check_scheduler, run_sweep
+from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, SchedulerUnreachable, check_scheduler
 
-PROG = "aifgraph"
 USAGE_ERROR = 2
 """Exit code of bad input (as argparse's own)."""
 FULL_RUNS = 10
 """Runs per world and agent of the full ``reproduce`` (the paper's protocol: at least 10)."""
-ANIMATION_DEFAULT = "episode.gif"
-"""The file ``explore --animate`` writes into the output directory when it is given no file."""
-_ANIMATION_IN_OUT = Path(ANIMATION_DEFAULT)
-"""``--animate`` given without a file (argparse passes a ``const`` as it is, so it is told apart by identity)."""
 
 
 @dataclass(frozen=True)
@@ -61,10 +56,6 @@ class QuickPlan:
 
 
 QUICK = QuickPlan()
-
-
-class UsageError(Exception):
-    """Bad input found after parsing (an unknown world, a start that is not a room, ...)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -251,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     explore.add_argument("--out", type=Path, metavar="DIR",
                          help="output directory (default: results/explore/WORLD-AGENT-sSEED)")
     explore.add_argument("--no-figures", action="store_true", help="write no figures")
-    explore.add_argument("--animate", type=Path, nargs="?", const=_ANIMATION_IN_OUT, metavar="FILE",
+    explore.add_argument("--animate", type=Path, nargs="?", const=ANIMATION_IN_OUT, metavar="FILE",
                          help=f"our agent only: write the episode as an animation, a frame per step (its path on the "
                               f"MiniGrid world, its map, the EFE of its policies): FILE.gif, or FILE.mp4 when ffmpeg "
                               f"is on PATH (default: DIR/{ANIMATION_DEFAULT})")
@@ -451,49 +442,6 @@ def _check_start(world: World, start) -> None:
                          f"{world.shape[1]}; rooms: {', '.join(f'{r},{c}' for r, c in world.rooms[:6])}...)")
 
 
-def _output_dir(path: Path, option: str) -> Path:
-    """``path`` made and proved writable before any episode runs (:func:`experiments.files.check_writable`)."""
-    try:
-        return files.check_writable(path)
-    except OSError as error:
-        raise UsageError(f"{option} {path}: {error.strerror}: give a directory that can be written") from None
-
-
-def _output_file(path: Path, option: str) -> Path:
-    """``path`` (a file to be replaced) checked before any episode runs: not a directory, in a writable one,
-    where the temporary files of killed writers are removed (`experiments.files.remove_stray_temporaries`)."""
-    if path.is_dir():
-        raise UsageError(f"{option} {path} is a directory: give a file name")
-    try:
-        files.check_writable(path.parent)
-    except OSError as error:
-        raise UsageError(f"{option} {path}: cannot write in {path.parent} ({error.strerror}): give a file in a "
-                         "directory that can be written") from None
-    files.remove_stray_temporaries(path.parent)
-    return path
-
-
-EPISODE_FILES = ("summary.json", "trace.jsonl")
-"""An episode's files besides its figures, the summary first (the first removed, the last written)."""
-
-
-def _write_episode(out: Path, summary: dict, steps: list[dict], write_rest) -> list[Path]:
-    """An episode's files in ``out``, so that a kill never leaves them mismatched: the old ``summary.json`` is
-    removed first and the new one written last, each file replaced whole (`experiments.files`), and the old
-    episode files this run does not write are removed, with the temporary files of killed writers
-    (`experiments.files.remove_stray_temporaries`). ``write_rest()`` writes the others (the saved map, the
-    figures) and returns their paths."""
-    from aifgraph.experiments.figures import EPISODE_FIGURES
-
-    files.remove_stray_temporaries(out)
-    for name in (*EPISODE_FILES, *EPISODE_FIGURES.values(), ANIMATION_DEFAULT):
-        (out / name).unlink(missing_ok=True)
-    files.write_text(out / "trace.jsonl", "".join(json.dumps(row) + "\n" for row in steps))
-    written = [out / "trace.jsonl", *write_rest()]
-    files.write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
-    return [out / "summary.json", *written]
-
-
 def _figures_drawn(world: World, no_figures: bool) -> bool:
     """Whether an episode's figures are drawn: not with ``--no-figures``, and not for a world beyond
     ``figures.FIGURE_ROOM_LIMIT`` rooms (then a line says so)."""
@@ -506,20 +454,6 @@ def _figures_drawn(world: World, no_figures: bool) -> bool:
               "--no-figures silences this)")
         return False
     return True
-
-
-class _StepBar:
-    """A tqdm bar over an episode's steps (``on_step(step, max_steps)``)."""
-
-    def __init__(self, description: str, disable: bool):
-        self.bar = tqdm(desc=description, unit="step", disable=disable, leave=False)
-
-    def __call__(self, step: int, max_steps: int) -> None:
-        self.bar.total = max_steps + 1
-        self.bar.update(step + 1 - self.bar.n)
-
-    def close(self) -> None:
-        self.bar.close()
 
 
 # --- commands ----------------------------------------------------------------------------------------------
@@ -578,10 +512,7 @@ def _clean_map_text(summary: dict) -> str:
 
 def cmd_explore(args) -> int:
     if cell_cli.is_cell_level(args):
-        try:
-            return cell_cli.explore(args, _write_episode, _output_dir, _animation_file)
-        except cell_cli.CellUsageError as error:
-            raise UsageError(str(error)) from None
+        return cell_cli.explore(args)
     if args.world is None and args.layout is None:
         raise UsageError("give --world or --layout (or --env MINIGRID_ID for a MiniGrid world at cell level)")
     world = _world(args)
@@ -598,19 +529,19 @@ def cmd_explore(args) -> int:
         raise UsageError(f"--animate: agent {args.agent!r} has no map or plans to draw (only {', '.join(OURS_CONFIGS)})")
     if args.fps is not None and args.animate is None:
         raise UsageError("--fps is the frame rate of --animate: give --animate too")
-    out = _output_dir(args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}"), "--out")
+    out = output_dir(args.out or Path("results", "explore", f"{world.name}-{args.agent}-s{args.seed}"), "--out")
     if args.save_map is not None:
-        _output_file(args.save_map, "--save-map")
+        output_file(args.save_map, "--save-map")
     if args.animate is not None:
         from aifgraph.experiments.figures import FIGURE_ROOM_LIMIT
 
         if world.n_rooms > FIGURE_ROOM_LIMIT:
             raise UsageError(f"--animate: a world of {world.n_rooms} rooms is beyond what the figures draw "
                              f"(up to {FIGURE_ROOM_LIMIT} rooms)")
-    animation = None if args.animate is None else _animation_file(out, args.animate)
+    animation = None if args.animate is None else animation_file(out, args.animate)
     figures = _figures_drawn(world, args.no_figures)
     with files.DirectoryLock(out):
-        bar = _StepBar(f"{world.name} {args.agent}", args.no_progress)
+        bar = StepBar(f"{world.name} {args.agent}", args.no_progress)
         try:
             outcome = agents.run(world, args.agent, seed=args.seed, start=args.start, max_steps=args.max_steps,
                                  options=options, record_plans=figures or animation is not None,
@@ -641,23 +572,10 @@ def cmd_explore(args) -> int:
                           "rings: the true ones; grey: no clone)"))
             return written
 
-        written = _write_episode(out, summary, outcome.steps, write_rest)
+        written = write_episode(out, summary, outcome.steps, write_rest)
     print("\n".join(_episode_summary_lines(outcome.summary)))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
-
-
-def _animation_file(out: Path, given: Path) -> Path:
-    """The file of ``explore --animate`` (``given``, or :data:`ANIMATION_DEFAULT` in ``out``), checked before any
-    episode runs: a ``.gif`` or, with ffmpeg on PATH, ``.mp4``, in a directory that can be written."""
-    from aifgraph.experiments.figures.animation import check_animation_path
-
-    path = out / ANIMATION_DEFAULT if given is _ANIMATION_IN_OUT else given
-    try:
-        check_animation_path(path)
-    except ValueError as error:
-        raise UsageError(f"--animate: {error}") from None
-    return _output_file(path, "--animate")
 
 
 def _config_of(agent: str, options: AgentOptions) -> dict:
@@ -728,38 +646,15 @@ def cmd_reproduce(args) -> int:
     runs = args.runs or (QUICK.runs if args.quick else FULL_RUNS)
     cscg_runs = args.runs or (QUICK.cscg_runs if args.quick else FULL_RUNS)
     specs = reproduce_specs(list(worlds), args.agents, args.inference, runs, cscg_runs, args.max_steps, _noise(args))
-    out = _output_dir(args.out or Path("results", "quick" if args.quick else "reproduce"), "--out")
+    out = output_dir(args.out or Path("results", "quick" if args.quick else "reproduce"), "--out")
     with files.DirectoryLock(out):  # held across the sweep and its reports
-        records = _swept("reproduce", specs, agents.run_spec, out, args, executor=args.executor,
+        records = swept("reproduce", specs, agents.run_spec, out, args, executor=args.executor,
                          scheduler=args.scheduler, fingerprint=agents.fingerprint, fields=agents.RUN_FIELDS)
         paths = write_reports(records, out, figures=not args.no_figures, quick=args.quick)
     cells = summarise(records, label="label")
     print(markdown_table(cells, oracle_by_world(records)))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
-
-
-def _swept(command: str, specs: list[RunSpec], run, out: Path, args, **options) -> list[dict]:
-    """The records of a sweep command's ``run_sweep`` into ``out`` (held by the caller), with its progress bar
-    and one-line warnings; a ``runs.jsonl`` already holding runs is refused unless ``args.resume``.
-    ``options`` go to ``run_sweep`` (the executor, the fingerprint, the fields)."""
-    runs_file = out / RUNS_FILE
-    if runs_file.exists() and not args.resume and runs_file.read_bytes().strip():
-        raise UsageError(f"{runs_file} already holds runs: pass --resume to continue it, or choose --out")
-    bar = tqdm(desc=command, unit="run", disable=args.no_progress, smoothing=0.1)
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.update(done - bar.n)
-
-    def warn(message: str) -> None:
-        print(f"{PROG} {command}: warning: {message}", file=sys.stderr)
-
-    try:
-        return run_sweep(specs, run, out, resume=args.resume, jobs=args.jobs, progress=progress, warn=warn,
-                         **options)
-    finally:
-        bar.close()
 
 
 def write_reports(records: list[dict], out: Path, *, figures: bool = True, quick: bool = False) -> list[Path]:
@@ -826,10 +721,7 @@ def summary_markdown(records: list[dict], quick: bool = False) -> str:
 
 def cmd_goal(args) -> int:
     if args.env not in agents.ENVS or args.room_size is not None:
-        try:
-            return cell_cli.goal(args, _output_dir)
-        except cell_cli.CellUsageError as error:
-            raise UsageError(str(error)) from None
+        return cell_cli.goal(args)
     if args.world is None and args.layout is None:
         raise UsageError("give --world or --layout (or --env MINIGRID_ID for a MiniGrid world at cell level)")
     try:
@@ -846,10 +738,10 @@ def cmd_goal(args) -> int:
     options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env, **_noise(args))
     model = None if args.map is None else _load_map(args.map)
     figures = _figures_drawn(world, args.no_figures)
-    out = _output_dir(args.out or Path("results", "goal",
-                                       f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}"), "--out")
+    out = output_dir(args.out or Path("results", "goal",
+                                      f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}"), "--out")
     with files.DirectoryLock(out):
-        bar = _StepBar(f"{world.name} goal {colour_name(args.goal)}", args.no_progress)
+        bar = StepBar(f"{world.name} goal {colour_name(args.goal)}", args.no_progress)
         try:
             outcome = agents.run_goal(world, args.goal, seed=args.seed, start=args.start, max_steps=args.max_steps,
                                       options=options, map_model=model, on_step=bar)
@@ -867,7 +759,7 @@ def cmd_goal(args) -> int:
             return [path_figure(world, outcome.poses, out / EPISODE_FIGURES["path"],
                                 title=f"{world.name}: to {colour_name(args.goal)}, {len(outcome.poses) - 1} steps")]
 
-        written = _write_episode(out, summary, outcome.steps, write_rest)
+        written = write_episode(out, summary, outcome.steps, write_rest)
     reached = "reached and stayed in" if summary["success"] else "did not settle in"
     print(f"{world.name}, goal {colour_name(args.goal)} ({args.goal}), seed {args.seed}, start "
           f"{tuple(summary['start'])}, {'from ' + str(args.map) if args.map else 'from scratch'}")
@@ -877,10 +769,7 @@ def cmd_goal(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    try:
-        return cell_cli.sweep(args, _output_dir, _swept)
-    except cell_cli.CellUsageError as error:
-        raise UsageError(str(error)) from None
+    return cell_cli.sweep(args)
 
 
 COMMANDS = {"worlds": cmd_worlds, "explore": cmd_explore, "reproduce": cmd_reproduce, "sweep": cmd_sweep,
