@@ -5,19 +5,10 @@ import pytest
 
 from aifgraph.envs import named_world, room_graph
 from aifgraph.envs.cell_truth import cell_truth
-from aifgraph.envs.egocentric import CLOSED, DOOR, EMPTY, GOAL, LOCKED, OPEN, WALL
 from aifgraph.envs.minigrid_cells import MiniGridTask, make_task
 
 
-def grid_of(rows: list[str]) -> np.ndarray:
-    """An encoded grid ``[x, y]`` from rows of characters: # wall, . empty, o open door, c closed door,
-    l locked door, g goal."""
-    codes = {"#": (WALL, 0, 0), ".": (EMPTY, 0, 0), "o": (DOOR, 0, OPEN), "c": (DOOR, 0, CLOSED),
-             "l": (DOOR, 0, LOCKED), "g": (GOAL, 0, 0)}
-    return np.array([[codes[ch] for ch in row] for row in rows], dtype=np.uint8).transpose(1, 0, 2)
-
-
-def test_rooms_doors_openings_locked_doors_and_goals_by_hand():
+def test_rooms_doors_openings_locked_doors_and_goals_by_hand(grid_of):
     grid = grid_of(["###########",
                     "#..#..#..g#",
                     "#..c.....##",
@@ -38,7 +29,7 @@ def test_rooms_doors_openings_locked_doors_and_goals_by_hand():
     assert truth.coverage(truth.reachable) == 1.0
 
 
-def test_a_corridor_one_cell_wide_is_one_doorway_and_a_gap_into_a_pocket_makes_the_pocket_a_place():
+def test_a_corridor_one_cell_wide_is_one_doorway_and_a_gap_into_a_pocket_makes_the_pocket_a_place(grid_of):
     grid = grid_of(["#####",
                     "#...#",
                     "#...#",
@@ -54,7 +45,7 @@ def test_a_corridor_one_cell_wide_is_one_doorway_and_a_gap_into_a_pocket_makes_t
     assert pocket.room[2, 2] == -1 and pocket.room[2, 3] != pocket.room[1, 1]
 
 
-def test_a_start_that_cannot_be_stood_on_and_a_bad_grid_are_refused():
+def test_a_start_that_cannot_be_stood_on_and_a_bad_grid_are_refused(grid_of):
     grid = grid_of(["###", "#.#", "###"])
     with pytest.raises(ValueError, match="start"):
         cell_truth(grid, (0, 0))

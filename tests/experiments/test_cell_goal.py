@@ -2,22 +2,15 @@
 
 import json
 
-import numpy as np
 import pytest
 
-from aifgraph.envs.egocentric import CLOSED, DOOR, EMPTY, GOAL, WALL
 from aifgraph.envs.minigrid_cells import make_task
 from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal, shortest_moves
 from aifgraph.experiments.cli import main
 from aifgraph.experiments.hierarchical import HierarchicalAgent
 
 
-def grid_of(rows):
-    codes = {"#": (WALL, 0, 0), ".": (EMPTY, 0, 0), "c": (DOOR, 0, CLOSED), "g": (GOAL, 0, 0)}
-    return np.array([[codes[ch] for ch in row] for row in rows], dtype=np.uint8).transpose(1, 0, 2)
-
-
-def test_the_shortest_path_by_hand():
+def test_the_shortest_path_by_hand(grid_of):
     grid = grid_of(["#####",
                     "#...#",
                     "#...#",
