@@ -28,6 +28,7 @@ from minigrid.utils.rendering import fill_coords, point_in_rect
 
 from aifgraph.envs.named_worlds import resolve_world
 from aifgraph.envs.palette import MAX_COLOURS, colour_name, colour_rgb
+from aifgraph.envs.reset_options import reset_option
 from aifgraph.envs.world import Cell, World
 
 DOOR_COLOUR = "grey"
@@ -106,10 +107,7 @@ class RoomWorldMiniGrid(MiniGridEnv):
         )
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        options = {} if options is None else dict(options)
-        start = options.pop("start", None)
-        if options:
-            raise ValueError(f"options: unknown keys {sorted(options)} (expected only 'start')")
+        start = reset_option(options, "start")
         self._start = None if start is None else self.world.check_room(start, "options['start']")
         return super().reset(seed=seed)
 

@@ -34,6 +34,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from aifgraph.envs.reset_options import reset_option
+
 
 class TableEnv(gym.Env):
     """A generative process given by ``A``, ``B``, ``D`` and their dependencies (module docstring).
@@ -77,10 +79,7 @@ class TableEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        options = {} if options is None else dict(options)
-        state = options.pop("state", None)
-        if options:
-            raise ValueError(f"options: unknown keys {sorted(options)} (expected only 'state')")
+        state = reset_option(options, "state")
         if state is None:
             self._state = [self._draw(d) for d in self.D]
         else:

@@ -29,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from aifgraph.envs.reset_options import reset_option
 from aifgraph.envs.uncertainty import Uncertainty, change_schedule, scheduled_step
 from aifgraph.envs.world import ACTION_NAMES, MOVES, N_ACTIONS, STAY, Cell, World
 
@@ -75,10 +76,7 @@ class RoomLevelEnv(gym.Env, ABC):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         super().reset(seed=seed)
-        options = {} if options is None else dict(options)
-        start = options.pop("start", None)
-        if options:
-            raise ValueError(f"options: unknown keys {sorted(options)} (expected only 'start')")
+        start = reset_option(options, "start")
         if start is None:
             start = self.world.rooms[int(self.np_random.integers(self.world.n_rooms))]
         if self.world is not self.initial_world:
