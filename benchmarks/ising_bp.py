@@ -9,19 +9,30 @@ Times are CPU seconds of this process (``time.process_time``; the machine is sha
 the same-run baseline is the figure). The machine's load average (before and after) and the peak
 RSS are recorded with the figures.
 
-Run: ``python benchmarks/ising_bp.py`` (writes ``benchmarks/results/ising_bp.json``).
+**Max-product decoding** (``--decoding``, ``ising_bp_decoding.json``): on ``decoding_seeds`` seeded
+12x12 grids of the same model (frustrated: J of both signs), the CPU time of a whole
+``infer("bp", semiring="max")`` under libDAI's max-product test settings (``max_iters = 10000,
+tol = 1e-9``), parallel against serial, the median of ``decoding_repeats``; for each grid, whether
+the first run converged, how many sweeps it and sequential decoding ran (the sweeps of every call
+of the compiled loop, counted), and ``ln p`` of the decoded assignment beside the exact log max
+(``infer("exact", semiring="max")``). The figure is the parallel / serial ratio on the grids where
+neither schedule converged.
+
+Run: ``python benchmarks/ising_bp.py`` (writes ``benchmarks/results/ising_bp.json``),
+``python benchmarks/ising_bp.py --decoding`` (writes ``benchmarks/results/ising_bp_decoding.json``).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from aifgraph.factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph, bp
 from results_file import write_results
 
 
@@ -32,6 +43,11 @@ class Settings:
     damping: float = 0.5
     seed: int = 0
     repeats: int = 15
+    decoding_side: int = 12
+    decoding_seeds: int = 30
+    decoding_max_iters: int = 10000
+    decoding_tol: float = 1e-9
+    decoding_repeats: int = 3
 
 
 def ising_model(settings: Settings):
@@ -168,5 +184,74 @@ def main(settings: Settings = Settings()) -> dict:
     return report
 
 
+def counted_sweeps(function):
+    """``function()``'s value and the sweeps of each call of the compiled sweep loop it made, in order."""
+    sweeps, run_sweeps = [], bp.run_sweeps
+
+    def counting(*arguments):
+        change, iterations = run_sweeps(*arguments)
+        sweeps.append(iterations)
+        return change, iterations
+
+    bp.run_sweeps = counting
+    try:
+        return function(), sweeps
+    finally:
+        bp.run_sweeps = run_sweeps
+
+
+def decoding(settings: Settings = Settings()) -> dict:
+    """Max-product parallel against serial on seeded frustrated grids (module docstring)."""
+    load_before = os.getloadavg()
+    options = dict(semiring="max", max_iters=settings.decoding_max_iters, tol=settings.decoding_tol)
+    grids, ratios = [], []
+    for seed in range(settings.decoding_seeds):
+        model = ising_model(replace(settings, side=settings.decoding_side, seed=seed))
+        graph = build_graph(*model)
+        exact = graph.infer("exact", semiring="max").log_z
+        row = {"seed": seed, "exact_log_max": exact}
+        for schedule in ("parallel", "serial"):
+            result, sweeps = counted_sweeps(lambda: graph.infer("bp", schedule=schedule, **options))
+            _, seconds, _ = best_and_median(lambda: graph.infer("bp", schedule=schedule, **options),
+                                            settings.decoding_repeats)
+            row[schedule] = {
+                "infer_seconds_median": seconds,
+                "converged": result.converged,
+                "first_run_sweeps": sweeps[0],
+                "clamps_tried": len(sweeps) - 1,
+                "decoding_sweeps": sum(sweeps[1:]),
+                "log_p_of_map_minus_exact": result.log_z - exact,
+            }
+        neither = not row["parallel"]["converged"] and not row["serial"]["converged"]
+        row["parallel_over_serial"] = row["parallel"]["infer_seconds_median"] / row["serial"]["infer_seconds_median"]
+        if neither:
+            ratios.append(row["parallel_over_serial"])
+        grids.append(row)
+        print(seed, row["parallel_over_serial"], row["parallel"]["clamps_tried"], row["serial"]["clamps_tried"],
+              flush=True)
+    report = {
+        "settings": asdict(settings),
+        "model": f"{settings.decoding_side}x{settings.decoding_side} grid, J and h ~ N(0, 1), seeds 0.."
+        f"{settings.decoding_seeds - 1}; fields as soft evidence",
+        "grids": grids,
+        "non_converging_grids": len(ratios),
+        "parallel_over_serial_non_converging_median": float(np.median(ratios)) if ratios else None,
+        "parallel_over_serial_non_converging_largest": max(ratios) if ratios else None,
+        "load_average_before": load_before,
+        "load_average_after": os.getloadavg(),
+        "cpu_count": os.cpu_count(),
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "timing": "CPU seconds (time.process_time) of a whole infer, median of decoding_repeats",
+    }
+    for key in ("non_converging_grids", "parallel_over_serial_non_converging_median",
+                "parallel_over_serial_non_converging_largest", "load_average_before", "load_average_after",
+                "peak_rss_mib"):
+        print(f"{key}: {report[key]}")
+    write_results("ising_bp_decoding", report)
+    return report
+
+
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--decoding", action="store_true", help="max-product decoding, parallel against serial")
+    decoding() if parser.parse_args().decoding else main()

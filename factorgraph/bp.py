@@ -19,8 +19,13 @@ graph with cycles, each variable's first state of largest max-marginal, when no 
 and that assignment has positive probability; otherwise **sequential decoding**: variable by
 variable, in index order, clamp it to its best state (next best when the clamp leaves some variable
 no possible state) and re-run max-product from the current messages, so later choices see earlier
-ones, until the max-marginals no longer tie and their argmax has positive probability. A zero message is a proof (BP's zeros are sound: a state it rules out has probability zero in
-every assignment), so once every variable is clamped with no belief all zero the assignment has
+ones, until the max-marginals no longer tie and their argmax has positive probability. The re-runs
+share one budget of ``max_iters`` sweeps: each stops when converged or after its share (the sweeps
+left divided by the variables left, at least one), so decoding runs at most ``max_iters`` sweeps
+beside one per clamp tried (re-running each clamp to ``max_iters`` made it ``max_iters`` per
+variable on a graph that never converges). A zero message is a proof (BP's zeros are sound: a
+state it rules out has probability zero in every assignment), and a clamp's re-run runs at least
+one sweep, so once every variable is clamped with no belief all zero the assignment has
 positive probability. When no state of some variable survives, decoding has failed: the result's
 ``log_z`` is the (``-inf``) value of the best-effort assignment and ``map_state`` refuses it.
 Sequential decoding runs without the floor (its clamps change which entries may be positive), so an
@@ -104,7 +109,8 @@ def run_forest(problem: Problem, semiring: Semiring) -> InferenceResult:
 def run_loopy(problem: Problem, config: LoopyBPConfig) -> InferenceResult:
     """Loopy belief propagation; stops after ``max_iters`` sweeps or when converged."""
     state, work = _Messages(problem), problem.scaled()
-    change, iterations = _converge(work, config, state, MESSAGE_FLOOR * positive_messages(work))
+    floor = MESSAGE_FLOOR * positive_messages(work)
+    change, iterations = _converge(work, config, state, floor, config.max_iters)
     return _read_out(
         problem,
         work,
@@ -122,7 +128,9 @@ def _vectors(state: _Messages) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return state.to_variable, state.to_factor, state.beliefs
 
 
-def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages, floor: np.ndarray) -> tuple[float, int]:
+def _converge(
+    problem: Problem, config: LoopyBPConfig, state: _Messages, floor: np.ndarray, max_iters: int
+) -> tuple[float, int]:
     """Sweep ``state`` in place until converged or ``max_iters`` sweeps; return the last change and the sweeps.
 
     ``floor``: the least value of each message entry (:func:`factorgraph.messages.run_sweeps`)."""
@@ -134,7 +142,7 @@ def _converge(problem: Problem, config: LoopyBPConfig, state: _Messages, floor: 
         sweep,
         config.semiring,
         config.damping,
-        config.max_iters,
+        max_iters,
         config.tol,
         floor,
         *_vectors(state),
@@ -155,6 +163,7 @@ def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messag
     current = _copy(state)
     no_floor = np.zeros(layout.num_entries)
     assignment = argmax_each(layout, state.beliefs)
+    sweeps_left = config.max_iters
     for v in range(layout.num_variables):
         low, high = layout.var_offset[v], layout.var_offset[v + 1]
         belief = current.beliefs[low:high].copy()
@@ -165,7 +174,9 @@ def _decode_sequentially(problem: Problem, config: LoopyBPConfig, state: _Messag
             clamped[low:high] = 0.0
             clamped[low + s] = evidence[low + s]
             trial = _copy(current)
-            _converge(replace(problem, evidence=clamped), config, trial, no_floor)
+            share = max(1, sweeps_left // (layout.num_variables - v))
+            _, used = _converge(replace(problem, evidence=clamped), config, trial, no_floor, share)
+            sweeps_left -= used
             variable_to_factor(
                 layout, trial.to_variable, clamped, layout.all_variables, trial.to_factor, trial.beliefs
             )

@@ -6,9 +6,9 @@ The reference is brute-force enumeration of the joint (:mod:`reference_graphs`).
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-from reference_graphs import joint, loopy_graphs
+from reference_graphs import ising_grid, joint, loopy_graphs
 
-from aifgraph.factorgraph import FactorGraph
+from aifgraph.factorgraph import FactorGraph, bp
 
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 METHODS = ("exact", "bp", "meanfield")
@@ -41,6 +41,27 @@ def test_max_product_decodes_a_true_map_on_libdais_max_product_bug(schedule):
     state = result.map_state()
     assert state["x1"] == state["x2"] != state["x3"]
     assert result.log_z == 0.0
+
+
+def test_sequential_decoding_runs_at_most_max_iters_sweeps_beside_one_per_clamp(monkeypatch):
+    """A frustrated 4x4 grid (J ~ N(0, 1), seed found by search) on which parallel max-product never
+    converges and its max-marginals tie, so decoding clamps variables one by one. Re-running each
+    clamp until converged cost ``max_iters`` sweeps per clamp; the re-runs now share one budget."""
+    graph = ising_grid(4, 4, seed=84, coupling_scale=1.0)
+    sweeps, run_sweeps = [], bp.run_sweeps
+
+    def counted(*arguments):
+        change, iterations = run_sweeps(*arguments)
+        sweeps.append(iterations)
+        return change, iterations
+
+    monkeypatch.setattr(bp, "run_sweeps", counted)
+    result = graph.infer("bp", semiring="max", max_iters=100)
+    clamps = len(sweeps) - 1
+    assert not result.converged and clamps > 1
+    assert sum(sweeps[1:]) <= 100 + clamps
+    state = result.map_state()
+    assert joint(graph)[tuple(state[v.name] for v in graph.variables)] > 0
 
 
 def test_map_state_refuses_when_sequential_decoding_finds_no_possible_assignment():
