@@ -20,6 +20,12 @@ from ``tests/factorgraph/data/libdai``:
 - **one infer**: the CPU time of a whole ``graph.infer("bp", max_iters=1)`` (tables copied and
   checked, one sweep, beliefs, factor beliefs, Bethe free energy); libDAI's side is the construction
   and ``init()`` of its ``BP`` object, which its run then needs.
+- **one converged infer**: the CPU time of a whole ``graph.infer("bp", max_iters=map_maxiter,
+  tol=map_tol)`` (sum-product, parallel, run to convergence), beside the sweeps alone (the compiled
+  loop for as many sweeps, :func:`our_sweeps`): their difference is ``infer``'s fixed cost around the
+  sweeps. libDAI's side is construction, ``init()`` and ``run()`` with ``PARALL``, the same
+  ``maxiter`` and ``tol`` (its ``tol`` bounds the change of the beliefs, ours of the messages, so
+  the sweeps each ran are recorded).
 - **libDAI's max-product test settings** (``MP_PARALL`` / ``MP_SEQFIX`` of its ``tests/aliases.conf``:
   ``maxiter = 10000, tol = 1e-9``): the CPU time of our whole ``infer("bp", semiring="max")``
   (sweeps and sequential decoding) and of libDAI's ``run()``, the sweeps each ran, and the log
@@ -101,14 +107,14 @@ def frozen_problem(graph) -> Problem:
                    tuple(graph.factors))
 
 
-def our_sweeps(problem: Problem, schedule: str, sweeps: int) -> tuple[np.ndarray, int]:
+def our_sweeps(problem: Problem, schedule: str, sweeps: int, damping: float = 0.0) -> tuple[np.ndarray, int]:
     """Run exactly ``sweeps`` sum-product sweeps from uniform messages; the beliefs of the last one and
     the sweeps run."""
     layout = problem.layout
     state = _Messages(problem)
     floor = MESSAGE_FLOOR * positive_messages(problem)
     _, iterations = run_sweeps(layout, problem.table_data, problem.evidence, bp_sweep(layout, schedule), SUM,
-                               0.0, sweeps, -1.0, floor, state.to_variable, state.to_factor, state.beliefs)
+                               damping, sweeps, -1.0, floor, state.to_variable, state.to_factor, state.beliefs)
     variable_to_factor(layout, state.to_variable, problem.evidence, layout.all_variables, state.to_factor,
                        state.beliefs)
     return state.beliefs.copy(), iterations
@@ -163,7 +169,32 @@ def sweep_rows(graph, path: Path, settings: Settings, driver: str | None) -> dic
             libdai_construct_and_init_seconds=theirs["construct_cpu_s"],
             libdai_construct_init_and_one_sweep_seconds=theirs["construct_cpu_s"] + theirs["run_cpu_s"],
         )
+    rows["converged_infer"] = converged_infer_row(graph, problem, path, settings, driver)
     return rows
+
+
+def converged_infer_row(graph, problem: Problem, path: Path, settings: Settings, driver: str | None) -> dict:
+    options = dict(max_iters=settings.map_maxiter, tol=settings.map_tol)
+    result = graph.infer("bp", **options)
+    seconds, _ = cpu_median(lambda: graph.infer("bp", **options), settings.repeats)
+    sweeps, _ = cpu_median(lambda: our_sweeps(problem, "parallel", result.iterations), settings.repeats)
+    row = {
+        "ours_converged": result.converged,
+        "ours_sweeps": result.iterations,
+        "ours_infer_seconds": seconds,
+        "ours_sweeps_alone_seconds": sweeps,
+        "ours_fixed_seconds": seconds - sweeps,
+        "ours_fixed_over_one_sweep": (seconds - sweeps) / (sweeps / result.iterations),
+    }
+    theirs = libdai(driver, path, "PARALL", "SUMPROD", settings.map_maxiter, settings.map_tol, settings.repeats)
+    if theirs is not None:
+        total = theirs["construct_cpu_s"] + theirs["run_cpu_s"]
+        row.update(
+            libdai_sweeps=theirs["iterations"],
+            libdai_construct_init_and_run_seconds=total,
+            ours_over_libdai=seconds / total,
+        )
+    return row
 
 
 def map_rows(graph, path: Path, settings: Settings, driver: str | None) -> dict:

@@ -21,16 +21,16 @@ positive belief never meets a zero table entry and every logarithm taken is fini
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .kernel import contract
 from .layout import Problem
 
 
-def _sum_x_log_y(x: np.ndarray, y: np.ndarray, weight: np.ndarray | float = 1.0) -> float:
-    """``sum weight * x * ln y`` over the entries where ``x > 0``."""
+def _sum_x_log_y(x: np.ndarray, y: np.ndarray) -> float:
+    """``sum x * ln y`` over the entries where ``x > 0``."""
     positive = x > 0
-    weight = np.broadcast_to(weight, x.shape)
-    return float(np.sum(weight[positive] * x[positive] * np.log(y[positive])))
+    return float(np.sum(x[positive] * np.log(y[positive])))
 
 
 def bethe_free_energy(problem: Problem, beliefs: np.ndarray, factor_beliefs: np.ndarray) -> float:
@@ -42,11 +42,27 @@ def bethe_free_energy(problem: Problem, beliefs: np.ndarray, factor_beliefs: np.
         factor_beliefs: flat table vector (:mod:`factorgraph.layout`), each factor's belief
             normalised over its table.
     """
-    energy = _sum_x_log_y(factor_beliefs, factor_beliefs) - _sum_x_log_y(factor_beliefs, problem.table_data)
     layout = problem.layout
-    counting_number = 1 - np.repeat(layout.degree, layout.num_states)
-    energy += _sum_x_log_y(beliefs, beliefs, counting_number)
-    return energy - _sum_x_log_y(beliefs, problem.evidence)
+    return float(_bethe(factor_beliefs, problem.table_data, beliefs, problem.evidence, layout.var_offset,
+                        layout.var_edge_ptr))
+
+
+@njit(cache=True)
+def _bethe(factor_beliefs, tables, beliefs, evidence, var_offset, var_edge_ptr):
+    """The Bethe free energy in one pass over the flat vectors (the counting number of variable ``v``
+    is ``1 - d_v``, its edges ``var_edge_ptr[v + 1] - var_edge_ptr[v]``)."""
+    energy = 0.0
+    for t in range(factor_beliefs.size):
+        b = factor_beliefs[t]
+        if b > 0.0:
+            energy += b * (np.log(b) - np.log(tables[t]))
+    for v in range(var_offset.size - 1):
+        counting = 1.0 - (var_edge_ptr[v + 1] - var_edge_ptr[v])
+        for i in range(var_offset[v], var_offset[v + 1]):
+            b = beliefs[i]
+            if b > 0.0:
+                energy += b * (counting * np.log(b) - np.log(evidence[i]))
+    return energy
 
 
 def variational_free_energy(problem: Problem, log_tables: tuple[np.ndarray, ...], q: np.ndarray) -> float:

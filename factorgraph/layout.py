@@ -108,8 +108,9 @@ class FlatLayout:
             ``factor_edges[factor_edge_ptr[f]:factor_edge_ptr[f + 1]]``.
         table_segments: ``(F,)`` the table-vector start of each table, in storage order (ascending).
         table_views: per group, the views of its factors' tables, in slot order.
-        derived: structures computed from the layout on first use (schedules), by name; filled by
-            :mod:`factorgraph.schedule`.
+        derived: structures computed from the layout on first use, by name: schedules
+            (:mod:`factorgraph.schedule`), elimination orders (:mod:`factorgraph.elimination`), the
+            last zero propagation with the support it was run on (:mod:`factorgraph.support`).
     """
 
     num_states: np.ndarray
@@ -181,17 +182,35 @@ class FlatLayout:
     def load_tables(self) -> np.ndarray:
         """Copy the factors' current tables into a new flat table vector."""
         tables = np.empty(self.num_table_entries)
-        for group, views in zip(self.groups, self.table_views):
-            group.batch(tables)[...] = views
+        if self.groups:
+            np.concatenate(self._flat_views, out=tables)
         return tables
+
+    @cached_property
+    def _flat_views(self) -> list[np.ndarray]:
+        """Every table view flattened, in storage order (a view where the table's storage allows)."""
+        return [view.reshape(-1) for views in self.table_views for view in views]
 
     def batches(self, tables: np.ndarray) -> tuple[np.ndarray, ...]:
         """The views ``(B, *shape)`` of a flat table vector, one per group."""
-        return tuple(group.batch(tables) for group in self.groups)
+        return tuple(tables[start:stop].reshape(shape) for start, stop, shape in self._batch_slices)
+
+    @cached_property
+    def _batch_slices(self) -> tuple[tuple[int, int, tuple[int, ...]], ...]:
+        """Per group: the table-vector range of its batch and the batch's shape ``(B, *shape)``."""
+        return tuple(
+            (group.table_start, group.table_start + group.size * group.table_size, (group.size, *group.shape))
+            for group in self.groups
+        )
 
     def uniform_messages(self) -> np.ndarray:
         """A flat message vector with every message uniform (``1 / d``)."""
         return 1.0 / self.num_states[self.edge_variable].repeat(self.num_states[self.edge_variable])
+
+    @cached_property
+    def table_sizes(self) -> np.ndarray:
+        """``(F,)`` the entries of each table, in storage order (as ``table_segments``)."""
+        return np.diff(np.append(self.table_segments, self.num_table_entries))
 
     @cached_property
     def all_edges(self) -> np.ndarray:
@@ -341,8 +360,7 @@ class Problem:
         tables = self.table_data
         if layout.num_factors:
             top = _positive(np.maximum.reduceat(tables, layout.table_segments))
-            sizes = np.diff(np.append(layout.table_segments, tables.size))
-            tables = tables / np.repeat(top, sizes)
+            tables = tables / np.repeat(top, layout.table_sizes)
         top = _positive(np.maximum.reduceat(self.evidence, layout.var_offset[:-1]))
         return replace(self, table_data=tables, evidence=self.evidence / np.repeat(top, layout.num_states))
 

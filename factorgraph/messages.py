@@ -142,6 +142,19 @@ def run_sweeps(
     return float(change), int(iterations)
 
 
+def propagate_support(
+    layout: FlatLayout, tables: np.ndarray, evidence: np.ndarray, semiring: Semiring, to_variable: np.ndarray,
+    to_factor: np.ndarray, beliefs: np.ndarray,
+) -> None:
+    """Parallel sweeps in place, from ``to_variable``, until a sweep changes which factor-to-variable
+    entries are positive, or ``num_entries + 1`` sweeps: zero propagation
+    (:mod:`factorgraph.support`) when ``tables`` and ``evidence`` are indicators. The loop ends with
+    ``to_variable`` the messages whose support the next sweep keeps, and ``to_factor``, ``beliefs``
+    refreshed from them."""
+    _propagate_support(tables, evidence, layout.all_variables, layout.all_edges, _structure(layout), semiring.code,
+                       to_variable, to_factor, beliefs)
+
+
 def factor_beliefs(layout: FlatLayout, tables: np.ndarray, incoming: np.ndarray) -> np.ndarray:
     """Each factor's belief ``f_a prod_j n_{j->a}``, normalised over its table, as a flat table vector.
 
@@ -329,6 +342,23 @@ def _run_sweeps(
                     to_variable[i] = value
         iterations += 1
     return change, iterations
+
+
+@njit(cache=True)
+def _propagate_support(tables, evidence, variables, edges, structure, code, to_variable, to_factor, beliefs):
+    scratch = _scratch(structure)
+    fresh = np.empty(to_variable.size)
+    for _ in range(to_variable.size + 1):
+        _variable_to_factor(to_variable, evidence, variables, structure, to_factor, beliefs)
+        _factor_messages(tables, to_factor, edges, 0, edges.size, structure, code, True, fresh, scratch)
+        same = True
+        for i in range(fresh.size):
+            if (fresh[i] > 0.0) != (to_variable[i] > 0.0):
+                same = False
+                break
+        if same:
+            return
+        to_variable[:] = fresh
 
 
 @njit(cache=True)

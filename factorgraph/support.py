@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .layout import Problem
-from .messages import factor_to_variable, variable_to_factor
+from .messages import propagate_support
 from .semiring import MAX
 
 
@@ -39,18 +39,20 @@ def positive_messages(problem: Problem) -> np.ndarray:
 
 
 def _propagate_zeros(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    """Zero propagation to its fixed point: the factor-to-variable messages and the beliefs (indicators)."""
+    """Zero propagation to its fixed point: the factor-to-variable messages and the beliefs (indicators).
+
+    It depends on the structure and on which table and evidence entries are positive only, so the
+    layout keeps the last answer (``layout.derived["support"]``) with the support it was computed
+    for, and a call on the same support (every call of a graph whose zeros stay put) reuses it."""
     layout = problem.layout
-    tables = (problem.table_data > 0).astype(np.float64)
-    evidence = (problem.evidence > 0).astype(np.float64)
+    tables, evidence = problem.table_data > 0, problem.evidence > 0
+    cached = layout.derived.get("support")
+    if cached is not None and np.array_equal(cached[0], tables) and np.array_equal(cached[1], evidence):
+        return cached[2], cached[3]
     to_variable = layout.uniform_messages()
     to_factor = np.empty(layout.num_entries)
-    fresh = np.empty(layout.num_entries)
     beliefs = np.empty(layout.num_belief_entries)
-    for _ in range(layout.num_entries + 1):
-        variable_to_factor(layout, to_variable, evidence, layout.all_variables, to_factor, beliefs)
-        factor_to_variable(layout, tables, to_factor, layout.all_edges, MAX, fresh)
-        if np.array_equal(fresh > 0, to_variable > 0):
-            break
-        to_variable[...] = fresh
+    propagate_support(layout, tables.astype(np.float64), evidence.astype(np.float64), MAX, to_variable, to_factor,
+                      beliefs)
+    layout.derived["support"] = (tables, evidence, to_variable, beliefs)
     return to_variable, beliefs

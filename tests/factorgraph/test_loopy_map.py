@@ -103,6 +103,22 @@ def test_evidence_a_table_forbids_is_impossible_in_every_method(method):
     assert not graph.infer(method).possible
 
 
+@pytest.mark.parametrize("method", ["bp", "meanfield"])
+def test_zeros_written_into_a_table_between_two_calls_are_seen(method):
+    """The layout keeps the last zero propagation with the support it ran on; an in-place edit that
+    changes the support (and one that restores it) must not reuse it."""
+    graph = FactorGraph()
+    y, z = graph.add_variable("y", 2), graph.add_variable("z", 2)
+    factor = graph.add_factor((y, z), np.ones((2, 2)))
+    graph.add_factor((y, z), np.ones((2, 2)))
+    graph.observe(y, 1)
+    assert graph.infer(method).possible
+    factor.table[1, :] = 0.0
+    assert not graph.infer(method).possible
+    factor.table[1, :] = 1.0
+    assert graph.infer(method).possible
+
+
 def test_zero_propagation_misses_the_frustrated_triangle_that_exact_inference_proves_impossible():
     graph = frustrated_triangle()
     assert graph.infer("bp").possible and graph.infer("meanfield").possible
