@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from aifgraph.factorgraph import FactorGraph, bp
-from libdai_bp import our_sweeps
+from libdai_bp import around_sweeps, our_sweeps
 from results_file import write_results
 
 
@@ -44,6 +44,7 @@ class Settings:
     damping: float = 0.5
     seed: int = 0
     repeats: int = 15
+    fixed_cost_repeats: int = 61
     decoding_side: int = 12
     decoding_seeds: int = 30
     decoding_max_iters: int = 10000
@@ -144,9 +145,9 @@ def main(settings: Settings = Settings()) -> dict:
     engine_best, engine_median, result = best_and_median(lambda: graph.infer("bp", **options), settings.repeats)
     assert result.iterations == settings.sweeps, "the engine must run every sweep for the count to hold"
     problem = result.problem.scaled()
-    _, sweeps_median, _ = best_and_median(
-        lambda: our_sweeps(problem, "parallel", settings.sweeps, settings.damping), settings.repeats
-    )
+    around = around_sweeps(lambda: graph.infer("bp", **options),
+                           lambda: our_sweeps(problem, "parallel", settings.sweeps, settings.damping),
+                           settings.fixed_cost_repeats)
     baseline_best, baseline_median, baseline_beliefs = best_and_median(
         lambda: numpy_edge_list_bp(edges, couplings, fields, settings), settings.repeats
     )
@@ -162,9 +163,9 @@ def main(settings: Settings = Settings()) -> dict:
         "engine_infer_seconds_median": engine_median,
         "engine_messages_per_second_best": messages_counted / engine_best,
         "engine_messages_per_second_median": messages_counted / engine_median,
-        "engine_sweeps_alone_seconds_median": sweeps_median,
-        "engine_infer_fixed_seconds_median": engine_median - sweeps_median,
-        "engine_infer_fixed_over_one_sweep": (engine_median - sweeps_median) / (sweeps_median / settings.sweeps),
+        "engine_infer_and_sweeps_alone_alternated": around,
+        "engine_infer_fixed_over_one_sweep": around["fixed_seconds"]
+        / (around["sweeps_alone_seconds"] / settings.sweeps),
         "engine_compile_seconds_median": float(np.median(compile_times)),
         "engine_compile_plus_infer_seconds_median": float(np.median(total_times)),
         "engine_messages_per_second_including_compile_median": messages_counted / float(np.median(total_times)),
@@ -180,9 +181,10 @@ def main(settings: Settings = Settings()) -> dict:
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "timing": "CPU seconds (time.process_time)",
         "note": "engine_infer is graph.infer on a compiled graph: copying the tables into the table vector, the "
-        "sweeps, and the read-out (beliefs, factor beliefs, Bethe free energy); sweeps_alone is the compiled sweep "
-        "loop alone for the same sweeps (libdai_bp.our_sweeps), infer_fixed their difference, what infer costs "
-        "around the sweeps. compile (the flat layout, cached "
+        "sweeps, and the read-out (beliefs, factor beliefs, Bethe free energy); sweeps_alone is the compiled "
+        "sweep loop alone for the same sweeps (libdai_bp.our_sweeps), the two alternated "
+        "(libdai_bp.around_sweeps); fixed_seconds, the median difference, is what infer costs around the "
+        "sweeps. compile (the flat layout, cached "
         "until the structure changes) is timed separately; compile_plus_infer is a fresh graph's first infer, "
         "which also builds the flat evidence vector and the schedule",
     }

@@ -22,8 +22,8 @@ from ``tests/factorgraph/data/libdai``:
   and ``init()`` of its ``BP`` object, which its run then needs.
 - **one converged infer**: the CPU time of a whole ``graph.infer("bp", max_iters=map_maxiter,
   tol=map_tol)`` (sum-product, parallel, run to convergence), beside the sweeps alone (the compiled
-  loop for as many sweeps, :func:`our_sweeps`): their difference is ``infer``'s fixed cost around the
-  sweeps. libDAI's side is construction, ``init()`` and ``run()`` with ``PARALL``, the same
+  loop for as many sweeps, :func:`our_sweeps`), the two timed alternately ``fixed_cost_repeats``
+  times (:func:`around_sweeps`): the median difference is ``infer``'s fixed cost around the sweeps. libDAI's side is construction, ``init()`` and ``run()`` with ``PARALL``, the same
   ``maxiter`` and ``tol`` (its ``tol`` bounds the change of the beliefs, ours of the messages, so
   the sweeps each ran are recorded).
 - **libDAI's max-product test settings** (``MP_PARALL`` / ``MP_SEQFIX`` of its ``tests/aliases.conf``:
@@ -88,6 +88,7 @@ class Settings:
     map_maxiter: int = 10000
     map_tol: float = 1e-9
     map_repeats: int = 3
+    fixed_cost_repeats: int = 301
 
 
 def cpu_median(function, repeats: int) -> tuple[float, object]:
@@ -98,6 +99,23 @@ def cpu_median(function, repeats: int) -> tuple[float, object]:
         value = function()
         times.append(time.process_time() - start)
     return float(np.median(times)), value
+
+
+def around_sweeps(infer, sweeps, repeats: int) -> dict:
+    """``infer`` (a whole call) and ``sweeps`` (the same sweeps alone) timed alternately, ``repeats``
+    pairs: the median CPU seconds of each and the median of the pairs' differences, the fixed cost
+    ``infer`` adds around its sweeps (alternating keeps both under the same machine load)."""
+    whole, alone = [], []
+    for _ in range(repeats):
+        for function, times in ((infer, whole), (sweeps, alone)):
+            start = time.process_time()
+            function()
+            times.append(time.process_time() - start)
+    return {
+        "infer_seconds": float(np.median(whole)),
+        "sweeps_alone_seconds": float(np.median(alone)),
+        "fixed_seconds": float(np.median(np.subtract(whole, alone))),
+    }
 
 
 def frozen_problem(graph) -> Problem:
@@ -176,16 +194,12 @@ def sweep_rows(graph, path: Path, settings: Settings, driver: str | None) -> dic
 def converged_infer_row(graph, problem: Problem, path: Path, settings: Settings, driver: str | None) -> dict:
     options = dict(max_iters=settings.map_maxiter, tol=settings.map_tol)
     result = graph.infer("bp", **options)
-    seconds, _ = cpu_median(lambda: graph.infer("bp", **options), settings.repeats)
-    sweeps, _ = cpu_median(lambda: our_sweeps(problem, "parallel", result.iterations), settings.repeats)
-    row = {
-        "ours_converged": result.converged,
-        "ours_sweeps": result.iterations,
-        "ours_infer_seconds": seconds,
-        "ours_sweeps_alone_seconds": sweeps,
-        "ours_fixed_seconds": seconds - sweeps,
-        "ours_fixed_over_one_sweep": (seconds - sweeps) / (sweeps / result.iterations),
-    }
+    times = around_sweeps(lambda: graph.infer("bp", **options),
+                          lambda: our_sweeps(problem, "parallel", result.iterations), settings.fixed_cost_repeats)
+    seconds = times["infer_seconds"]
+    row = {"ours_converged": result.converged, "ours_sweeps": result.iterations}
+    row.update({f"ours_{key}": value for key, value in times.items()})
+    row["ours_fixed_over_one_sweep"] = times["fixed_seconds"] / (times["sweeps_alone_seconds"] / result.iterations)
     theirs = libdai(driver, path, "PARALL", "SUMPROD", settings.map_maxiter, settings.map_tol, settings.repeats)
     if theirs is not None:
         total = theirs["construct_cpu_s"] + theirs["run_cpu_s"]

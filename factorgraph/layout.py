@@ -182,14 +182,24 @@ class FlatLayout:
     def load_tables(self) -> np.ndarray:
         """Copy the factors' current tables into a new flat table vector."""
         tables = np.empty(self.num_table_entries)
-        if self.groups:
-            np.concatenate(self._flat_views, out=tables)
+        flat, strided = self._flat_views
+        if strided:
+            flat = list(flat)
+            for i in strided:
+                flat[i] = flat[i].reshape(-1)
+        if flat:
+            np.concatenate(flat, out=tables)
         return tables
 
     @cached_property
-    def _flat_views(self) -> list[np.ndarray]:
-        """Every table view flattened, in storage order (a view where the table's storage allows)."""
-        return [view.reshape(-1) for views in self.table_views for view in views]
+    def _flat_views(self) -> tuple[list[np.ndarray], list[int]]:
+        """Every table view in storage order, flattened once where that is a view of its storage (a
+        C-contiguous table), and the positions of the others (grown tables with spare capacity,
+        diagonals), which :meth:`load_tables` flattens, that is copies, at each call."""
+        views = [view for group_views in self.table_views for view in group_views]
+        contiguous = [view.flags.c_contiguous for view in views]
+        flat = [view.reshape(-1) if plain else view for view, plain in zip(views, contiguous)]
+        return flat, [i for i, plain in enumerate(contiguous) if not plain]
 
     def batches(self, tables: np.ndarray) -> tuple[np.ndarray, ...]:
         """The views ``(B, *shape)`` of a flat table vector, one per group."""

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from aifgraph.factorgraph import ConditionalFactor, Factor, Variable
+from aifgraph.factorgraph import ConditionalFactor, Factor, FactorGraph, Variable
 
 
 @pytest.fixture
@@ -91,3 +91,23 @@ def test_uniform_growth_of_a_plain_factor_is_a_neutral_potential(variables):
     factor = Factor((s, o), np.full((3, 2), 2.0))
     factor.grow(0, 1, fill="uniform")
     np.testing.assert_array_equal(factor.table[3], 1.0)
+
+
+@pytest.mark.parametrize("strided", ["grown with spare capacity", "diagonal of a repeated variable"])
+def test_a_table_edited_in_place_between_two_infers_is_seen_when_its_storage_is_strided(strided):
+    """The layout flattens each table view once where that is a view of the factor's storage; a grown
+    table (a slice of a larger buffer) or a diagonal is not, and must be read again at every call."""
+    graph = FactorGraph()
+    y, x = graph.add_variable("y", 2), graph.add_variable("x", 2)
+    if strided == "grown with spare capacity":
+        factor = graph.add_factor((y, x), np.ones((2, 2)))
+        graph.grow(x, 1, fill="uniform")
+        table = factor.table.copy()
+    else:
+        factor = graph.add_factor((y, x, x), np.ones((2, 2, 2)))
+        table = factor.table[:, [0, 1], [0, 1]]
+    assert not graph.compile().table_views[0][0].flags.c_contiguous
+    np.testing.assert_allclose(graph.infer("bp").marginal("y"), [0.5, 0.5])
+    factor.table[0] *= 3.0
+    expected = (3.0 * table[0].sum(), table[1].sum())
+    np.testing.assert_allclose(graph.infer("bp").marginal("y"), np.array(expected) / sum(expected))
