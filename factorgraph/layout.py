@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from .factor import Factor
 from .variable import Variable
@@ -218,11 +219,6 @@ class FlatLayout:
         return 1.0 / self.num_states[self.edge_variable].repeat(self.num_states[self.edge_variable])
 
     @cached_property
-    def table_sizes(self) -> np.ndarray:
-        """``(F,)`` the entries of each table, in storage order (as ``table_segments``)."""
-        return np.diff(np.append(self.table_segments, self.num_table_entries))
-
-    @cached_property
     def all_edges(self) -> np.ndarray:
         """Every edge id, ascending."""
         return np.arange(self.num_edges, dtype=np.int64)
@@ -367,14 +363,23 @@ class Problem:
         of its entries is at most a count of entries, so no finite table overflows one. ``log Z`` is
         not scale-free: compute it from the original."""
         layout = self.layout
-        tables = self.table_data
-        if layout.num_factors:
-            top = _positive(np.maximum.reduceat(tables, layout.table_segments))
-            tables = tables / np.repeat(top, layout.table_sizes)
-        top = _positive(np.maximum.reduceat(self.evidence, layout.var_offset[:-1]))
-        return replace(self, table_data=tables, evidence=self.evidence / np.repeat(top, layout.num_states))
+        tables = _divided_by_segment_max(self.table_data, layout.table_segments)
+        return replace(self, table_data=tables, evidence=_divided_by_segment_max(self.evidence, layout.var_offset[:-1]))
 
 
-def _positive(top: np.ndarray) -> np.ndarray:
-    """``top`` with its zeros (all-zero tables or evidence, kept as they are) replaced by 1."""
-    return np.where(top > 0, top, 1.0)
+@njit(cache=True)
+def _divided_by_segment_max(values, starts):
+    """``values`` with each segment (``starts[i]`` up to the next start, the last to the end) divided by
+    its largest entry; an all-zero segment is kept as it is."""
+    out = np.empty_like(values)
+    for i in range(starts.size):
+        low = starts[i]
+        high = starts[i + 1] if i + 1 < starts.size else values.size
+        top = 0.0
+        for t in range(low, high):
+            top = max(top, values[t])
+        if not top > 0.0:
+            top = 1.0
+        for t in range(low, high):
+            out[t] = values[t] / top
+    return out

@@ -15,13 +15,14 @@ class GrowableArray:
     """An n-dimensional array (float64 unless told otherwise) with spare capacity along every axis.
 
     Args:
-        values: initial contents; copied.
+        values: initial contents; copied, in C order (a transposed array's copy too), as the flat
+            layout lays tables out.
         dtype: element type of the buffer (e.g. ``np.int64`` for index tables); float64 by default.
     """
 
     def __init__(self, values: np.ndarray, dtype=np.float64):
         values = np.asarray(values, dtype=dtype)
-        self._buffer = np.array(values, dtype=dtype, copy=True)
+        self._buffer = np.array(values, dtype=dtype, copy=True, order="C")
         self._shape = values.shape
         self._view = self._buffer
 

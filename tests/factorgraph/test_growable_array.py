@@ -72,3 +72,11 @@ def test_a_copy_stays_a_view_of_its_own_buffer(clone):
     copied.grow(0, 1, 7.0)
     np.testing.assert_array_equal(copied.array, [-1.0, 1.0, 2.0, 9.0, 7.0])
     np.testing.assert_array_equal(original.array, [0.0, 1.0, 2.0, 9.0])
+
+
+def test_a_transposed_array_is_copied_in_c_order():
+    """Tables read from libDAI files arrive transposed; the flat layout copies C-ordered tables whole."""
+    values = np.arange(6.0).reshape(2, 3).T
+    array = GrowableArray(values)
+    assert array.array.flags.c_contiguous
+    np.testing.assert_array_equal(array.array, values)
