@@ -29,6 +29,8 @@ over a graph with dozens of table shapes is one call, not one call per shape.
   belief that proves nothing. Loopy BP therefore passes :data:`MESSAGE_FLOOR` for every entry that
   zero propagation (:mod:`factorgraph.support`) leaves positive and 0 for the others; an entry
   above the floor is never changed, so runs that do not underflow are unaffected.
+- zero propagation (:func:`propagate_support`): parallel max-product sweeps over indicator tables
+  until the set of positive messages stops changing, in one compiled call (:mod:`factorgraph.support`).
 - factor beliefs (:func:`factor_beliefs`): ``b_a(x_a) propto f_a(x_a) prod_j n_{j->a}(x_j)``.
 
 Every function here takes the same array types (C-contiguous int64 and float64 vectors, a semiring
