@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from .factor import Factor
 from .variable import Variable
@@ -108,8 +109,9 @@ class FlatLayout:
             ``factor_edges[factor_edge_ptr[f]:factor_edge_ptr[f + 1]]``.
         table_segments: ``(F,)`` the table-vector start of each table, in storage order (ascending).
         table_views: per group, the views of its factors' tables, in slot order.
-        derived: structures computed from the layout on first use (schedules), by name; filled by
-            :mod:`factorgraph.schedule`.
+        derived: structures computed from the layout on first use, by name: schedules
+            (:mod:`factorgraph.schedule`), elimination orders (:mod:`factorgraph.elimination`), the
+            last zero propagation with the support it was run on (:mod:`factorgraph.support`).
     """
 
     num_states: np.ndarray
@@ -181,13 +183,36 @@ class FlatLayout:
     def load_tables(self) -> np.ndarray:
         """Copy the factors' current tables into a new flat table vector."""
         tables = np.empty(self.num_table_entries)
-        for group, views in zip(self.groups, self.table_views):
-            group.batch(tables)[...] = views
+        flat, strided = self._flat_views
+        if strided:
+            flat = list(flat)
+            for i in strided:
+                flat[i] = flat[i].reshape(-1)
+        if flat:
+            np.concatenate(flat, out=tables)
         return tables
+
+    @cached_property
+    def _flat_views(self) -> tuple[list[np.ndarray], list[int]]:
+        """Every table view in storage order, flattened once where that is a view of its storage (a
+        C-contiguous table), and the positions of the others (grown tables with spare capacity,
+        diagonals), which :meth:`load_tables` flattens, that is copies, at each call."""
+        views = [view for group_views in self.table_views for view in group_views]
+        contiguous = [view.flags.c_contiguous for view in views]
+        flat = [view.reshape(-1) if plain else view for view, plain in zip(views, contiguous)]
+        return flat, [i for i, plain in enumerate(contiguous) if not plain]
 
     def batches(self, tables: np.ndarray) -> tuple[np.ndarray, ...]:
         """The views ``(B, *shape)`` of a flat table vector, one per group."""
-        return tuple(group.batch(tables) for group in self.groups)
+        return tuple(tables[start:stop].reshape(shape) for start, stop, shape in self._batch_slices)
+
+    @cached_property
+    def _batch_slices(self) -> tuple[tuple[int, int, tuple[int, ...]], ...]:
+        """Per group: the table-vector range of its batch and the batch's shape ``(B, *shape)``."""
+        return tuple(
+            (group.table_start, group.table_start + group.size * group.table_size, (group.size, *group.shape))
+            for group in self.groups
+        )
 
     def uniform_messages(self) -> np.ndarray:
         """A flat message vector with every message uniform (``1 / d``)."""
@@ -338,15 +363,23 @@ class Problem:
         of its entries is at most a count of entries, so no finite table overflows one. ``log Z`` is
         not scale-free: compute it from the original."""
         layout = self.layout
-        tables = self.table_data
-        if layout.num_factors:
-            top = _positive(np.maximum.reduceat(tables, layout.table_segments))
-            sizes = np.diff(np.append(layout.table_segments, tables.size))
-            tables = tables / np.repeat(top, sizes)
-        top = _positive(np.maximum.reduceat(self.evidence, layout.var_offset[:-1]))
-        return replace(self, table_data=tables, evidence=self.evidence / np.repeat(top, layout.num_states))
+        tables = _divided_by_segment_max(self.table_data, layout.table_segments)
+        return replace(self, table_data=tables, evidence=_divided_by_segment_max(self.evidence, layout.var_offset[:-1]))
 
 
-def _positive(top: np.ndarray) -> np.ndarray:
-    """``top`` with its zeros (all-zero tables or evidence, kept as they are) replaced by 1."""
-    return np.where(top > 0, top, 1.0)
+@njit(cache=True)
+def _divided_by_segment_max(values, starts):
+    """``values`` with each segment (``starts[i]`` up to the next start, the last to the end) divided by
+    its largest entry; an all-zero segment is kept as it is."""
+    out = np.empty_like(values)
+    for i in range(starts.size):
+        low = starts[i]
+        high = starts[i + 1] if i + 1 < starts.size else values.size
+        top = 0.0
+        for t in range(low, high):
+            top = max(top, values[t])
+        if not top > 0.0:
+            top = 1.0
+        for t in range(low, high):
+            out[t] = values[t] / top
+    return out
