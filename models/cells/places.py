@@ -46,6 +46,7 @@ class PlaceMap:
         self.appearance: dict[int, int] = {}
         self._revision = -1
         self._joining = np.zeros((0, 0), dtype=bool)
+        self._doorways: list[tuple[np.ndarray, frozenset[int]]] | None = None
 
     def update(self, cell_map: CellMap) -> None:
         """Cut ``cell_map`` into places again and carry the identities over (nothing to do when no cell of the
@@ -56,6 +57,7 @@ class PlaceMap:
         previous = self._on_canvas(cell_map)
         kind = cell_map.code[..., 0]
         place, self._joining, edges = cut_into_places(cell_map.passable() | (kind == GOAL), kind == DOOR)
+        self._doorways = None
         count = int(place.max()) + 1
         identity = np.full(count, -1, dtype=np.int64)
         overlap = np.zeros((count, self._next), dtype=np.int64)
@@ -70,12 +72,7 @@ class PlaceMap:
         for found in np.flatnonzero(identity < 0):
             identity[found] = self._next
             self._next += 1
-        floor = cell_map.code[..., 0].astype(np.int64) * 256 + cell_map.code[..., 1]
-        appearance = {}
-        for found in range(count):
-            codes, counts = np.unique(floor[(place == found) & (cell_map.code[..., 0] != DOOR)], return_counts=True)
-            if codes.size:
-                appearance[int(identity[found])] = int(codes[np.argmax(counts)])
+        appearance = _appearances(place, cell_map.code, identity)
         self.conflicts += sum(1 for k, code in appearance.items() if self.appearance.get(k, code) != code)
         self.appearance = {**self.appearance, **appearance}
         self.cell_place = np.where(place >= 0, identity[np.maximum(place, 0)], -1)
@@ -109,16 +106,11 @@ class PlaceMap:
         bounding box (the nearest side when it lies within); of two doorways on one side, the one met first
         in canvas order."""
         cells = self.cell_place == place
-        if not cells.any() or not self._joining.any():
+        if not cells.any():
             return {}
         xs, ys = np.nonzero(cells)
-        groups, count = ndimage.label(self._joining, structure=FOUR_NEIGHBOURS)
-        padded = np.pad(self.cell_place, 1, constant_values=-1)
         found: dict[int, tuple[np.ndarray, int]] = {}
-        for group in range(1, count + 1):
-            door = np.argwhere(groups == group)
-            around = {int(padded[x + 1 + dx, y + 1 + dy]) for x, y in door
-                      for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))} - {-1}
+        for door, around in self._doorway_groups():
             if place not in around or len(around) < 2:
                 continue
             other = min(around - {place})
@@ -128,6 +120,37 @@ class PlaceMap:
             found.setdefault(move, (door, other))
         return found
 
+    def _doorway_groups(self) -> list[tuple[np.ndarray, frozenset[int]]]:
+        """Each doorway group of the map (4-connected doorway cells) in canvas order: its cells ``(k, 2)`` and
+        the places next to it; computed once per update."""
+        if self._doorways is None:
+            groups, _ = ndimage.label(self._joining, structure=FOUR_NEIGHBOURS)
+            cells = np.argwhere(groups > 0)  # in canvas order
+            labels = groups[cells[:, 0], cells[:, 1]]
+            order = np.argsort(labels, kind="stable")
+            cells, labels = cells[order], labels[order]
+            padded = np.pad(self.cell_place, 1, constant_values=-1)
+            self._doorways = []
+            for door in np.split(cells, np.flatnonzero(np.diff(labels)) + 1) if cells.size else []:
+                around = frozenset(int(padded[x + 1 + dx, y + 1 + dy]) for x, y in door
+                                   for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))) - {-1}
+                self._doorways.append((door, around))
+        return self._doorways
+
     def place_at(self, i: int, j: int) -> int:
         """The place of canvas cell ``(i, j)`` (-1: none, e.g. a doorway between places)."""
         return int(self.cell_place[i, j])
+
+
+def _appearances(place: np.ndarray, code: np.ndarray, identity: np.ndarray) -> dict[int, int]:
+    """``{identity[p]: floor code}`` of each place ``p`` of ``place`` ``(W, H)`` (-1: none) that has a cell
+    other than a door: the code ``object type * 256 + colour`` of ``code`` ``(W, H, 3)`` most of those cells
+    show (of equally many, the smallest)."""
+    cells = (place >= 0) & (code[..., 0] != DOOR)
+    floor = code[..., 0].astype(np.int64)[cells] * 256 + code[..., 1][cells]
+    span = int(floor.max()) + 1 if floor.size else 1
+    pairs, counts = np.unique(place[cells] * span + floor, return_counts=True)
+    owners, codes = np.divmod(pairs, span)
+    order = np.lexsort((codes, -counts, owners))  # by place, then most cells, then smallest code
+    first = order[np.r_[True, np.diff(owners[order]) != 0]] if order.size else order
+    return {int(identity[owners[k]]): int(codes[k]) for k in first}

@@ -4,10 +4,12 @@ corrupted map is scored as such."""
 import numpy as np
 import pytest
 
+from aifgraph.envs.egocentric import DOOR
 from aifgraph.envs.minigrid_cells import make_task
 from aifgraph.experiments.cell_episode import make_agent, run_cell_episode
 from aifgraph.experiments.cell_scoring import place_map_errors
 from aifgraph.models.cells import PlaceMap
+from aifgraph.models.cells.places import _appearances
 
 
 @pytest.mark.parametrize("spec,seed", [("MiniGrid-FourRooms-v0", 0), ("grid_3x3_alias@5", 2),
@@ -63,3 +65,22 @@ def test_an_empty_place_map_maps_nothing():
     episode = run_cell_episode(task, "hierarchical", 0, max_steps=1)
     errors = place_map_errors(PlaceMap(), episode.agent.cell_map, task.truth)
     assert errors["places"] == 0 and errors["rooms_without_place"] == task.truth.n_rooms and not errors["map_correct"]
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_each_places_appearance_is_the_code_most_of_its_cells_show_smallest_first(seed):
+    """Brute force, place by place: of the codes (type * 256 + colour) of its cells that are not doors, the
+    most frequent, the smallest of equally frequent ones."""
+    rng = np.random.default_rng(seed)
+    place = rng.integers(-1, 5, (9, 7))
+    code = np.stack([rng.choice([1, 3, DOOR, 8], (9, 7)), rng.integers(0, 3, (9, 7)), np.zeros((9, 7), int)],
+                    axis=2).astype(np.uint8)
+    identity = rng.permutation(10)[:5]
+    expected = {}
+    for p in range(5):
+        cells = (place == p) & (code[..., 0] != DOOR)
+        codes = sorted(int(c[0]) * 256 + int(c[1]) for c in code[cells])
+        if codes:
+            best = max(set(codes), key=lambda c: (codes.count(c), -c))
+            expected[int(identity[p])] = best
+    assert _appearances(place, code, identity) == expected
