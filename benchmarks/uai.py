@@ -7,9 +7,12 @@ fresh process of its own (``--instance``) with a wall-clock limit (``--timeout``
 1. **predict**: the clique tree of the default order search, no table allocated, searched as exact
    inference searches it under its limit (:func:`~factorgraph.elimination.fitting_clique_tree`: each
    greedy run stops at its first clique above ``--max-clique-entries``, default exact inference's own
-   limit). An instance that no order fits is skipped, recorded as ``over the limit: at least N
-   entries`` (the smallest clique at which a run stopped: the whole order needs at least that); one
-   whose predicted tables total more than ``--max-gib`` is skipped as ``over the memory budget``.
+   limit). An instance that no order fits is recorded with ``largest_clique_entries_at_least`` (the
+   smallest clique at which a run stopped: the whole order needs at least that) and solved by
+   conditioning (:mod:`~factorgraph.conditioning`), its ``subproblems`` counted; one whose conditioned
+   work is above exact inference's ``max_conditioned_entries`` is recorded as ``over the conditioning
+   limit``. One whose predicted tables total more than ``--max-gib`` is skipped as ``over the memory
+   budget``.
 2. **exact**: ``infer("exact")``. ``log_z_error`` is ``|ln Z - ln 10 * PR|`` against ``NAME.uai.PR``
    (a PR file holds ``log10 Z``, printed to a few digits: ``log_z_published_precision`` is half a
    unit of its last printed digit, in natural log); ``marginal_error`` is the largest absolute
@@ -139,8 +142,9 @@ def run_instance(model: Path, answers: dict[str, Path], settings: Settings) -> N
         tree = fitting_clique_tree(graph.compile(), EliminationConfig(), settings.max_clique_entries, names)
     except ValueError as refusal:
         entries = float(re.search(r"a clique table of (\S+) entries", str(refusal)).group(1))
-        emit({"stage": "skip", "order_seconds": time.perf_counter() - start, "largest_clique_entries_at_least": entries,
-              "status": f"over the limit: at least {entries:.4g} entries"})
+        emit({"stage": "order", "order_seconds": time.perf_counter() - start,
+              "largest_clique_entries_at_least": entries, "conditioned": True})
+        exact_stages(graph, answers, published, settings)
     else:
         emit({"stage": "order", "order_seconds": time.perf_counter() - start,
               "largest_clique_variables": tree.largest_clique, "largest_clique_entries": tree.largest_clique_entries,
@@ -162,9 +166,17 @@ def run_instance(model: Path, answers: dict[str, Path], settings: Settings) -> N
 def exact_stages(graph, answers: dict[str, Path], published: list[np.ndarray] | None, settings: Settings) -> None:
     """The exact stage (log Z and marginals against PR and MAR) and, with a MAP file, the MAP stage."""
     start = time.perf_counter()
-    result = graph.infer("exact", max_clique_entries=settings.max_clique_entries)
+    subproblems = {}
+    try:
+        result = graph.infer("exact", max_clique_entries=settings.max_clique_entries,
+                             progress=lambda done, total: subproblems.update(subproblems=total))
+    except ValueError as refusal:
+        if "max_conditioned_entries" not in str(refusal):
+            raise
+        emit({"stage": "skip", "status": "over the conditioning limit", "refusal": str(refusal)})
+        return
     row = {"stage": "exact", "exact_seconds": time.perf_counter() - start, "log_z": result.log_z,
-           "possible": result.possible, "peak_mib": peak_rss_mib()}
+           "possible": result.possible, "peak_mib": peak_rss_mib(), **subproblems}
     if "PR" in answers:
         row["log_z_published"] = io.read_partition(answers["PR"])
         row["log_z_error"] = abs(result.log_z - row["log_z_published"])
@@ -297,7 +309,9 @@ def summary(rows: dict[str, dict], settings: Settings) -> dict:
     return {
         "instances": len(rows),
         "solved_exactly_within_limit": len(solved),
-        "over_the_clique_limit": sum(row["status"].startswith("over the limit") for row in rows.values()),
+        "conditioned": sum("subproblems" in rows[name] for name in solved),
+        "over_the_conditioning_limit": sum(row["status"].startswith("over the conditioning")
+                                           for row in rows.values()),
         "over_the_memory_budget": sum(row["status"].startswith("over the memory") for row in rows.values()),
         "timed_out_before_exact": sum(row["status"].startswith("timeout") and "log_z" not in row
                                       for row in rows.values()),
@@ -321,8 +335,10 @@ def summary(rows: dict[str, dict], settings: Settings) -> dict:
 
 def summary_line(s: dict) -> str:
     return (f"{s['solved_exactly_within_limit']} of {s['instances']} solved exactly within {s['timeout_seconds']:g} s "
-            f"({s['over_the_clique_limit']} over the clique limit, {s['over_the_memory_budget']} over the memory "
-            f"budget, {s['timed_out_before_exact']} timed out, {s['failed']} failed; "
+            f"({s['conditioned']} of them conditioned on a cutset above the clique limit; "
+            f"{s['over_the_conditioning_limit']} over the conditioning limit, "
+            f"{s['over_the_memory_budget']} over the memory budget, {s['timed_out_before_exact']} timed out, "
+            f"{s['failed']} failed; "
             f"{s['timed_out_after_exact']} of the solved timed out later, in the MAP or BP stage); "
             f"{s['agree_with_published']} of {s['solved_with_published_answers']} agree with every published answer "
             f"(marginals to 1e-6: {s['marginals_within_1e-6']}; log Z to the PR file's printed precision: "
@@ -346,7 +362,8 @@ def markdown(report: dict) -> str:
         "the PR file (printed to 4-6 digits, so agreement is to its printed precision, not 1e-6); marginals, the "
         "largest difference to the MAR file over every variable and state (6 significant digits). MAP ln p gap: "
         "ln p of our exact MAP less that of the MAP file's assignment (positive: the published one is not a "
-        "maximiser). A largest clique `>= N`: no order fits the limit, N is where the search stopped. "
+        "maximiser). A largest clique `>= N`: no order fits the limit, N is where the search stopped; such an "
+        "instance is solved by conditioning on a cutset, its subproblems counted. "
         f"Published answers next to the models, then in {', '.join(report['answers']) or 'no other folder'}. "
         "Seconds: the "
         "exact run (order search apart, in `order s`). Peak MiB: the child's peak RSS. BP: loopy BP "
@@ -364,7 +381,10 @@ def markdown(report: dict) -> str:
         if "largest_clique_entries" in row:
             clique = f"{row['largest_clique_variables']} / {row['largest_clique_entries']:.3g}"
         else:
-            clique = f">= {row['largest_clique_entries_at_least']:.3g}" if "largest_clique_entries_at_least" in row else ""
+            at_least = row.get("largest_clique_entries_at_least")
+            clique = "" if at_least is None else f">= {at_least:.3g}"
+            if "subproblems" in row:
+                clique += f", {row['subproblems']} subproblems"
         bp = cell(row.get("bp_marginal_error"), ".2g")
         if "bp_converged" in row and not row["bp_converged"]:
             bp += " (not converged)"

@@ -155,17 +155,32 @@ def fitting_clique_tree(
     message names that clique (the smallest such among the runs), its entries and bytes. A tree
     found under the limit is the one :func:`clique_tree` gives (runs above the limit lose anyway),
     and is cached as such."""
+    found = _within(layout, config, max_entries)
+    if not isinstance(found, CliqueTree):
+        _refuse(float(found.entries[-1]), found.cliques[-1], found.heuristic, None, max_entries, names)
+    if found.largest_clique_entries > max_entries:
+        clique = found.cliques[int(np.argmax(found.clique_entries))].tolist()
+        _refuse(found.largest_clique_entries, clique, found.heuristic, found.predicted_bytes, max_entries, names)
+    return found
+
+
+def clique_tree_within(layout: FlatLayout, config: EliminationConfig, max_entries: int) -> CliqueTree | None:
+    """The tree :func:`fitting_clique_tree` gives, or None where it would refuse (same search, same cache)."""
+    found = _within(layout, config, max_entries)
+    if isinstance(found, CliqueTree) and found.largest_clique_entries <= max_entries:
+        return found
+    return None
+
+
+def _within(layout: FlatLayout, config: EliminationConfig, max_entries: int) -> CliqueTree | _Order:
+    """The cached tree, else the search under ``max_entries``: its tree (then cached), or the stopped run."""
     key = ("clique_tree", config)
     if key not in layout.derived:
         found = _search(layout, config, int(max_entries))
         if not isinstance(found, CliqueTree):
-            _refuse(float(found.entries[-1]), found.cliques[-1], found.heuristic, None, max_entries, names)
+            return found
         layout.derived[key] = found
-    tree = layout.derived[key]
-    if tree.largest_clique_entries > max_entries:
-        clique = tree.cliques[int(np.argmax(tree.clique_entries))].tolist()
-        _refuse(tree.largest_clique_entries, clique, tree.heuristic, tree.predicted_bytes, max_entries, names)
-    return tree
+    return layout.derived[key]
 
 
 def factor_scopes(layout: FlatLayout) -> list[np.ndarray]:

@@ -19,18 +19,23 @@ variable ``order[i]``.
   ``psi_i`` with its separator fixed at the states already chosen, so the assignment is a true
   argmax of the joint even when several states tie.
 
+When no order fits ``max_clique_entries``, :mod:`factorgraph.conditioning` clamps a cutset, solves each
+clamped subproblem here under the limit, and combines them exactly.
+
 ``possible`` is False exactly when the joint is zero everywhere (``Z = 0``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from .bp import run_forest
 from .decode import log_joint
-from .elimination import CliqueTree, EliminationConfig, factor_scopes, fitting_clique_tree
+from .conditioning import solve_conditioned
+from .elimination import CliqueTree, EliminationConfig, clique_tree_within, factor_scopes
 from .layout import Problem
 from .result import InferenceResult
 from .schedule import forest
@@ -40,21 +45,33 @@ MAX_CLIQUE_ENTRIES = 2**25
 """Default largest clique table, in entries (2**25 float64 = 256 MiB; two tables per clique are held)."""
 
 
+MAX_CONDITIONED_ENTRIES = 2.0**40
+"""Default limit of a conditioned solve's work: subproblems times the clique entries of each (about 1.1e12;
+at the 1e7 to 1e8 entries per second exact inference runs at, hours to a day)."""
+
+
 @dataclass(frozen=True)
 class ExactConfig:
     """Options of exact inference (``infer("exact")``).
 
     Attributes:
         semiring: ``"sum"`` (marginals, log Z) or ``"max"`` (max-marginals, MAP).
-        max_clique_entries: the largest clique table allowed, in entries; a graph needing more is
-            refused, before any table is allocated, with a ValueError naming the clique and the
-            predicted entries and bytes. A forest builds no clique table (its two passes hold
-            messages only), so the limit does not apply to it.
+        max_clique_entries: the largest clique table allowed, in entries. When no order fits it, exact
+            inference conditions on a cutset (:mod:`factorgraph.conditioning`) and solves one subproblem,
+            under the limit, per joint state of the cutset. A forest builds no clique table (its two
+            passes hold messages only), so the limit does not apply to it.
+        max_conditioned_entries: the largest work a conditioned solve may take, in entries: the number
+            of subproblems times the clique entries of each. Above it, ValueError naming the cutset,
+            the subproblem count and the entries of each, before any subproblem is solved.
+        progress: called as ``progress(done, total)`` after each subproblem of a conditioned solve (the
+            callback convention of the project's sweeps); None for silence. Not called otherwise.
         elimination: how the elimination order is searched (the heuristics and their restarts).
     """
 
     semiring: str | Semiring = "sum"
     max_clique_entries: int = MAX_CLIQUE_ENTRIES
+    max_conditioned_entries: float = MAX_CONDITIONED_ENTRIES
+    progress: Callable[[int, int], None] | None = None
     elimination: EliminationConfig = EliminationConfig()
 
     def __post_init__(self):
@@ -62,30 +79,51 @@ class ExactConfig:
         entries = self.max_clique_entries
         if isinstance(entries, bool) or not isinstance(entries, (int, np.integer)) or entries < 1:
             raise ValueError(f"max_clique_entries must be an integer >= 1, got {entries!r}")
+        work = self.max_conditioned_entries
+        if isinstance(work, bool) or not isinstance(work, (int, float, np.integer, np.floating)) or not work > 0:
+            raise ValueError(f"max_conditioned_entries must be a number > 0, got {work!r}")
+        if self.progress is not None and not callable(self.progress):
+            raise TypeError(f"progress must be a callable progress(done, total) or None, got {self.progress!r}")
         if not isinstance(self.elimination, EliminationConfig):
             raise TypeError(f"elimination must be an EliminationConfig, got {self.elimination!r}")
 
 
 def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
-    """Exact marginals and ``ln Z`` (sum) or max-marginals and the MAP assignment (max)."""
+    """Exact marginals and ``ln Z`` (sum) or max-marginals and the MAP assignment (max): two passes on
+    a forest, a junction tree when an order fits ``max_clique_entries``, else conditioning on a cutset."""
     layout = problem.layout
     if forest(layout) is not None:
         return run_forest(problem, config.semiring)
-    names = [v.name for v in problem.variables]
-    tree = fitting_clique_tree(layout, config.elimination, config.max_clique_entries, names)
+    tree = clique_tree_within(layout, config.elimination, config.max_clique_entries)
+    if tree is None:
+        combined = solve_conditioned(problem, config.semiring, config.max_clique_entries, config.elimination,
+                                     config.max_conditioned_entries, config.progress,
+                                     lambda subproblem: run_exact(subproblem, config))
+        return exact_result(problem, config.semiring, *combined)
     reduce = np.sum if config.semiring is SUM else np.max
     psi, upward, log_scale = _upward(problem, tree, reduce)
+    if not np.isfinite(log_scale):
+        return exact_result(problem, config.semiring, None, None, log_scale, None)
+    cliques = _downward(tree, psi, upward, reduce)
+    assignment = _decode(tree, psi) if config.semiring is not SUM else None
+    return exact_result(problem, config.semiring, _variable_beliefs(problem, tree, cliques, reduce),
+                        _factor_beliefs(problem, tree, cliques, reduce), log_scale, assignment)
+
+
+def exact_result(problem: Problem, semiring: Semiring, beliefs: np.ndarray | None,
+                 factor_beliefs: tuple[np.ndarray, ...] | None, log_scale: float,
+                 assignment: np.ndarray | None) -> InferenceResult:
+    """The result of an exact solve: ``log_scale`` is ``ln Z`` (sum) or ``ln max`` (max), ``-inf`` when
+    ``Z = 0`` (then the beliefs and assignment are not read: zeros and ``-1`` are returned). Under max,
+    ``log_z`` is the log joint of ``assignment``, the MAP."""
+    layout = problem.layout
     possible = bool(np.isfinite(log_scale))
-    if possible:
-        cliques = _downward(tree, psi, upward, reduce)
-        beliefs = _variable_beliefs(problem, tree, cliques, reduce)
-        factor_beliefs = _factor_beliefs(problem, tree, cliques, reduce)
-    else:
+    if not possible:
         beliefs = np.zeros(layout.num_belief_entries)
         factor_beliefs = tuple(np.zeros((group.size, *group.shape)) for group in layout.groups)
     common = dict(
         method="exact",
-        semiring=config.semiring,
+        semiring=semiring,
         problem=problem,
         beliefs=beliefs,
         factor_beliefs=factor_beliefs,
@@ -94,11 +132,10 @@ def run_exact(problem: Problem, config: ExactConfig) -> InferenceResult:
         max_change=0.0,
         possible=possible,
     )
-    if config.semiring is SUM:
+    if semiring is SUM:
         return InferenceResult(log_z=log_scale, free_energy=-log_scale, **common)
     if not possible:
         return InferenceResult(log_z=-np.inf, assignment=np.full(layout.num_variables, -1), **common)
-    assignment = _decode(tree, psi)
     return InferenceResult(log_z=log_joint(problem, assignment), assignment=assignment, **common)
 
 

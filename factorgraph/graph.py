@@ -281,12 +281,12 @@ class FactorGraph:
 
         Args:
             method: ``"exact"`` (any graph: two-pass belief propagation on a forest, else a junction
-                tree; ValueError when a clique table would exceed ``max_clique_entries``), ``"bp"`` /
-                ``"loopy"`` (loopy belief propagation), or ``"meanfield"``.
+                tree, on a cutset's subproblems when a clique table would exceed ``max_clique_entries``),
+                ``"bp"`` / ``"loopy"`` (loopy belief propagation), or ``"meanfield"``.
             options: the fields of the method's options dataclass (:mod:`factorgraph.inference`):
-                ``semiring``, ``max_clique_entries``, ``elimination`` for exact; ``semiring``,
-                ``schedule``, ``damping``, ``max_iters``, ``tol`` for loopy; ``max_iters``, ``tol``,
-                ``log_floor`` for mean field.
+                ``semiring``, ``max_clique_entries``, ``max_conditioned_entries``, ``progress``,
+                ``elimination`` for exact; ``semiring``, ``schedule``, ``damping``, ``max_iters``, ``tol``
+                for loopy; ``max_iters``, ``tol``, ``log_floor`` for mean field.
         """
         config = make_config(method, options)
         if not self._variables:

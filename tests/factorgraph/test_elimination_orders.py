@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from reference_graphs import joint, loopy_graphs, marginal
 
 from aifgraph.factorgraph import EliminationConfig, FactorGraph, io
-from aifgraph.factorgraph.elimination import HEURISTICS, greedy_order, interaction_graph
+from aifgraph.factorgraph.elimination import HEURISTICS, fitting_clique_tree, greedy_order, interaction_graph
 
 DATA = Path(__file__).parent / "data" / "uai2014"
 PLAIN_MIN_FILL = EliminationConfig(heuristics=("min_fill",), restarts=0)
@@ -142,8 +142,9 @@ def test_the_same_seed_gives_the_same_order():
 
 
 def test_a_refusal_names_the_predicted_entries_and_bytes_before_allocating():
-    """A 6 x 6 grid of 5-state variables needs cliques of 5**7 entries at best; a limit of 10**4 is
-    refused, and the message says how much the best order found needs."""
+    """A 6 x 6 grid of 5-state variables needs cliques of 5**7 entries at best; the tree search under a
+    limit of 10**4 refuses it (``infer`` would condition instead), and the message says how much the
+    best order found needs."""
     graph = FactorGraph()
     cells = [[graph.add_variable(f"v{r}{c}", 5) for c in range(6)] for r in range(6)]
     for r in range(6):
@@ -152,12 +153,13 @@ def test_a_refusal_names_the_predicted_entries_and_bytes_before_allocating():
                 graph.add_factor((cells[r][c], cells[r][c + 1]), np.ones((5, 5)))
             if r < 5:
                 graph.add_factor((cells[r][c], cells[r + 1][c]), np.ones((5, 5)))
+    layout, names = graph.compile(), [v.name for v in graph.variables]
     with pytest.raises(ValueError, match=r"clique table of [\d.e+]+ entries \([\d.e+-]+ GiB\) over \d+ variables"):
-        graph.infer("exact", max_clique_entries=10**4)
+        fitting_clique_tree(layout, EliminationConfig(), 10**4, names)
     tree = graph.clique_tree()
     with pytest.raises(ValueError, match=f"{tree.predicted_bytes / 2**30:.3g} GiB of tables in all"):
-        graph.infer("exact", max_clique_entries=int(tree.largest_clique_entries) - 1)
-    assert graph.infer("exact", max_clique_entries=int(tree.largest_clique_entries)).possible
+        fitting_clique_tree(layout, EliminationConfig(), int(tree.largest_clique_entries) - 1, names)
+    assert fitting_clique_tree(layout, EliminationConfig(), int(tree.largest_clique_entries), names) is tree
 
 
 def test_bad_elimination_options_are_refused():

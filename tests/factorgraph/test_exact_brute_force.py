@@ -89,14 +89,21 @@ def test_a_variable_twice_in_a_factor_acts_through_the_diagonal():
         np.testing.assert_allclose(result.factor_marginal("f"), [[0.2, 0.0], [0.0, 0.8]], atol=1e-12)
 
 
-def test_a_clique_table_too_large_is_refused_with_its_size_and_variables():
+def test_a_clique_table_too_large_is_conditioned_or_refused_with_its_size_and_variables():
+    """K4 of 10-state variables: a 1e4-entry clique. Under 9,999 entries, conditioning on one variable
+    leaves a triangle (10 subproblems of 1000 + 100 + 10 clique entries); a work limit below their
+    1.11e4 entries is refused with the sizes."""
     graph = FactorGraph()
     nodes = [graph.add_variable(f"v{i}", 10) for i in range(4)]
     for i in range(4):
         for j in range(i + 1, 4):
             graph.add_factor((nodes[i], nodes[j]), np.ones((10, 10)))
-    with pytest.raises(ValueError, match=r"clique table of 1e\+04 entries .* over 4 variables \(v0, v1, v2, v3\)"):
-        graph.infer("exact", max_clique_entries=9_999)
+    assert graph.infer("exact", max_clique_entries=9_999).log_z == pytest.approx(4 * np.log(10.0))
+    refusal = (r"clique table of 1e\+04 entries, above max_clique_entries=9999; "
+               r"conditioning on 1 variables \(v0\) gives 10 subproblems of 1110 clique entries each, "
+               r"1.11e\+04 in all, above max_conditioned_entries=1e\+04")
+    with pytest.raises(ValueError, match=refusal):
+        graph.infer("exact", max_clique_entries=9_999, max_conditioned_entries=1e4)
     assert graph.infer("exact", max_clique_entries=10_000).log_z == pytest.approx(4 * np.log(10.0))
 
 

@@ -49,11 +49,14 @@ def test_peak_memory_and_times_are_recorded(row):
     assert row["largest_clique_entries"] == 2**21
 
 
-def test_an_instance_above_the_clique_limit_is_skipped_before_any_table():
-    skipped = uai.measure(MODEL, [], uai.Settings(max_clique_entries=2**20, bp_max_iters=1), None)
-    assert skipped["status"].startswith("over the limit: at least ")
-    assert skipped["largest_clique_entries_at_least"] > 2**20
-    assert "log_z" not in skipped and "agrees" not in skipped
+def test_an_instance_above_the_clique_limit_is_conditioned_and_still_agrees():
+    """Under 2**20 entries no order fits Pedigree_11 (2.1e6 at best): it is solved on a cutset's
+    subproblems, to the same published answers."""
+    conditioned = uai.measure(MODEL, [], uai.Settings(max_clique_entries=2**20, bp_max_iters=1), None)
+    assert conditioned["status"] == "exact" and conditioned["conditioned"]
+    assert conditioned["largest_clique_entries_at_least"] > 2**20
+    assert conditioned["subproblems"] >= 2
+    assert conditioned["agrees"]
 
 
 def test_a_child_past_its_time_limit_is_killed_and_recorded():
