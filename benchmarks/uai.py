@@ -10,9 +10,9 @@ fresh process of its own (``--instance``) with a wall-clock limit (``--timeout``
    limit). An instance that no order fits is recorded with ``largest_clique_entries_at_least`` (the
    smallest clique at which a run stopped: the whole order needs at least that) and solved by
    conditioning (:mod:`~factorgraph.conditioning`), its ``subproblems`` counted; one whose conditioned
-   work is above exact inference's ``max_conditioned_entries`` is recorded as ``over the conditioning
-   limit``. One whose predicted tables total more than ``--max-gib`` is skipped as ``over the memory
-   budget``.
+   work (subproblems times their clique entries) is above ``--max-conditioned-entries`` (default exact
+   inference's own) is recorded as ``over the conditioning limit``, before any subproblem is solved.
+   One whose predicted tables total more than ``--max-gib`` is skipped as ``over the memory budget``.
 2. **exact**: ``infer("exact")``. ``log_z_error`` is ``|ln Z - ln 10 * PR|`` against ``NAME.uai.PR``
    (a PR file holds ``log10 Z``, printed to a few digits: ``log_z_published_precision`` is half a
    unit of its last printed digit, in natural log); ``marginal_error`` is the largest absolute
@@ -74,7 +74,7 @@ import aifgraph
 from aifgraph.factorgraph import EliminationConfig, io
 from aifgraph.factorgraph.decode import log_joint
 from aifgraph.factorgraph.elimination import fitting_clique_tree
-from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES
+from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES, MAX_CONDITIONED_ENTRIES
 from results_file import RESULTS_DIR, write_results
 
 MARGINAL_AGREEMENT = 1e-6
@@ -91,6 +91,7 @@ POLL_SECONDS = 0.1
 class Settings:
     timeout: float = 60.0
     max_clique_entries: int = MAX_CLIQUE_ENTRIES
+    max_conditioned_entries: float = MAX_CONDITIONED_ENTRIES
     max_gib: float = 8.0
     bp_max_iters: int = 1000
     bp_tol: float = 1e-9
@@ -169,6 +170,7 @@ def exact_stages(graph, answers: dict[str, Path], published: list[np.ndarray] | 
     subproblems = {}
     try:
         result = graph.infer("exact", max_clique_entries=settings.max_clique_entries,
+                             max_conditioned_entries=settings.max_conditioned_entries,
                              progress=lambda done, total: subproblems.update(subproblems=total))
     except ValueError as refusal:
         if "max_conditioned_entries" not in str(refusal):
@@ -186,7 +188,8 @@ def exact_stages(graph, answers: dict[str, Path], published: list[np.ndarray] | 
     emit(row)
     if "MAP" in answers:
         start = time.perf_counter()
-        best = graph.infer("exact", semiring="max", max_clique_entries=settings.max_clique_entries)
+        best = graph.infer("exact", semiring="max", max_clique_entries=settings.max_clique_entries,
+                           max_conditioned_entries=settings.max_conditioned_entries)
         theirs = io.read_map(answers["MAP"])
         emit({"stage": "map", "map_seconds": time.perf_counter() - start, "map_log_p": best.log_z,
               "map_log_p_gap": best.log_z - log_joint(best.problem, theirs),
@@ -247,7 +250,8 @@ def measure(model: Path, answers: list[Path], settings: Settings, driver: str | 
     """The row of one instance: the child's stages merged, its status, and libDAI's side when given."""
     found = answer_files(model, answers)
     command = [sys.executable, __file__, "--instance", str(model), "--max-clique-entries",
-               str(settings.max_clique_entries), "--max-gib", repr(settings.max_gib),
+               str(settings.max_clique_entries), "--max-conditioned-entries", repr(settings.max_conditioned_entries),
+               "--max-gib", repr(settings.max_gib),
                "--bp-max-iters", str(settings.bp_max_iters)]
     command += sum((["--" + kind.lower(), str(path)] for kind, path in found.items()), [])
     rows, killed, peak, seconds = supervise(command, settings.timeout)
@@ -358,6 +362,7 @@ def markdown(report: dict) -> str:
         "",
         "Written by `benchmarks/uai.py` (its docstring says what each column is). One fresh process per instance, "
         f"killed after {settings['timeout']:g} s; clique limit {settings['max_clique_entries']:.4g} entries, "
+        f"conditioned work limit {settings['max_conditioned_entries']:.4g} entries, "
         f"memory budget {settings['max_gib']:g} GiB predicted. Errors are absolute: log Z in natural log against "
         "the PR file (printed to 4-6 digits, so agreement is to its printed precision, not 1e-6); marginals, the "
         "largest difference to the MAR file over every variable and state (6 significant digits). MAP ln p gap: "
@@ -438,6 +443,8 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         help="a further folder of published NAME.uai.PR / .MAR / .MAP files (repeatable)")
     parser.add_argument("--timeout", type=float, default=Settings.timeout, help="seconds per instance")
     parser.add_argument("--max-clique-entries", type=int, default=Settings.max_clique_entries)
+    parser.add_argument("--max-conditioned-entries", type=float, default=Settings.max_conditioned_entries,
+                        help="refuse a conditioned solve whose subproblems times their clique entries is above")
     parser.add_argument("--max-gib", type=float, default=Settings.max_gib,
                         help="skip an instance whose clique tables are predicted above this")
     parser.add_argument("--bp-max-iters", type=int, default=Settings.bp_max_iters)
@@ -452,7 +459,8 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
 
 if __name__ == "__main__":
     args = arguments()
-    chosen = Settings(timeout=args.timeout, max_clique_entries=args.max_clique_entries, max_gib=args.max_gib,
+    chosen = Settings(timeout=args.timeout, max_clique_entries=args.max_clique_entries,
+                      max_conditioned_entries=args.max_conditioned_entries, max_gib=args.max_gib,
                       bp_max_iters=args.bp_max_iters)
     if args.instance is not None:
         given = {"evid": args.evid, "PR": args.pr, "MAR": args.mar, "MAP": args.map}

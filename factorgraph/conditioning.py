@@ -24,9 +24,11 @@ sum or max, the graph's answers combine the subproblems exactly:
 **The cutset** (greedy, the w-cutset idea): first every variable that the evidence allows in one
 state only (conditioning on it costs no subproblem; all but the last when every variable is observed,
 so that the clamped graph keeps one); then, while the best order of the clamped graph
-has a clique above the limit, the variable that lies in the most such cliques per unit of
-``ln`` (its allowed states), the lowest index on a tie. Each step runs the deterministic greedy orders
-of :mod:`factorgraph.elimination` on the clamped interaction graph (no table allocated). Last, each
+has a clique above the limit, the variable, among the :data:`CANDIDATES` of its largest clique that lie
+in the most cliques above the limit, whose clamping leaves the least work
+(its allowed states times the clique entries of the clamped graph's best order; then the least
+largest clique, then the lowest index). Each trial runs the deterministic greedy orders of
+:mod:`factorgraph.elimination` on the clamped interaction graph (no table allocated). Last, each
 chosen variable (latest first) is dropped again if the clamped graph still fits without it.
 
 The **work** of a conditioned solve, the number of subproblems times the clique entries of each, is
@@ -49,6 +51,9 @@ from .result import InferenceResult
 from .schedule import forest
 from .semiring import SUM, Semiring
 from .variable import Variable
+
+CANDIDATES = 6
+"""Variables tried per step of the cutset search (each trial is one greedy order per heuristic)."""
 
 
 @dataclass(frozen=True)
@@ -241,15 +246,17 @@ def _cutset(layout: FlatLayout, allowed: Sequence[int], max_entries: int,
     states = [int(s) for s in layout.num_states]
     largest = float(_best_order(adjacency, states, set(), heuristics).cost[0])
     cutset = [v for v in range(layout.num_variables) if allowed[v] == 1][: layout.num_variables - 1]
-    while True:
-        run = _best_order(adjacency, states, set(cutset), heuristics)
+    run = _best_order(adjacency, states, set(cutset), heuristics)
+    while run.cost[0] > max_entries:
         over = [clique for clique, entries in zip(run.cliques, run.entries) if entries > max_entries]
-        if not over:
-            break
-        lying = np.bincount(np.concatenate(over), minlength=len(states)).astype(float)
-        lying[cutset] = 0.0
-        gain = np.divide(lying, np.log(np.maximum(allowed, 2)))
-        cutset.append(int(np.argmax(gain)))
+        lying = np.bincount(np.concatenate(over), minlength=len(states))
+        widest = run.cliques[int(np.argmax(run.entries))]
+        trials = []
+        for c in sorted(widest, key=lambda u: (-lying[u], u))[:CANDIDATES]:
+            trial = _best_order(adjacency, states, set(cutset) | {c}, heuristics)
+            trials.append(((allowed[c] * trial.cost[1], trial.cost[0], c), trial))
+        (_, _, chosen), run = min(trials, key=lambda pair: pair[0])
+        cutset.append(chosen)
     free = sum(1 for v in cutset if allowed[v] == 1)
     for v in reversed(cutset[free:]):
         without = set(cutset) - {v}
