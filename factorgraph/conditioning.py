@@ -126,15 +126,15 @@ def conditioning(problem: Problem, max_entries: int, elimination: EliminationCon
     the evidence's pattern of allowed states; ValueError when a variable alone has more states than
     ``max_entries`` (no cutset helps: every table over it is that large)."""
     layout = problem.layout
-    allowed = [np.flatnonzero(problem.evidence[layout.var_offset[v] : layout.var_offset[v + 1]] > 0)
-               for v in range(layout.num_variables)]
     key = ("conditioning", elimination, int(max_entries), (problem.evidence > 0).tobytes())
     if key not in layout.derived:
         largest = int(np.argmax(layout.num_states))
         if layout.num_states[largest] > max_entries:
             raise ValueError(
                 f"variable {problem.variables[largest].name} has {layout.num_states[largest]} states, above "
-                f"max_clique_entries={max_entries}: every table over it is larger; raise max_clique_entries")
+                f"max_clique_entries={max_entries}: a table over it alone is larger; raise max_clique_entries")
+        allowed = [np.flatnonzero(problem.evidence[layout.var_offset[v] : layout.var_offset[v + 1]] > 0)
+                   for v in range(layout.num_variables)]
         cutset, largest_entries = _cutset(layout, [states.size for states in allowed], int(max_entries),
                                           elimination.heuristics)
         layout.derived[key] = _clamped(problem, cutset, allowed, int(max_entries), elimination, largest_entries)
@@ -168,61 +168,84 @@ def solve_conditioned(
             "max_clique_entries or max_conditioned_entries")
     layout, clamped = problem.layout, plan.layout
     summing = semiring is SUM
-    combine = np.add if summing else np.maximum
-    beliefs = np.zeros(layout.num_belief_entries)
-    factor_beliefs = np.zeros(layout.num_table_entries)
-    reference, total, best = -np.inf, 0.0, None
+    mixture = _Mixture(layout, summing)
     cut_offsets = layout.var_offset[plan.cutset]
-    count = plan.subproblems
     for done, states in enumerate(itertools.product(*plan.allowed), start=1):
         a = np.array(states, dtype=np.int64)
+        constants = plan.constant_base + a @ plan.constant_stride
         with np.errstate(divide="ignore"):
-            log_weight = float(np.sum(np.log(problem.evidence[cut_offsets + a])))
-            if plan.constant_base.size:
-                log_weight += float(np.sum(np.log(problem.table_data[plan.constant_base + a @ plan.constant_stride])))
-        result = None
+            log_weight = float(np.sum(np.log(problem.evidence[cut_offsets + a])) +
+                               np.sum(np.log(problem.table_data[constants])))
         if log_weight > -np.inf:
-            subproblem = Problem(clamped, problem.table_data[plan.table_base + a @ plan.table_stride],
-                                 problem.evidence[plan.evidence_index], plan.variables, plan.factors)
-            result = solve(subproblem)
-        if result is not None and result.possible:
-            log_value = log_weight + result.log_z
-            if log_value > reference:
-                rescale = math.exp(reference - log_value)
-                beliefs *= rescale
-                factor_beliefs *= rescale
-                total *= rescale
-                reference = log_value
-            scale = math.exp(log_value - reference)
-            total = total + scale if summing else max(total, scale)
-            if best is None or log_value > best[0]:
-                best = (log_value, a, result.assignment)
-            inner = _rescaled(result.beliefs, clamped.var_offset, summing)
-            beliefs[plan.evidence_index] = combine(beliefs[plan.evidence_index], scale * inner)
-            beliefs[cut_offsets + a] = combine(beliefs[cut_offsets + a], scale)
-            flat = np.concatenate([batch.ravel() for batch in result.factor_beliefs]) if clamped.groups else None
-            if flat is not None:
-                entries = plan.table_base + a @ plan.table_stride
-                factor_beliefs[entries] = combine(factor_beliefs[entries],
-                                                  scale * _rescaled(flat, _segment_ends(clamped), summing))
-            if plan.constant_base.size:
-                entries = plan.constant_base + a @ plan.constant_stride
-                factor_beliefs[entries] = combine(factor_beliefs[entries], scale)
+            entries = plan.table_base + a @ plan.table_stride
+            result = solve(Problem(clamped, problem.table_data[entries], problem.evidence[plan.evidence_index],
+                                   plan.variables, plan.factors))
+            if result.possible:
+                factor_beliefs = [batch.ravel() for batch in result.factor_beliefs]
+                mixture.add(log_weight + result.log_z,
+                            np.concatenate([plan.evidence_index, cut_offsets + a]),
+                            np.concatenate([_rescaled(result.beliefs, clamped.var_offset, summing),
+                                            np.ones(a.size)]),
+                            np.concatenate([entries, constants]),
+                            np.concatenate([_rescaled(np.concatenate([np.zeros(0), *factor_beliefs]),
+                                                      _segment_ends(clamped), summing), np.ones(constants.size)]),
+                            (a, result.assignment))
         if progress is not None:
-            progress(done, count)
-    if best is None:
+            progress(done, plan.subproblems)
+    if mixture.best is None:
         return None, None, -np.inf, None
-    log_scale = reference + math.log(total)
-    beliefs /= np.repeat(np.add.reduceat(beliefs, layout.var_offset[:-1]), layout.num_states)
-    if layout.num_factors:
-        sums = np.add.reduceat(factor_beliefs, layout.table_segments)
-        factor_beliefs /= np.repeat(sums, np.diff(np.append(layout.table_segments, factor_beliefs.size)))
+    beliefs, factor_beliefs, log_scale = mixture.normalised()
     assignment = None
     if not summing:
+        a, inner = mixture.best[1]
         assignment = np.empty(layout.num_variables, dtype=np.int64)
-        assignment[plan.cutset] = best[1]
-        assignment[plan.kept] = best[2]
+        assignment[plan.cutset], assignment[plan.kept] = a, inner
     return beliefs, layout.batches(factor_beliefs), log_scale, assignment
+
+
+class _Mixture:
+    """The running combination of subproblems (module docstring), every term divided by the largest
+    ``w_a Z_a`` so far (``exp(reference)``), so that none over- or underflows.
+
+    Attributes:
+        beliefs: the graph's flat belief vector, unnormalised, over ``exp(reference)``.
+        factor_beliefs: a flat table vector of the graph's factor beliefs, likewise.
+        total: ``(+)_a w_a Z_a`` over ``exp(reference)``.
+        best: ``(ln w_a Z_a, what was given with it)`` of the largest term so far (the first on a tie).
+    """
+
+    def __init__(self, layout: FlatLayout, summing: bool):
+        self.layout, self.summing = layout, summing
+        self.combine = np.add if summing else np.maximum
+        self.beliefs = np.zeros(layout.num_belief_entries)
+        self.factor_beliefs = np.zeros(layout.num_table_entries)
+        self.reference, self.total, self.best = -np.inf, 0.0, None
+
+    def add(self, log_value: float, belief_entries: np.ndarray, beliefs: np.ndarray, table_entries: np.ndarray,
+            factor_beliefs: np.ndarray, tag) -> None:
+        """Add ``exp(log_value)`` times ``beliefs`` at ``belief_entries`` and ``factor_beliefs`` at
+        ``table_entries`` (distinct entries each), and to the total; ``tag`` is kept with the best term."""
+        if log_value > self.reference:
+            rescale = math.exp(self.reference - log_value)
+            self.beliefs *= rescale
+            self.factor_beliefs *= rescale
+            self.total *= rescale
+            self.reference = log_value
+        scale = math.exp(log_value - self.reference)
+        self.total = self.total + scale if self.summing else max(self.total, scale)
+        if self.best is None or log_value > self.best[0]:
+            self.best = (log_value, tag)
+        self.beliefs[belief_entries] = self.combine(self.beliefs[belief_entries], scale * beliefs)
+        self.factor_beliefs[table_entries] = self.combine(self.factor_beliefs[table_entries], scale * factor_beliefs)
+
+    def normalised(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The beliefs (each variable's summing to 1), the factor beliefs (each factor's summing to 1) and
+        ``ln`` of the total; needs a term."""
+        layout = self.layout
+        beliefs = self.beliefs / np.repeat(np.add.reduceat(self.beliefs, layout.var_offset[:-1]), layout.num_states)
+        ends = _segment_ends(layout)
+        factor_beliefs = self.factor_beliefs / np.repeat(np.add.reduceat(self.factor_beliefs, ends[:-1]), np.diff(ends))
+        return beliefs, factor_beliefs, self.reference + math.log(self.total)
 
 
 def _segment_ends(layout: FlatLayout) -> np.ndarray:
