@@ -614,6 +614,11 @@ class NavigationAgent:
     def _infer(self, colour_likelihood: np.ndarray, prior: np.ndarray, pose=(0, 0)) -> np.ndarray:
         """The paper's posterior at ``pose`` (FPI, or MMP over the window), pruned below ``support_floor``.
 
+        FPI: ``softmax(ln(A_o[o] A_p[pose] + 1e-16) + ln(prior + 1e-16))``, pymdp legacy's log floor on the joint
+        likelihood, as the authors' agent takes it; with ``certain_pose`` (``A_p`` an indicator of the state's
+        pose) the floor is put on each modality's likelihood, ``ln(A_o[o] + 1e-16) + ln(A_p[pose] + 1e-16)``
+        (:func:`~models.navigation.localisation.one_state_posterior` bounds that sum).
+
         Args:
             colour_likelihood: ``P(o_t | s)``, ``(num_states,)``.
             prior: ``B[:, :, a] q(s_t-1)``, ``(num_states,)``.
@@ -629,8 +634,12 @@ class NavigationAgent:
             certain = one_state_posterior(model, colour_likelihood, prior, pose, self.config)
             if certain is not None:
                 return certain
-            log_likelihood = [LOG.log(colour_likelihood)[None, :], LOG.log(model.pose_likelihood(pose))[None, :]]
-            belief = fixed_point_iteration(log_likelihood, [[0], [0]], [LOG.log(prior)], 1)[0]
+            pose_likelihood = model.pose_likelihood(pose)
+            if self.config.certain_pose:
+                log_likelihood = [LOG.log(colour_likelihood)[None, :], LOG.log(pose_likelihood)[None, :]]
+            else:  # the authors' (pymdp legacy's): the floor on the joint likelihood of both modalities
+                log_likelihood = [LOG.log(colour_likelihood * pose_likelihood)[None, :]]
+            belief = fixed_point_iteration(log_likelihood, [[0]] * len(log_likelihood), [LOG.log(prior)], 1)[0]
         belief = np.where(belief >= self.config.support_floor, belief, 0.0)
         return belief / belief.sum()
 

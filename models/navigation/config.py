@@ -59,9 +59,11 @@ class NavigationConfig:
             and learnt twice at rate 1 (a moving average that moves a believed state's column 2/3 of the way to
             the colour seen), outcome rows are colour values (``max(2, largest colour + 1)`` rows), a new row
             gives every old state ``1/(2 rows)``, and a new state's column is uniform.
-        certain_pose: ``A_p`` is certain, each state on the pose it was created at. False (the authors'):
-            ``A_p`` is learnt like ``A_o`` (moving average, twice per step); a new pose row gives every
-            existing state ``1/(2 poses)``, so a state keeps some likelihood for poses indexed after it.
+        certain_pose: ``A_p`` is certain, each state on the pose it was created at, and the state posterior
+            floors each modality's likelihood on its own (``ln(A_o[o] + 1e-16) + ln(A_p[p] + 1e-16)``).
+            False (the authors'): ``A_p`` is learnt like ``A_o`` (moving average, twice per step); a new pose
+            row gives every existing state ``1/(2 poses)``, so a state keeps some likelihood for poses indexed
+            after it; the posterior floors the joint likelihood, ``ln(A_o[o] A_p[p] + 1e-16)``.
         imagine_at_start: the first observation already learns the walls of the start room and imagines its
             neighbours. False (the authors'): the model starts with the start state and one blank state
             (taken by the first room entered), and learns and imagines from the first move on.

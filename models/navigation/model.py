@@ -39,8 +39,6 @@ plain arrays (:data:`MAP_ARRAYS` names them; `models.navigation.persistence` wri
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from aifgraph.factorgraph.graph import FactorGraph
@@ -458,36 +456,31 @@ class PoseStateModel:
     def mid_step_transitions(self) -> np.ndarray:
         """Without ``sparse_transitions``: dense ``B[next, prev, action]``, ``(n, n, 5)``, as the authors' code
         holds it between its first update of a step and the end of that step, STAY included: every action's
-        ``pB`` normalised. Their ``pB[:, :, STAY]`` is the identity on the start states, ``c[max(i, j)]``
-        elsewhere, plus what STAY steps learnt on its diagonal (:meth:`learn_stay`)."""
+        ``pB`` normalised over next states the way numpy does it (``pB / pB.sum(axis=0)``, the sum taken row
+        by row). Their ``pB[:, :, STAY]`` is the identity on the start states, ``c[max(i, j)]`` elsewhere,
+        plus what STAY steps learnt on its diagonal (:meth:`learn_stay`)."""
         every = np.arange(self.num_states)
-        B = self.transition_block(every, every, np.arange(NUM_ACTIONS))
         c = self.entry_prior
-        stay = np.minimum(c[:, None], c[None, :])
+        prior = np.minimum(c[:, None], c[None, :])
+        counts = self.B.dense_block(every, every, np.arange(NUM_ACTIONS), counts=True)
+        stay = prior.copy()
         n0 = self.initial_states
         stay[:n0, :n0] = np.eye(n0)
-        stay += self.B.dense_block(every, every, [STAY], counts=True)[:, :, 0] - np.eye(self.num_states)
-        B[:, :, STAY] = stay / stay.sum(axis=0, keepdims=True)
-        return B
+        counts[:, :, STAY] -= np.eye(self.num_states)  # the identity count every STAY column holds
+        counts += np.concatenate([np.repeat(prior[:, :, None], len(MOVES), axis=2), stay[:, :, None]], axis=2)
+        return counts / counts.sum(axis=0, keepdims=True)
 
     def grown_transitions(self, before: np.ndarray) -> np.ndarray:
         """``B`` right after the newest state was added, ``(n, n, 5)``, from ``before`` (``(n - 1, n - 1, 5)``,
         :meth:`mid_step_transitions` before it was added), as the authors' ``update_B_matrix_size`` leaves it:
-        every new entry ``1/n``; the old columns that were exactly uniform, ``1/(n - 1)`` everywhere (nothing
-        learnt, their state the newest), lowered to ``0.1/n`` where their float equality holds
-        (:func:`_normalises_exactly`)."""
+        every new entry ``1/n``; every old entry that equals ``1/(n - 1)`` exactly, as a float (an entry of a
+        column of which nothing was learnt, or one whose learnt counts are below half an ulp of it), lowered
+        to ``1/n - 0.9/n``."""
         n = self.num_states
         old = n - 1
         grown = np.full((n, n, NUM_ACTIONS), 1.0 / n)
         block = np.array(before, dtype=np.float64)
-        if _normalises_exactly(old):
-            newest = np.flatnonzero(self.entry_prior[:old] == 1.0 / old)
-            for action in range(NUM_ACTIONS):
-                marker = 1.0 if action == STAY else 0.0  # the identity count every STAY column holds
-                untouched = newest[self.B.counts[newest, action].sum(axis=-1) == marker]
-                if action == STAY:
-                    untouched = untouched[untouched >= self.initial_states]
-                block[:, untouched, action] = 0.1 / n
+        block[block == 1.0 / old] = 1.0 / n - 0.9 / n
         grown[:old, :old] = block
         return grown
 
@@ -696,13 +689,6 @@ def _sums_of_minima(c: np.ndarray) -> np.ndarray:
     sums = np.empty(c.size)
     sums[order] = below + ranked * (c.size - np.searchsorted(ranked, ranked, side="left"))
     return sums
-
-
-@functools.cache
-def _normalises_exactly(n: int) -> bool:
-    """Whether ``n`` entries of ``1/n``, normalised as numpy does (``x / x.sum(axis=0)``), give ``1/n`` again."""
-    column = np.full((n, 2), 1.0 / n)  # reduced row by row, as numpy reduces their (n, n, 5) B over axis 0
-    return bool((column / column.sum(axis=0))[0, 0] == 1.0 / n)
 
 
 def _check_colour_value(colour: int) -> None:

@@ -61,7 +61,7 @@ class DenseRules:
         self.A1 = np.array([[1, 0.5], [0, 0.5]])
         self.poses = [(0, 0)]
         self.pose = (0, 0)
-        self.q = softmax_log(self.A0[colour], self.A1[0], np.full(2, 0.5))
+        self.q = softmax_log(self.A0[colour] * self.A1[0], np.full(2, 0.5))
 
     def B(self):
         B = self.pB / self.pB.sum(axis=0, keepdims=True)
@@ -100,11 +100,11 @@ class DenseRules:
             rows = colour + 1
             self.A0 = np.vstack([self.A0, np.full((rows - self.A0.shape[0], self.n), 1 / (2 * rows))])
         p = self.index_pose(self.pose)
-        first = softmax_log(self.A0[colour], self.A1[p], self.B()[:, :, action] @ previous)
+        first = softmax_log(self.A0[colour] * self.A1[p], self.B()[:, :, action] @ previous)
         self.learn(first, previous, action, 10)
         if first.argmax() != previous.argmax():
             self.learn(previous, first, REVERSE[action], 7)
-        q = softmax_log(self.A0[colour], self.A1[p], self.B()[:, :, action] @ previous)
+        q = softmax_log(self.A0[colour] * self.A1[p], self.B()[:, :, action] @ previous)
         for A, o in ((self.A0, colour), (self.A1, p)):
             A[o] += 2 * q * (A[o] > 0)
             A /= A.sum(axis=0, keepdims=True)
@@ -123,7 +123,7 @@ class DenseRules:
             self.A1[-1, -1] = 1
             # B as it stands right after growing: the new row 1/n everywhere; entries exactly 1/n_old lowered
             B_grown = np.full((self.n, self.n, 5), 1 / self.n)
-            B_grown[:-1, :-1] = np.where(B_old == 1 / n_old, 0.1 / self.n, B_old)
+            B_grown[:-1, :-1] = np.where(B_old == 1 / n_old, 1 / self.n - 0.9 / self.n, B_old)
             prior = B_grown[:, :, action] @ self.q
             imagined = softmax_log(self.A1[-1], prior)
             self.learn(imagined, self.q, move, 5)

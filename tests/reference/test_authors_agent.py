@@ -1,9 +1,10 @@
-"""``PAPER`` against the authors' own agent, number for number, along five of its exploration episodes
-(three worlds, fixed-point and MMP inference).
+"""``PAPER`` against the authors' own agent, number for number, along every episode of theirs recorded in
+``tests/reference/authors/*.npz`` (every world of the paper and a spiral, starts in corners, in dead ends and
+at the T's base, fixed-point and MMP inference).
 
-The numbers in ``tests/reference/authors/*.npz`` were computed by the authors' code (its README there says
-how). The same actions are replayed through ``NavigationAgent(PAPER)`` (``inference="mmp"`` for the
-``mmp_*`` files), and after every step its belief, ``B`` (the authors' ``pB`` normalised), ``A_o`` and
+The numbers were computed by the authors' code (``tests/reference/authors/README.md`` says how; ``record.py``
+there is the driver). The same actions are replayed through ``NavigationAgent(PAPER)`` (``inference="mmp"``
+for the ``mmp_*`` files), and after every step its belief, ``B`` (the authors' ``pB`` normalised), ``A_o`` and
 ``A_p`` must equal theirs to 1e-9, and the policies' ``neg_efe`` to 2e-4 nats: their ``spm_MDP_G`` adds
 ``exp(-16)`` inside its logarithms and drops states below ``exp(-16)``, which moves a six-step sum over up
 to 16 x 16 joint outcomes by ~1e-4 at most (measured: 5e-5), while every other step of the computation is
@@ -13,12 +14,15 @@ step theirs did.
 """
 
 from dataclasses import replace
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from aifgraph.envs import named_world
+from aifgraph.envs.layout import parse_layout
+from aifgraph.envs.named_worlds import WORLD_NAMES
 from aifgraph.experiments.episode import cell_to_state
 from aifgraph.experiments.scoring import structure_learned
 from aifgraph.models.navigation.agent import NavigationAgent
@@ -27,37 +31,54 @@ from aifgraph.models.navigation.planning import local_view
 from aifgraph.planners import PrefixTree, corner_policies, policy_neg_efe
 
 FIXTURES = Path(__file__).parent / "authors"
-CASES = {("grid_3x3", "fpi"): "grid_3x3_seed0.npz", ("grid_4x4_alias", "fpi"): "grid_4x4_alias_seed0.npz",
-         ("grid_3x3", "mmp"): "mmp_grid_3x3_seed0.npz", ("grid_4x4_alias", "mmp"): "mmp_grid_4x4_alias_seed0.npz",
-         ("grid_t_maze_alias", "mmp"): "mmp_grid_t_maze_alias_seed7_replayed.npz"}
-"""The episodes: the authors' free runs from (0, 0); and the first 50 actions of one of our ``PAPER`` MMP runs
-that fails (seed 7 from (3, 2)), replayed through their code: theirs does not learn the structure either
-(``steps_structure`` -1)."""
-IDS = [f"{world}-{inference}" for world, inference in CASES]
+CASES = sorted(path.name for path in FIXTURES.glob("*.npz"))
+"""Every recorded episode: the authors' free runs (``WORLD_START_seedS.npz``; the first three from (0, 0),
+named ``WORLD_seed0``), and ``mmp_grid_t_maze_alias_seed7_replayed``: the first 50 actions of one of our
+``PAPER`` MMP runs that fails (seed 7 from (3, 2)), replayed through their code: theirs does not learn the
+structure either (``steps_structure`` -1)."""
+MMP_CASES = [case for case in CASES if case.startswith("mmp_")]
+
+
+def world_of(rooms: np.ndarray):
+    """The world of the layout ``rooms`` (colour per cell, -1 void): the paper's world of that layout, else
+    the layout itself (the spiral)."""
+    for name in WORLD_NAMES:
+        world = named_world(name)
+        if world.shape == rooms.shape and all(world.colour((r, c)) == rooms[r, c] for r in range(rooms.shape[0])
+                                              for c in range(rooms.shape[1]) if rooms[r, c] >= 0) \
+                and all(world.is_room((r, c)) == (rooms[r, c] >= 0) for r in range(rooms.shape[0])
+                        for c in range(rooms.shape[1])):
+            return world
+    return parse_layout("\n".join(" ".join("#" if v < 0 else str(v) for v in row) for row in rooms.tolist()))
+
+
+@cache
+def reference_of(case):
+    """The fixture's arrays, loaded once per session."""
+    return dict(np.load(FIXTURES / case))
 
 
 def replay(case):
-    """Yield ``(t, agent, reference, world)`` after each step of the authors' episode replayed through PAPER."""
-    world_name, inference = case
-    reference = np.load(FIXTURES / CASES[case])
-    world = named_world(world_name)
-    rooms = reference["rooms"]
-    assert all(world.colour((r, c)) == rooms[r, c] for r in range(rooms.shape[0]) for c in range(rooms.shape[1])
-               if rooms[r, c] >= 0)
+    """Yield ``(t, agent, reference, world, start)`` after each step of the authors' episode replayed through
+    PAPER."""
+    reference = reference_of(case)
+    world = world_of(reference["rooms"])
+    inference = "mmp" if case.startswith("mmp_") else "fpi"
     agent = NavigationAgent(replace(PAPER, inference=inference), seed=0)
-    cell = tuple(int(v) for v in reference["start"]) if "start" in reference else (0, 0)
+    start = tuple(int(v) for v in reference["start"]) if "start" in reference else (0, 0)
+    cell = start
     actions = reference["actions"]
     for t in range(actions.size + 1):
         agent.step({"colour": world.colour(cell), "doors": world.open_moves(cell)})
-        yield t, agent, reference, world
+        yield t, agent, reference, world, start
         if t < actions.size:
             agent.replace_action(int(actions[t]))
             cell = world.move(cell, int(actions[t]))
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", CASES)
 def test_belief_and_every_learnt_table_equal_the_authors_after_every_step(case):
-    for t, agent, reference, _ in replay(case):
+    for t, agent, reference, _, _ in replay(case):
         model = agent.model
         pB = reference[f"pB_{t}"]
         B = pB / pB.sum(axis=0, keepdims=True)
@@ -69,11 +90,11 @@ def test_belief_and_every_learnt_table_equal_the_authors_after_every_step(case):
         assert np.array_equal(model.transition_tensor()[:, :, 4], np.eye(model.num_states))
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", CASES)
 def test_policy_scores_equal_the_authors_at_every_step(case):
     policies = np.asarray(corner_policies(PAPER.lookahead))
     tree = PrefixTree.from_policies(policies)
-    for t, agent, reference, _ in replay(case):
+    for t, agent, reference, _, _ in replay(case):
         if f"G_{t}" not in reference:
             continue
         view, states = local_view(agent.model, agent.belief, PAPER.lookahead, agent.score_terms())
@@ -85,10 +106,10 @@ def test_policy_scores_equal_the_authors_at_every_step(case):
         assert worst < 2e-4, (t, worst)
 
 
-@pytest.mark.parametrize("case", [c for c in CASES if c[1] == "mmp"], ids=lambda c: c[0])
+@pytest.mark.parametrize("case", MMP_CASES)
 def test_mmp_free_energies_and_policy_posterior_equal_the_authors(case):
     policies = np.asarray(corner_policies(PAPER.lookahead)).reshape(-1, PAPER.lookahead)
-    for t, agent, reference, _ in replay(case):
+    for t, agent, reference, _, _ in replay(case):
         order = {p: i for i, p in enumerate(map(tuple, policies.tolist()))}
         theirs = [order[p] for p in map(tuple, reference["policies"].tolist())]
         np.testing.assert_allclose(agent.policy_free_energy[theirs], reference[f"F_{t}"], atol=1e-9, err_msg=f"F at {t}")
@@ -97,11 +118,10 @@ def test_mmp_free_energies_and_policy_posterior_equal_the_authors(case):
                                        err_msg=f"q(pi) at step {t}")
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", CASES)
 def test_the_structure_is_first_learned_at_the_authors_step(case):
     learned = -1
-    for t, agent, reference, world in replay(case):
-        start = tuple(int(v) for v in reference["start"]) if "start" in reference else (0, 0)
+    for t, agent, reference, world, start in replay(case):
         mapping = cell_to_state(agent, world, start)
         if (mapping >= 0).all() and structure_learned(agent.model.transition_tensor(), mapping, world.successors):
             learned = t
