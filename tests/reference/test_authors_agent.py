@@ -10,7 +10,9 @@ for the ``mmp_*`` files), and after every step its belief, ``B`` (the authors' `
 to 16 x 16 joint outcomes by ~1e-4 at most (measured: 5e-5), while every other step of the computation is
 the same arithmetic. With MMP, each policy's free energy must equal theirs to 1e-9 and the policy posterior
 to 1e-4 (the same ``spm_MDP_G`` floors, times ``gamma = 16``). The structure check must first hold at the
-step theirs did.
+step theirs did. The starts in a dead end (out, back, out, out) are the episodes where ``B`` at step 4 rests on
+two float details of their code: the log floor on the joint likelihood of colour and pose, and which entries
+of ``B`` equal ``1/(n - 1)`` exactly when the map grows.
 """
 
 from dataclasses import replace
@@ -32,9 +34,9 @@ from aifgraph.planners import PrefixTree, corner_policies, policy_neg_efe
 
 FIXTURES = Path(__file__).parent / "authors"
 CASES = sorted(path.name for path in FIXTURES.glob("*.npz"))
-"""Every recorded episode: the authors' free runs (``WORLD_START_seedS.npz``; the first three from (0, 0),
-named ``WORLD_seed0``), and ``mmp_grid_t_maze_alias_seed7_replayed``: the first 50 actions of one of our
-``PAPER`` MMP runs that fails (seed 7 from (3, 2)), replayed through their code: theirs does not learn the
+"""Every recorded episode: the authors' free runs (``WORLD_RC_seedS.npz`` from row ``R``, column ``C``;
+``WORLD_seed0.npz`` from (0, 0)), and ``mmp_grid_t_maze_alias_seed7_replayed``: the first 50 actions of one of
+our ``PAPER`` MMP runs that fails (seed 7 from (3, 2)), replayed through their code: theirs does not learn the
 structure either (``steps_structure`` -1)."""
 MMP_CASES = [case for case in CASES if case.startswith("mmp_")]
 
@@ -76,54 +78,93 @@ def replay(case):
             cell = world.move(cell, int(actions[t]))
 
 
+@cache
+def replayed(case):
+    """What PAPER holds after each step of ``case`` (one replay per session, read by every test): ``(t,
+    record)`` with ``num_states``, ``belief``, ``B`` (``transition_tensor``), ``A_o``, ``A_p``, ``neg_efe``
+    (policy -> score, where the authors planned), ``F`` and ``q_pi`` (MMP; ``q_pi`` where they planned) and
+    ``learned`` (the structure check holds)."""
+    policies = np.asarray(corner_policies(PAPER.lookahead))
+    tree = PrefixTree.from_policies(policies)
+    keys = list(map(tuple, policies.reshape(len(policies), -1).tolist()))
+    records = []
+    for t, agent, reference, world, start in replay(case):
+        model = agent.model
+        record = {"num_states": model.num_states, "belief": agent.belief.copy(),
+                  "B": np.array(model.transition_tensor()), "A_o": model.colour_table().copy(),
+                  "A_p": model.pose_tensor().copy()}
+        if f"G_{t}" in reference:
+            view, states = local_view(model, agent.belief, PAPER.lookahead, agent.score_terms())
+            record["neg_efe"] = dict(zip(keys, policy_neg_efe(view, agent.belief[states], tree)))
+        if case in MMP_CASES:
+            record["F"] = agent.policy_free_energy.copy()
+            if f"qpi_{t}" in reference:
+                record["q_pi"] = agent.last_plan.policy_posterior.copy()
+        mapping = cell_to_state(agent, world, start)
+        record["learned"] = bool((mapping >= 0).all()
+                                 and structure_learned(model.transition_tensor(), mapping, world.successors))
+        records.append((t, record))
+    return records
+
+
+def test_the_episodes_cover_every_paper_world_dead_end_starts_and_mmp():
+    worlds = {case: world_of(reference_of(case)["rooms"]) for case in CASES}
+    assert {world.name for world in worlds.values()} >= set(WORLD_NAMES) - {"grid_tolman_maze"}
+    dead_ends = [case for case, world in worlds.items()
+                 if sum(world.open_moves(tuple(int(v) for v in reference_of(case).get("start", (0, 0))))) == 1]
+    assert len(dead_ends) >= 8 and len(MMP_CASES) >= 5 and len(CASES) >= 25
+
+
 @pytest.mark.parametrize("case", CASES)
 def test_belief_and_every_learnt_table_equal_the_authors_after_every_step(case):
-    for t, agent, reference, _, _ in replay(case):
-        model = agent.model
+    reference = reference_of(case)
+    for t, ours in replayed(case):
         pB = reference[f"pB_{t}"]
         B = pB / pB.sum(axis=0, keepdims=True)
-        assert model.num_states == pB.shape[0], t
-        np.testing.assert_allclose(agent.belief, reference[f"q_{t}"], atol=1e-9, err_msg=f"q at step {t}")
-        np.testing.assert_allclose(model.transition_tensor()[:, :, :4], B, atol=1e-9, err_msg=f"B at step {t}")
-        np.testing.assert_allclose(model.colour_table(), reference[f"A0_{t}"], atol=1e-9, err_msg=f"A_o at step {t}")
-        np.testing.assert_allclose(model.pose_tensor(), reference[f"A1_{t}"], atol=1e-9, err_msg=f"A_p at step {t}")
-        assert np.array_equal(model.transition_tensor()[:, :, 4], np.eye(model.num_states))
+        assert ours["num_states"] == pB.shape[0], t
+        np.testing.assert_allclose(ours["belief"], reference[f"q_{t}"], atol=1e-9, err_msg=f"q at step {t}")
+        np.testing.assert_allclose(ours["B"][:, :, :4], B, atol=1e-9, err_msg=f"B at step {t}")
+        np.testing.assert_allclose(ours["A_o"], reference[f"A0_{t}"], atol=1e-9, err_msg=f"A_o at step {t}")
+        np.testing.assert_allclose(ours["A_p"], reference[f"A1_{t}"], atol=1e-9, err_msg=f"A_p at step {t}")
+        assert np.array_equal(ours["B"][:, :, 4], np.eye(ours["num_states"]))
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_belief_equals_the_authors_relatively_even_in_its_tiny_entries(case):
+    """Entries of 1e-18 included, to 1e-12 relative (measured: 7e-15, the same arithmetic rounded in another
+    order): they decide whether what is learnt from them moves an entry of ``pB`` by an ulp, and so which
+    entries growth lowers (the floor on each modality's likelihood instead of the joint one halves them)."""
+    reference = reference_of(case)
+    for t, ours in replayed(case):
+        np.testing.assert_allclose(ours["belief"], reference[f"q_{t}"], rtol=1e-12, atol=0, err_msg=f"q at step {t}")
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_policy_scores_equal_the_authors_at_every_step(case):
-    policies = np.asarray(corner_policies(PAPER.lookahead))
-    tree = PrefixTree.from_policies(policies)
-    for t, agent, reference, _, _ in replay(case):
+    reference = reference_of(case)
+    for t, ours in replayed(case):
         if f"G_{t}" not in reference:
             continue
-        view, states = local_view(agent.model, agent.belief, PAPER.lookahead, agent.score_terms())
-        ours = dict(zip(map(tuple, policies.reshape(len(policies), -1).tolist()),
-                        policy_neg_efe(view, agent.belief[states], tree)))
         theirs = dict(zip(map(tuple, reference["policies"].tolist()), reference[f"G_{t}"]))
-        assert ours.keys() == theirs.keys()
-        worst = max(abs(ours[k] - theirs[k]) for k in ours)
+        assert ours["neg_efe"].keys() == theirs.keys()
+        worst = max(abs(ours["neg_efe"][k] - theirs[k]) for k in theirs)
         assert worst < 2e-4, (t, worst)
 
 
 @pytest.mark.parametrize("case", MMP_CASES)
 def test_mmp_free_energies_and_policy_posterior_equal_the_authors(case):
+    reference = reference_of(case)
     policies = np.asarray(corner_policies(PAPER.lookahead)).reshape(-1, PAPER.lookahead)
-    for t, agent, reference, _, _ in replay(case):
-        order = {p: i for i, p in enumerate(map(tuple, policies.tolist()))}
-        theirs = [order[p] for p in map(tuple, reference["policies"].tolist())]
-        np.testing.assert_allclose(agent.policy_free_energy[theirs], reference[f"F_{t}"], atol=1e-9, err_msg=f"F at {t}")
+    order = {p: i for i, p in enumerate(map(tuple, policies.tolist()))}
+    theirs = [order[p] for p in map(tuple, reference["policies"].tolist())]
+    for t, ours in replayed(case):
+        np.testing.assert_allclose(ours["F"][theirs], reference[f"F_{t}"], atol=1e-9, err_msg=f"F at step {t}")
         if f"qpi_{t}" in reference:
-            np.testing.assert_allclose(agent.last_plan.policy_posterior[theirs], reference[f"qpi_{t}"], atol=1e-4,
+            np.testing.assert_allclose(ours["q_pi"][theirs], reference[f"qpi_{t}"], atol=1e-4,
                                        err_msg=f"q(pi) at step {t}")
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_the_structure_is_first_learned_at_the_authors_step(case):
-    learned = -1
-    for t, agent, reference, world, start in replay(case):
-        mapping = cell_to_state(agent, world, start)
-        if (mapping >= 0).all() and structure_learned(agent.model.transition_tensor(), mapping, world.successors):
-            learned = t
-            break
-    assert learned == int(reference["steps_structure"])
+    learned = next((t for t, ours in replayed(case) if ours["learned"]), -1)
+    assert learned == int(reference_of(case)["steps_structure"])
