@@ -16,6 +16,7 @@ only reads their agent's attributes after each step. The keys written are the RE
 """
 
 import contextlib
+import importlib
 import io
 import sys
 
@@ -35,7 +36,8 @@ ACTIONS = {"LEFT": 0, "RIGHT": 1, "UP": 2, "DOWN": 3, "STAY": 4}
 
 def record(world, start, seed, inference):
     """The arrays of one episode (README.md's keys), their agent run freely from ``start``."""
-    from envs.minigrid import GridWorldEnv
+    # their repository's own top-level modules (its envs/ is theirs, not this project's old top-level name)
+    GridWorldEnv = importlib.import_module("envs.minigrid").GridWorldEnv
     from minigrid_navigation import transition_explo_reached
     from ours.V4_2 import Ours_V4_2
 
