@@ -23,8 +23,8 @@ from ``tests/factorgraph/data/libdai``:
 - **one converged infer**: the CPU time of a whole ``graph.infer("bp", max_iters=map_maxiter,
   tol=map_tol)`` (sum-product, parallel, run to convergence), beside the sweeps alone (the compiled
   loop for as many sweeps, :func:`our_sweeps`), the two timed alternately ``fixed_cost_repeats``
-  times (:func:`around_sweeps`): the median difference is ``infer``'s fixed cost around the sweeps. libDAI's side is construction, ``init()`` and ``run()`` with ``PARALL``, the same
-  ``maxiter`` and ``tol`` (its ``tol`` bounds the change of the beliefs, ours of the messages, so
+  times (:func:`around_sweeps`): the median difference is ``infer``'s fixed cost around the sweeps.
+  libDAI's side is construction, ``init()`` and ``run()`` with ``PARALL``, the same ``maxiter`` and ``tol`` (its ``tol`` bounds the change of the beliefs, ours of the messages, so
   the sweeps each ran are recorded).
 - **libDAI's max-product test settings** (``MP_PARALL`` / ``MP_SEQFIX`` of its ``tests/aliases.conf``:
   ``maxiter = 10000, tol = 1e-9``): the CPU time of our whole ``infer("bp", semiring="max")``

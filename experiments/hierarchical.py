@@ -107,9 +107,9 @@ class HierarchicalAgent:
         cognitive map has seen as a place's appearance, from a place it has stepped in, is sought by the
         cognitive map in its goal mode (the paper's agent with that colour preferred, on the map it learnt,
         from the current place's pose, planning with ``goal_planner``), which names exits until the agent
-        stands in such a place; anything
-        else (an object, a colour or a place the cognitive map never took in, places the motion level alone
-        walked) by the motion level's shortest path on its map to a pose that reaches it."""
+        stands in such a place; anything else (an object, a colour or a place the cognitive map never took in,
+        places the motion level alone walked) by the motion level's shortest path on its map to a pose that
+        reaches it."""
         self._goal, self._exit, self._roaming_from = goal, None, None
         code = goal.code + 256 * FLOOR if goal.kind == "colour" else None
         i, j, _ = self.cell_map.canvas_pose
@@ -190,8 +190,9 @@ class HierarchicalAgent:
             door = self.place_map.exits_of(start).get(move)
             beyond = -1 if door is None else door[1]
             back = REVERSE[move]
-            if beyond < 0 or (frontier & (self.place_map.cell_place == beyond)[..., None]).any() \
-                    or {side: place for side, (_, place) in self.place_map.exits_of(beyond).items()} != {back: start}:
+            leads_back = beyond >= 0 and {side: place for side, (_, place)
+                                          in self.place_map.exits_of(beyond).items()} == {back: start}
+            if not leads_back or (frontier & (self.place_map.cell_place == beyond)[..., None]).any():
                 self._exit = (move, start)
                 return
             if beyond in taken:
