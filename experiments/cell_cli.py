@@ -17,12 +17,13 @@ import gymnasium
 import numpy as np
 
 from aifgraph.envs import NOISE_OPTIONS
-from aifgraph.envs.minigrid_cells import WORLD_SPEC_SEPARATOR, MiniGridTask, make_task
+from aifgraph.envs.minigrid_cells import MiniGridTask, make_task
 from aifgraph.experiments import agents, files
 from aifgraph.experiments.agents import source_hash
 from aifgraph.experiments.cell_episode import CELL_AGENTS, run_cell_episode
 from aifgraph.experiments.cell_scoring import places_in_world
-from aifgraph.experiments.cli_output import StepBar, UsageError, animation_file, output_dir, swept, write_episode
+from aifgraph.experiments.cli_output import (StepBar, UsageError, animation_file, layout_world, output_dir, swept,
+                                             write_episode)
 from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of
 
 DEFAULT_ROOM_SIZE = 5
@@ -51,7 +52,9 @@ def env_id(text: str) -> str:
 
 
 def task_of(args) -> MiniGridTask:
-    """The task ``explore``'s arguments name (checked)."""
+    """The task ``explore``'s or ``goal``'s arguments name (checked)."""
+    if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
+        raise UsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
     from_world = args.world is not None or args.layout is not None
     if args.env not in (None, *agents.ENVS):
         if from_world or args.room_size is not None:
@@ -64,13 +67,8 @@ def task_of(args) -> MiniGridTask:
         raise UsageError(f"--env {args.env} is a room-level environment; at cell level the world is built "
                          "tile by tile from --world / --layout and --room-size")
     size = DEFAULT_ROOM_SIZE if args.room_size is None else args.room_size
-    if args.layout is not None:
-        try:
-            text = Path(args.layout).read_text(encoding="utf-8")
-        except OSError as error:
-            raise UsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
-        return MiniGridTask(layout=text, room_size=size, name=f"{Path(args.layout).stem}{WORLD_SPEC_SEPARATOR}{size}")
-    return MiniGridTask(world=args.world, room_size=size)
+    world = args.world if args.layout is None else layout_world(args.layout)
+    return MiniGridTask(world=world, room_size=size)
 
 
 def check_explore_args(args) -> None:
@@ -83,8 +81,6 @@ def check_explore_args(args) -> None:
     if args.agent not in CELL_AGENTS:
         raise UsageError(f"--agent {args.agent!r} is a room-level agent; at cell level choose one of "
                          f"{', '.join(CELL_AGENTS)}")
-    if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
-        raise UsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
 
 
 def explore(args) -> int:
@@ -156,8 +152,6 @@ def goal(args) -> int:
         given.append("--close/--open")
     if given:
         raise UsageError(f"{', '.join(given)}: room-level option(s), not for the goal mode at cell level")
-    if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
-        raise UsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
     if args.env == "rooms":
         args.env = None
     try:

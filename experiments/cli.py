@@ -31,7 +31,8 @@ from aifgraph.experiments import agents, cell_cli, files
 from aifgraph.experiments.agents import AGENTS, CSCG_CONFIGS, OURS_CONFIGS, AgentOptions
 from aifgraph.experiments.cell_episode import CELL_AGENTS
 from aifgraph.experiments.cli_output import (ANIMATION_DEFAULT, ANIMATION_IN_OUT, PROG, StepBar, UsageError,
-                                             animation_file, output_dir, output_file, swept, write_episode)
+                                             animation_file, layout_world, output_dir, output_file, swept,
+                                             write_episode)
 from aifgraph.experiments.summary import (PAPER_WORLDS, markdown_table, oracle_by_world, published_markdown, summarise,
                                           write_csv)
 from aifgraph.experiments.sweep import EXECUTORS, RUNS_FILE, RunSpec, SchedulerUnreachable, check_scheduler
@@ -428,12 +429,7 @@ def _options(args) -> AgentOptions:
 def _world(args) -> World:
     if args.world is not None:
         return agents.load_world(args.world)
-    try:
-        return agents.read_layout(args.layout)
-    except OSError as error:
-        raise UsageError(f"--layout: cannot read {args.layout}: {error.strerror}") from None
-    except ValueError as error:
-        raise UsageError(f"--layout {error}") from None
+    return layout_world(args.layout)
 
 
 def _check_start(world: World, start) -> None:

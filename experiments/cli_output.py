@@ -1,5 +1,5 @@
 """What the commands of `experiments.cli` and `experiments.cell_cli` share: the error of bad input
-(:class:`UsageError`), output paths checked before an episode runs, an episode's files written so that a kill
+(:class:`UsageError`), the world of a ``--layout`` file, output paths checked before an episode runs, an episode's files written so that a kill
 never leaves them mismatched, the progress bars and a sweep's warnings.
 """
 
@@ -11,7 +11,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from aifgraph.experiments import files
+from aifgraph.envs import World
+from aifgraph.experiments import agents, files
 from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, run_sweep
 
 PROG = "aifgraph"
@@ -25,6 +26,17 @@ EPISODE_FILES = ("summary.json", "trace.jsonl")
 
 class UsageError(Exception):
     """Bad input found after parsing (an unknown world, a start that is not a room, ...)."""
+
+
+def layout_world(path: Path) -> World:
+    """The world of ``--layout``'s file (`experiments.agents.read_layout`: named by the file's stem, a
+    byte-order mark skipped); a file that cannot be read or is not a layout is a :class:`UsageError`."""
+    try:
+        return agents.read_layout(path)
+    except OSError as error:
+        raise UsageError(f"--layout: cannot read {path}: {error.strerror}") from None
+    except ValueError as error:
+        raise UsageError(f"--layout {error}") from None
 
 
 def output_dir(path: Path, option: str) -> Path:

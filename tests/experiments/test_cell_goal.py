@@ -85,3 +85,5 @@ def test_the_goal_command_at_cell_level(capsys, tmp_path):
     assert "--slip" in capsys.readouterr().err
     assert run_cli("goal", "--world", "grid_3x3", "--room-size", "5", "--goal", "unicorn", "--out", tmp_path / "y") == 2
     assert "unknown goal" in capsys.readouterr().err
+    assert run_cli("goal", "--world", "grid_3x3", "--room-size", "4", "--goal", "khaki", "--out", tmp_path / "z") == 2
+    assert "--room-size must be odd" in capsys.readouterr().err

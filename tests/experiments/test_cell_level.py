@@ -101,6 +101,16 @@ def test_explore_builds_a_project_world_tile_by_tile(capsys, tmp_path):
     summary = json.loads((tmp_path / "a" / "summary.json").read_text())
     assert summary["env"] == "corridor@3" and summary["rooms"] == 3 and summary["reachable_cells"] == 3 * 9 + 2
     assert not (tmp_path / "a" / "path.png").exists()
+    marked = tmp_path / "marked.txt"  # a byte-order mark, as some editors write, is read as at room level
+    marked.write_bytes(b"\xef\xbb\xbf0 1 0\n")
+    assert run_cli("explore", "--layout", marked, "--room-size", "3", "--agent", "frontier", "--out",
+                   tmp_path / "b", "--no-figures", "--no-progress") == 0
+    assert json.loads((tmp_path / "b" / "summary.json").read_text())["rooms"] == 3
+    broken = tmp_path / "broken.txt"
+    broken.write_text("0 x 0\n")
+    assert run_cli("explore", "--layout", broken, "--room-size", "3", "--agent", "frontier", "--out",
+                   tmp_path / "c", "--no-progress") == 2
+    assert "--layout" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv,message", [
