@@ -9,6 +9,7 @@ for bad input).
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from importlib.metadata import version as package_version
 from pathlib import Path
@@ -187,10 +188,12 @@ def sweep_specs(envs: Sequence[str], agent_names: Sequence[str], runs: int, max_
 
 
 def run_spec(spec: RunSpec) -> dict:
-    """One sweep run's record: the episode's summary and its coverage curve."""
+    """One sweep run's record: the episode's summary, its coverage curve and the machine's load average (1
+    minute) when it ended, beside its CPU times (the machines are shared)."""
     episode = run_cell_episode(make_task(spec.world), spec.agent, spec.seed, spec.max_steps or None)
     steps, values = episode.coverage_curve()
-    return {**episode.summary, "coverage_steps": steps, "coverage_values": values}
+    return {**episode.summary, "coverage_steps": steps, "coverage_values": values,
+            "load_average": os.getloadavg()[0]}
 
 
 def fingerprint(spec: RunSpec) -> str:
@@ -264,6 +267,16 @@ def summary_table(records: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _load_line(records: list[dict]) -> list[str]:
+    """The machine's load beside the CPU column: its 1-minute average when each run ended (runs recorded by an
+    older version have none)."""
+    loads = [r["load_average"] for r in records if "load_average" in r]
+    if not loads:
+        return ["The load of the machine was not recorded with these runs.", ""]
+    return [f"Load average (1 minute) when the runs ended: median {np.median(loads):.1f}, {min(loads):.1f} to "
+            f"{max(loads):.1f}.", ""]
+
+
 def summary_markdown(records: list[dict], table: str, figure: bool = True) -> str:
     agents_run = list(dict.fromkeys(r["agent"] for r in records))
     return "\n".join([
@@ -276,6 +289,7 @@ def summary_markdown(records: list[dict], table: str, figure: bool = True) -> st
         "and the exits are exactly the true doors; rooms mapped twice: runs where two places or more stand for "
         "one room (`experiments.cell_scoring`; agents with a map of places only).", "",
         *[f"- **{name}**: {CELL_AGENTS[name]}." for name in agents_run], "",
+        *_load_line(records),
         table,
         *([f"![coverage against steps, agent against agent]({COVERAGE_FIGURE})", ""] if figure else []),
     ])

@@ -139,6 +139,7 @@ def test_the_sweep_runs_resumes_and_reports(capsys, tmp_path):
         for s in (0, 1)}
     table = (out / "summary.md").read_text()
     assert "| grid_3x3@3 | frontier | 2 | 2/2 |" in table and (out / "coverage.png").exists()
+    assert all(r["load_average"] >= 0 for r in records) and "Load average (1 minute) when the runs ended" in table
     assert "| – | – |" in table  # no map of places to score for the baselines
     assert run_cli(*argv) == 2 and "--resume" in capsys.readouterr().err
     assert run_cli(*argv, "--resume") == 0
