@@ -1,6 +1,6 @@
 """The hierarchical agent at cell level on larger worlds: steps, CPU per step and memory against the area seen.
 
-For each size ``R`` (``random:RxR:8:SEED`` built tile by tile with 5-cell rooms, `envs.minigrid_cells`) and
+For each size ``R`` (``random:RxR:8:SEED`` built tile by tile, rooms of 5 x 5 cells, `envs.minigrid_cells`) and
 seed, the hierarchical agent and, as the same-command baseline, nearest-frontier exploration each run one
 episode to full coverage (`experiments.cell_episode.run_cell_episode`) in a fresh process, and the run records
 
