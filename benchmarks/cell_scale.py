@@ -23,11 +23,11 @@ Writes ``benchmarks/results/cell_scale.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import resource
 import tracemalloc
 
+from alone import run_alone
 from results_file import RESULTS_DIR, write_results
 
 AGENTS = ("hierarchical", "frontier")
@@ -56,21 +56,6 @@ def explore(size: int, seed: int, agent: str) -> dict:
             "load": [list(load_before), list(os.getloadavg())]}
 
 
-def _child(arguments, queue) -> None:
-    queue.put(explore(*arguments))
-
-
-def explore_alone(size: int, seed: int, agent: str) -> dict:
-    """:func:`explore` in a fresh process, so that its peak RSS is that episode's alone."""
-    context = multiprocessing.get_context("spawn")
-    queue = context.Queue()
-    process = context.Process(target=_child, args=((size, seed, agent), queue))
-    process.start()
-    result = queue.get()
-    process.join()
-    return result
-
-
 def markdown(runs: list[dict]) -> str:
     lines = ["| agent | world | rooms | reachable cells | seed | steps to full coverage | map correct | "
              "ms CPU / step (median) | peak traced MiB | bytes / cell | peak RSS MiB | load (start, end) |",
@@ -93,7 +78,7 @@ def main() -> None:
     for size in (int(v) for v in args.sizes.split(",")):
         for seed in range(args.seeds):
             for agent in AGENTS:
-                runs.append(explore_alone(size, seed, agent))
+                runs.append(run_alone(explore, size, seed, agent))
                 print(markdown(runs[-1:]).splitlines()[-1], flush=True)
     text = markdown(runs)
     write_results("cell_scale", {"runs": runs, "markdown": text})

@@ -25,7 +25,6 @@ Writes ``benchmarks/results/explore_scale.json`` and ``benchmarks/results/explor
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import resource
 import time
@@ -37,6 +36,7 @@ from aifgraph.envs import RoomsEnv, oracle
 from aifgraph.envs.generate import random_world
 from aifgraph.models.navigation.agent import NavigationAgent
 from aifgraph.models.navigation.config import IMPROVED
+from alone import run_alone
 from results_file import RESULTS_DIR, write_results
 
 CONFIGS = {"improved": IMPROVED, "improved-no-frontier": replace(IMPROVED, seek_frontier=False)}
@@ -74,21 +74,6 @@ def explore(size: int, seed: int, config_name: str) -> dict:
             "states": agent.model.num_states, "load": [list(load_before), list(os.getloadavg())]}
 
 
-def _child(arguments, queue) -> None:
-    queue.put(explore(*arguments))
-
-
-def explore_alone(size: int, seed: int, config_name: str) -> dict:
-    """:func:`explore` in a fresh process, so that its peak RSS is that episode's alone."""
-    context = multiprocessing.get_context("spawn")
-    queue = context.Queue()
-    process = context.Process(target=_child, args=((size, seed, config_name), queue))
-    process.start()
-    result = queue.get()
-    process.join()
-    return result
-
-
 def markdown(runs: list[dict]) -> str:
     lines = ["| agent | size | rooms | seed | steps | oracle | ratio | median ms/step | max ms/step | peak RSS MiB "
              "| states | load (start, end) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -115,7 +100,7 @@ def main() -> None:
             if name != "improved" and size not in baseline:
                 continue
             for seed in range(args.seeds):
-                runs.append(explore_alone(size, seed, name))
+                runs.append(run_alone(explore, size, seed, name))
                 print(markdown(runs[-1:]).splitlines()[-1], flush=True)
     text = markdown(runs)
     write_results("explore_scale", {"colours": COLOURS, "runs": runs, "markdown": text})
