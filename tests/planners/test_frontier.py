@@ -40,17 +40,34 @@ def random_graph(seed, n=25):
     return TableGraph(table, targets, preference), rng
 
 
-def distances(table, first_allowed, start):
-    """Brute force: shortest distances from ``start`` whose first move is allowed (scipy, unweighted)."""
+def all_pairs(table):
+    """Brute force: shortest distances ``(n, n)`` between all states of a successor table (scipy, unweighted)."""
     n = table.shape[0]
     prev, move = np.nonzero(table >= 0)
     graph = coo_matrix((np.ones(prev.size), (prev, table[prev, move])), shape=(n, n)).tocsr()
-    from_all = shortest_path(graph, unweighted=True, directed=True)
-    best = np.full(n, np.inf)
+    return shortest_path(graph, unweighted=True, directed=True)
+
+
+def distances(table, first_allowed, start):
+    """Brute force: shortest distances from ``start`` whose first move is allowed."""
+    from_all = all_pairs(table)
+    best = np.full(table.shape[0], np.inf)
     for m in np.flatnonzero(first_allowed):
         if table[start, m] >= 0:
             best = np.minimum(best, 1 + from_all[table[start, m]])
     return best
+
+
+def nearest_preferred(graph, allowed, start):
+    """Brute force: ``(distance, targets)`` of the nearest targets of highest preference reached with an
+    allowed first move, or None when the plan must be None (``start`` a target, or none reachable)."""
+    d = distances(graph.table, allowed[:NUM_MOVES], start)
+    reachable = graph.targets & np.isfinite(d)
+    if graph.targets[start] or not reachable.any():
+        return None
+    nearest = d[reachable].min()
+    candidates = np.flatnonzero(reachable & (d == nearest))
+    return nearest, candidates[graph.pref[candidates] == graph.pref[candidates].max()]
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -59,14 +76,11 @@ def test_the_plan_is_a_shortest_path_to_a_nearest_target_of_highest_preference(s
     start = int(rng.integers(graph.num_states))
     allowed = np.append(rng.random(NUM_MOVES) < 0.8, True)
     plan = FrontierPlanner().plan(graph, start, allowed, np.random.default_rng(seed))
-    d = distances(graph.table, allowed[:NUM_MOVES], start)
-    reachable = graph.targets & np.isfinite(d)
-    if graph.targets[start] or not reachable.any():
+    expected = nearest_preferred(graph, allowed, start)
+    if expected is None:
         assert plan is None
         return
-    nearest = d[reachable].min()
-    candidates = np.flatnonzero(reachable & (d == nearest))
-    best = candidates[graph.pref[candidates] == graph.pref[candidates].max()]
+    nearest, best = expected
     path = plan.path
     assert path.states[0] == start and path.states[-1] in best
     assert path.actions.size == nearest
@@ -89,18 +103,12 @@ def test_with_first_move_costs_the_plan_begins_with_the_cheapest_first_move_to_a
     cost = np.append(rng.integers(0, 4, NUM_MOVES).astype(float), 0.0)
     cost[rng.integers(NUM_MOVES)] = np.inf
     plan = FrontierPlanner().plan(graph, start, allowed, np.random.default_rng(seed), first_move_cost=cost)
-    d = distances(graph.table, allowed[:NUM_MOVES], start)
-    reachable = graph.targets & np.isfinite(d)
-    if graph.targets[start] or not reachable.any():
+    expected = nearest_preferred(graph, allowed, start)
+    if expected is None:
         assert plan is None
         return
-    nearest = d[reachable].min()
-    candidates = np.flatnonzero(reachable & (d == nearest))
-    best = candidates[graph.pref[candidates] == graph.pref[candidates].max()]
-    n = graph.num_states
-    prev, move = np.nonzero(graph.table >= 0)
-    matrix = coo_matrix((np.ones(prev.size), (prev, graph.table[prev, move])), shape=(n, n)).tocsr()
-    from_all = shortest_path(matrix, unweighted=True, directed=True)
+    nearest, best = expected
+    from_all = all_pairs(graph.table)
     cheapest = {int(t): min(cost[m] for m in range(NUM_MOVES) if allowed[m] and graph.table[start, m] >= 0
                             and 1 + from_all[graph.table[start, m], t] == nearest) for t in best}
     least = min(cheapest.values())
