@@ -7,6 +7,7 @@ product of every table and every evidence vector, linear space, unnormalised.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import strategies as st
 
 from aifgraph.factorgraph import FactorGraph
@@ -36,6 +37,42 @@ def marginal(table: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
     kept = table.sum(axis=others)
     order = np.argsort(np.argsort(axes))
     return np.transpose(kept, order) / table.sum()
+
+
+def factor_marginal(p: np.ndarray, factor) -> np.ndarray:
+    """The enumerated belief over ``factor``'s axes (a repeated variable's belief on its diagonal)."""
+    distinct = list(dict.fromkeys(v.index for v in factor.variables))
+    reduced = marginal(p, tuple(distinct))
+    full = np.zeros(factor.shape)
+    index = np.indices(full.shape)
+    on_diagonal = np.ones(full.shape, dtype=bool)
+    for axis, v in enumerate(factor.variables):
+        first = [u.index for u in factor.variables].index(v.index)
+        on_diagonal &= index[axis] == index[first]
+    picks = tuple(index[[u.index for u in factor.variables].index(v)] for v in distinct)
+    full[on_diagonal] = reduced[picks][on_diagonal]
+    return full
+
+
+def assert_log_z(result, p: np.ndarray, tolerance: float) -> None:
+    """A sum-product ``result``'s ``possible`` and ``log_z`` against the enumerated joint ``p``."""
+    assert result.possible == (p.sum() > 0)
+    if result.possible:
+        assert result.log_z == pytest.approx(np.log(p.sum()), abs=tolerance)
+    else:
+        assert result.log_z == -np.inf
+
+
+def assert_map(result, graph: FactorGraph, p: np.ndarray, tolerance: float) -> None:
+    """A max-product ``result``'s MAP attains the enumerated maximum of ``p`` (values, not states, are
+    compared: with zeros and clamps, several assignments can tie), and its ``log_z`` is that maximum's log."""
+    assert result.possible == (p.max() > 0)
+    if not result.possible:
+        return
+    state = result.map_state()
+    value = p[tuple(state[v.name] for v in graph.variables)]
+    assert np.log(value) == pytest.approx(np.log(p.max()), abs=tolerance)
+    assert result.log_z == pytest.approx(np.log(p.max()), abs=tolerance)
 
 
 def random_table(rng: np.random.Generator, shape: tuple[int, ...], zero_fraction: float) -> np.ndarray:

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from reference_graphs import joint, marginal, loopy_graphs
-from test_exact_brute_force import _factor_marginal
+from reference_graphs import assert_log_z, assert_map, factor_marginal, joint, loopy_graphs, marginal
 
 from aifgraph.factorgraph import FactorGraph
 from aifgraph.factorgraph.conditioning import conditioning
@@ -43,13 +42,7 @@ def conditioned(draw):
 @given(case=conditioned())
 def test_log_z_equals_the_enumerated_partition_function(case):
     graph, limit = case
-    p = joint(graph)
-    result = graph.infer("exact", max_clique_entries=limit)
-    assert result.possible == (p.sum() > 0)
-    if result.possible:
-        assert result.log_z == pytest.approx(np.log(p.sum()), abs=TOLERANCE)
-    else:
-        assert result.log_z == -np.inf
+    assert_log_z(graph.infer("exact", max_clique_entries=limit), joint(graph), TOLERANCE)
 
 
 @SETTINGS
@@ -62,23 +55,15 @@ def test_marginals_and_factor_marginals_equal_enumeration(case):
     for v in graph.variables:
         np.testing.assert_allclose(result.marginal(v), marginal(p, (v.index,)), atol=TOLERANCE, rtol=0)
     for factor in graph.factors:
-        np.testing.assert_allclose(result.factor_marginal(factor), _factor_marginal(p, factor), atol=TOLERANCE,
+        np.testing.assert_allclose(result.factor_marginal(factor), factor_marginal(p, factor), atol=TOLERANCE,
                                    rtol=0)
 
 
 @SETTINGS
 @given(case=conditioned())
 def test_map_state_attains_the_enumerated_maximum(case):
-    """Values, not states, are compared: with zeros and clamps, several assignments can tie."""
     graph, limit = case
-    p = joint(graph)
-    result = graph.infer("exact", semiring="max", max_clique_entries=limit)
-    assert result.possible == (p.max() > 0)
-    if not result.possible:
-        return
-    state = result.map_state()
-    assert np.log(p[tuple(state[v.name] for v in graph.variables)]) == pytest.approx(np.log(p.max()), abs=TOLERANCE)
-    assert result.log_z == pytest.approx(np.log(p.max()), abs=TOLERANCE)
+    assert_map(graph.infer("exact", semiring="max", max_clique_entries=limit), graph, joint(graph), TOLERANCE)
 
 
 @SETTINGS

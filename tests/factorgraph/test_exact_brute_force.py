@@ -9,7 +9,7 @@ graph size; a wrong message or order would be off by amounts of the order of the
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
-from reference_graphs import joint, marginal, loopy_graphs
+from reference_graphs import assert_log_z, assert_map, factor_marginal, joint, loopy_graphs, marginal
 
 from aifgraph.factorgraph import FactorGraph
 
@@ -34,35 +34,20 @@ def test_factor_marginals_equal_enumeration(graph):
     assume(p.sum() > 0)
     result = graph.infer("exact")
     for factor in graph.factors:
-        expected = _factor_marginal(p, factor)
+        expected = factor_marginal(p, factor)
         np.testing.assert_allclose(result.factor_marginal(factor), expected, atol=TOLERANCE, rtol=0)
 
 
 @SETTINGS
 @given(graph=loopy_graphs())
 def test_log_z_equals_log_of_enumerated_partition_function(graph):
-    p = joint(graph)
-    result = graph.infer("exact")
-    assert result.possible == (p.sum() > 0)
-    if result.possible:
-        assert result.log_z == pytest.approx(np.log(p.sum()), abs=TOLERANCE)
-    else:
-        assert result.log_z == -np.inf
+    assert_log_z(graph.infer("exact"), joint(graph), TOLERANCE)
 
 
 @SETTINGS
 @given(graph=loopy_graphs())
 def test_map_state_attains_the_enumerated_maximum(graph):
-    """Values, not states, are compared: with zeros and clamps, several assignments can tie."""
-    p = joint(graph)
-    result = graph.infer("exact", semiring="max")
-    assert result.possible == (p.max() > 0)
-    if not result.possible:
-        return
-    state = result.map_state()
-    value = p[tuple(state[v.name] for v in graph.variables)]
-    assert np.log(value) == pytest.approx(np.log(p.max()), abs=TOLERANCE)
-    assert result.log_z == pytest.approx(np.log(p.max()), abs=TOLERANCE)
+    assert_map(graph.infer("exact", semiring="max"), graph, joint(graph), TOLERANCE)
 
 
 @SETTINGS
@@ -105,18 +90,3 @@ def test_a_clique_table_too_large_is_conditioned_or_refused_with_its_size_and_va
     with pytest.raises(ValueError, match=refusal):
         graph.infer("exact", max_clique_entries=9_999, max_conditioned_entries=1e4)
     assert graph.infer("exact", max_clique_entries=10_000).log_z == pytest.approx(4 * np.log(10.0))
-
-
-def _factor_marginal(p: np.ndarray, factor) -> np.ndarray:
-    """The enumerated belief over ``factor``'s axes (a repeated variable's belief on its diagonal)."""
-    distinct = list(dict.fromkeys(v.index for v in factor.variables))
-    reduced = marginal(p, tuple(distinct))
-    full = np.zeros(factor.shape)
-    index = np.indices(full.shape)
-    on_diagonal = np.ones(full.shape, dtype=bool)
-    for axis, v in enumerate(factor.variables):
-        first = [u.index for u in factor.variables].index(v.index)
-        on_diagonal &= index[axis] == index[first]
-    picks = tuple(index[[u.index for u in factor.variables].index(v)] for v in distinct)
-    full[on_diagonal] = reduced[picks][on_diagonal]
-    return full
