@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 from aifgraph.factorgraph import EliminationConfig, io
 from aifgraph.factorgraph.elimination import clique_tree
-from results_file import RESULTS_DIR, write_results
+from results_file import RESULTS_DIR, git_commit, write_results
 
 NAME = "elimination_orders"
 MIN_FILL = EliminationConfig(heuristics=("min_fill",), restarts=0)
@@ -104,8 +103,7 @@ def main() -> None:
               f"{old['largest_clique_entries']:9.3g} ({old['order_seconds']:.2f} s)  search "
               f"{new['largest_clique_variables']:>3} / {new['largest_clique_entries']:9.3g} "
               f"({new['order_seconds']:.2f} s, {new['heuristic']})", flush=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).parent).stdout.strip()
+    commit = git_commit(short=True)
     report = {
         "folder": args.uai.name,
         "search_config": {"heuristics": SEARCH.heuristics, "restarts": SEARCH.restarts,

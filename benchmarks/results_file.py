@@ -1,8 +1,9 @@
-"""Where every benchmark writes its figures: ``benchmarks/results/<name>.json``."""
+"""Where every benchmark writes its figures, ``benchmarks/results/<name>.json``, and the commit they come from."""
 
 from __future__ import annotations
 
 import json
+import subprocess
 from pathlib import Path
 
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
@@ -14,3 +15,12 @@ def write_results(name: str, figures: dict) -> Path:
     path = RESULTS_DIR / f"{name}.json"
     path.write_text(json.dumps(figures, indent=2) + "\n")
     return path
+
+
+def git_commit(short: bool = False) -> str | None:
+    """The checkout's commit (abbreviated with ``short``), or None outside a git checkout."""
+    try:
+        return subprocess.run(["git", "rev-parse", *(["--short"] if short else []), "HEAD"], cwd=Path(__file__).parent,
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None

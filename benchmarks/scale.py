@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_file import RESULTS_DIR, write_results  # noqa: E402
+from results_file import RESULTS_DIR, git_commit, write_results  # noqa: E402
 
 from aifgraph.envs import random_world_of_spec  # noqa: E402
 from aifgraph.experiments.scoring import BelievedTransitions, map_errors, structure_learned  # noqa: E402
@@ -65,14 +65,6 @@ def _sizes(text: str) -> list[int]:
     if not sizes or min(sizes) < 2:
         raise argparse.ArgumentTypeError(f"--sizes must be ints >= 2, got {text!r}")
     return sizes
-
-
-def _git_commit() -> str | None:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
 
 
 def explore(world: str, max_steps: int, seed: int, agent: str, timeout: float) -> dict:
@@ -194,7 +186,7 @@ def main(argv=None) -> int:
     path = RESULTS_DIR / f"{NAME}.json"
     if path.exists():
         previous = {row["world"]: row for row in json.loads(path.read_text()).get("rows", [])}
-    commit = _git_commit()
+    commit = git_commit()
     baseline = explore(BASELINE_WORLD, 600, args.seed, args.agent, args.timeout)
     print(f"baseline {BASELINE_WORLD}: {baseline.get('median_step_cpu_ms')} ms/step, "
           f"{baseline['peak_rss_mib']:.0f} MiB", flush=True)

@@ -75,7 +75,7 @@ from aifgraph.factorgraph import EliminationConfig, io
 from aifgraph.factorgraph.decode import log_joint
 from aifgraph.factorgraph.elimination import fitting_clique_tree
 from aifgraph.factorgraph.exact import MAX_CLIQUE_ENTRIES, MAX_CONDITIONED_ENTRIES
-from results_file import RESULTS_DIR, write_results
+from results_file import RESULTS_DIR, git_commit, write_results
 
 MARGINAL_AGREEMENT = 1e-6
 """Marginals agree with a MAR file when no entry differs by more (its 6 significant digits allow it)."""
@@ -416,8 +416,7 @@ def main(folder: Path, answers: list[Path], settings: Settings, name: str, drive
               f"  lnZ err {row.get('log_z_error', math.nan):8.2g}  mar err {row.get('marginal_error', math.nan):8.2g}"
               f"  {row.get('exact_seconds', math.nan):7.2f} s  {row.get('peak_mib') or math.nan:6.0f} MiB"
               f"  bp err {row.get('bp_marginal_error', math.nan):8.2g}  {row['status']}", flush=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).parent).stdout.strip()
+    commit = git_commit(short=True)
     report = {
         "folder": str(folder),
         "answers": [str(a) for a in answers],
