@@ -13,10 +13,10 @@ from aifgraph.models.navigation import IMPROVED, NavigationAgent, NavigationConf
 
 class Recorder:
     """Stands in for the cognitive map's agent: passes every step on and keeps the observation, the exit costs
-    and the action; ``on_step()`` is called before each step."""
+    and the action."""
 
-    def __init__(self, agent, on_step=None):
-        self.agent, self.steps, self.on_step = agent, [], on_step
+    def __init__(self, agent):
+        self.agent, self.steps = agent, []
 
     @property
     def pose(self):
@@ -26,8 +26,6 @@ class Recorder:
         self.agent.replace_action(action)
 
     def step(self, observation, move_costs=None):
-        if self.on_step is not None:
-            self.on_step()
         action = self.agent.step(observation, move_costs)
         self.steps.append(({k: np.array(v) if k == "doors" else v for k, v in observation.items()}, move_costs,
                            action))
@@ -121,35 +119,36 @@ def fewest_moves(passable, pose, targets):
     return np.inf
 
 
-@pytest.mark.parametrize("spec,seed", [("MiniGrid-MultiRoom-N6-v0", 2), ("grid_3x3@5", 1), ("grid_donut@5", 0)])
+@pytest.mark.parametrize("spec,seed", [("MiniGrid-MultiRoom-N6-v0", 2), ("grid_3x3@5", 1), ("grid_donut@5", 0),
+                                       ("grid_t_maze@5", 18)])
 def test_the_exit_costs_given_to_the_cognitive_map_are_the_fewest_moves_beyond_each_doorway(spec, seed):
-    task = make_task(spec)
-    obs, _ = task.env.reset(seed=seed)
-    agent = HierarchicalAgent(obs, seed)
+    """Each time the cognitive map is told of a place (the one the agent stands in, or a dead end taken in by
+    sight, as on grid_t_maze), the costs it gets are a brute-force search's from the agent's pose."""
     expected = []
 
-    def brute_force():
-        i, j, _ = agent.cell_map.canvas_pose
-        here = agent.place_map.place_at(i, j)
-        exits = agent.place_map.exits_of(here)
-        passable = agent.cell_map.passable()
-        expected.append([fewest_moves(passable, agent.cell_map.canvas_pose, agent._through(move, here))
-                         if move in exits else np.inf for move in range(4)])
+    def build(obs, agent_seed):
+        agent = HierarchicalAgent(obs, agent_seed)
+        ask = agent._ask
 
-    agent.top = Recorder(agent.top, brute_force)
-    for _ in range(600):
-        action = agent.act()
-        if action is None:
-            break
-        obs, *_ = task.env.step(action)
-        agent.observe(action, obs)
-    asked = [costs for _, costs, _ in agent.top.steps]
-    virtual = 2 * len(agent.dead_ends_seen)  # steps into a dead end taken in by sight and back: not from here
+        def brute_force_then_ask(here):
+            exits = agent.place_map.exits_of(here)
+            passable = agent.cell_map.passable()
+            expected.append([fewest_moves(passable, agent.cell_map.canvas_pose, agent._through(move, here))
+                             if move in exits else np.inf for move in range(4)])
+            return ask(here)
+
+        agent._ask = brute_force_then_ask
+        agent.top = Recorder(agent.top)
+        return agent
+
+    episode = run_cell_episode(make_task(spec), "hierarchical", seed, max_steps=600, stop_at_full_coverage=False,
+                               build=build)
+    asked = [costs for _, costs, _ in episode.agent.top.steps]
     assert len(asked) >= 4 and len(asked) == len(expected)
-    compared = [(c, e) for c, e in zip(asked, expected) if c is not None]
-    assert len(compared) >= len(asked) - virtual
-    assert sum(np.isfinite(c).sum() for c, _ in compared) >= 4
-    for costs, want in compared:
+    assert sum(np.isfinite(c).sum() for c in asked) >= 4
+    if spec.startswith("grid_t_maze"):
+        assert episode.agent.dead_ends_seen
+    for costs, want in zip(asked, expected):
         assert np.array_equal(costs, want)
 
 
