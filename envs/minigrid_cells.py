@@ -12,6 +12,8 @@ tiles a side). It keeps the simulator to itself and hands out two things:
   and a render, for scoring and figures only.
 
 MiniGrid's own step limit is lifted (the runner sets its own); stepping on a goal or lava ends the episode.
+With ``slip > 0`` the world's moves may fail: each ``forward`` leaves the agent where it was with that
+probability (MiniGrid's ``done`` is stepped instead), drawn from the task's own generator, seeded at each reset.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from aifgraph.envs.world import World
 
 NO_STEP_LIMIT = 2**62
 """The simulator's ``max_steps`` once built: the runner, not MiniGrid, decides when an episode stops."""
+SLIP_STREAM = 0x511B
+"""The seed's companion for the generator of failed moves (``default_rng([seed, SLIP_STREAM])``)."""
 WORLD_SPEC_SEPARATOR = "@"
 """A world at tile level is named ``WORLD@ROOM_SIZE`` (``grid_3x3@5``) in results and sweeps."""
 
@@ -79,17 +83,22 @@ class MiniGridTask:
         world / layout: one of the project's worlds (a `World` or a name) or layout text, built at tile level
             with ``room_size`` floor tiles a side (odd, >= 3).
         name: the label of results; default the id or ``WORLD@ROOM_SIZE``.
+        slip: the probability that a ``forward`` fails (module docstring), in ``[0, 1)``.
         **kwargs: passed to ``gymnasium.make`` (with an id) or to `RoomWorldMiniGrid`.
 
     Raises:
         ValueError: neither or both of ``env_id`` and a world, an id that is not registered or not a MiniGrid
-            environment.
+            environment, a slip outside ``[0, 1)``.
     """
 
     def __init__(self, env_id: str | None = None, *, world: World | str | None = None, layout: str | None = None,
-                 room_size: int | None = None, name: str | None = None, **kwargs) -> None:
+                 room_size: int | None = None, name: str | None = None, slip: float = 0.0, **kwargs) -> None:
         if (env_id is None) == (world is None and layout is None):
             raise ValueError("give exactly one of env_id (a MiniGrid environment id) and world / layout")
+        if isinstance(slip, bool) or not isinstance(slip, (int, float)) or not 0 <= slip < 1:
+            raise ValueError(f"slip must be a number in [0, 1), got {slip!r}")
+        self.slip = float(slip)
+        self._slips = np.random.default_rng()
         if env_id is not None:
             if room_size is not None:
                 raise ValueError("room_size sizes the rooms of a world built at tile level; an env_id has its own")
@@ -112,6 +121,7 @@ class MiniGridTask:
 
     def _reset(self, seed: int | None) -> dict:
         obs, _ = self._sim.reset(seed=seed)
+        self._slips = np.random.default_rng(None if seed is None else [seed, SLIP_STREAM])
         self.truth = cell_truth(self._sim.grid.encode(), tuple(int(v) for v in self._sim.agent_pos))
         self._obs = obs
         return obs
@@ -119,6 +129,8 @@ class MiniGridTask:
     def _step(self, action: int) -> tuple[dict, float, bool]:
         if self._obs is None:
             raise RuntimeError("reset the environment before stepping it")
+        if action == Actions.forward and self.slip and self._slips.random() < self.slip:
+            action = Actions.done
         obs, reward, terminated, _, _ = self._sim.step(action)
         self._obs = obs
         return obs, reward, terminated
@@ -167,13 +179,13 @@ def _make(env_id: str, kwargs: dict) -> MiniGridEnv:
     return sim
 
 
-def make_task(spec: str, room_size: int | None = None) -> MiniGridTask:
+def make_task(spec: str, room_size: int | None = None, slip: float = 0.0) -> MiniGridTask:
     """The task named ``spec``: a MiniGrid id, or ``WORLD@ROOM_SIZE`` / a world name with ``room_size`` for one
-    of the project's worlds at tile level (the form results and sweeps record)."""
+    of the project's worlds at tile level (the form results and sweeps record); ``slip`` as `MiniGridTask`."""
     if not isinstance(spec, str):
         raise TypeError(f"spec must be a string, got {type(spec).__name__}")
     if spec in gymnasium.registry or spec.startswith("MiniGrid-"):
-        return MiniGridTask(spec)
+        return MiniGridTask(spec, slip=slip)
     world, _, size = spec.partition(WORLD_SPEC_SEPARATOR)
     if size:
         if not size.isdigit():
@@ -181,4 +193,4 @@ def make_task(spec: str, room_size: int | None = None) -> MiniGridTask:
         if room_size is not None and room_size != int(size):
             raise ValueError(f"{spec!r} names room size {size}, but room_size={room_size} was given")
         room_size = int(size)
-    return MiniGridTask(world=world, room_size=room_size)
+    return MiniGridTask(world=world, room_size=room_size, slip=slip)

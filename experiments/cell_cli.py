@@ -30,7 +30,7 @@ from aifgraph.experiments.sweep import RUNS_FILE, RunSpec, fingerprint_of
 DEFAULT_ROOM_SIZE = 5
 """Floor tiles per room side of a project world built at tile level when ``--room-size`` is not given."""
 CELL_OPTIONS = {"command", "world", "layout", "env", "agent", "seed", "max_steps", "out", "no_figures",
-                "no_progress", "room_size", "animate", "fps"}
+                "no_progress", "room_size", "animate", "fps", "slip"}
 """The ``explore`` options that apply at cell level; giving another is an error."""
 EPISODE_FIGURE = "path.png"
 COVERAGE_FIGURE = "coverage.png"
@@ -53,7 +53,9 @@ def env_id(text: str) -> str:
 
 
 def task_of(args) -> MiniGridTask:
-    """The task ``explore``'s or ``goal``'s arguments name (checked)."""
+    """The task ``explore``'s or ``goal``'s arguments name (checked); ``--slip``, the probability that a
+    ``forward`` fails, is the world's and the agent's belief (`models.cells.CellMap`)."""
+    slip = args.slip or 0.0
     if args.room_size is not None and (args.room_size < 3 or args.room_size % 2 == 0):
         raise UsageError(f"--room-size must be odd and at least 3, got {args.room_size}")
     from_world = args.world is not None or args.layout is not None
@@ -61,7 +63,7 @@ def task_of(args) -> MiniGridTask:
         if from_world or args.room_size is not None:
             raise UsageError(f"--env {args.env} is a MiniGrid environment: give no --world, --layout or "
                              "--room-size with it")
-        return MiniGridTask(args.env)
+        return MiniGridTask(args.env, slip=slip)
     if not from_world:
         raise UsageError("give --world or --layout (with --room-size), or --env MINIGRID_ID")
     if args.env is not None:
@@ -69,7 +71,7 @@ def task_of(args) -> MiniGridTask:
                          "tile by tile from --world / --layout and --room-size")
     size = DEFAULT_ROOM_SIZE if args.room_size is None else args.room_size
     world = args.world if args.layout is None else layout_world(args.layout)
-    return MiniGridTask(world=world, room_size=size)
+    return MiniGridTask(world=world, room_size=size, slip=slip)
 
 
 def check_explore_args(args) -> None:
@@ -146,7 +148,8 @@ def goal(args) -> int:
     from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal
 
     given = [flag for flag, value in (("--map", args.map), ("--start", args.start)) if value is not None]
-    given += ["--" + name.replace("_", "-") for name in NOISE_OPTIONS if getattr(args, name) is not None]
+    given += ["--" + name.replace("_", "-") for name in NOISE_OPTIONS
+              if name != "slip" and getattr(args, name) is not None]
     given += [flag for flag, value, default in (("--inference", args.inference, "fixed-point"),
                                                  ("--planner", args.planner, "policies")) if value != default]
     if args.close or args.open:

@@ -75,10 +75,11 @@ class Explorer:
         seed: the seed of the agent's own generator (its tie-breaking and random moves).
         policy: a policy to choose in place of the agent's own (``choose(cell_map, rng) -> action | None``;
             for ablations), or None.
+        slip: the map's belief that a ``forward`` fails (`models.cells.CellMap`; 0: dead reckoning).
     """
 
-    def __init__(self, name: str, obs, seed: int, policy=None) -> None:
-        self.cell_map = CellMap(obs)
+    def __init__(self, name: str, obs, seed: int, policy=None, slip: float = 0.0) -> None:
+        self.cell_map = CellMap(obs, slip=slip)
         self.policy = (NearestViewExplorer() if name == "motion_places" else _EXPLORERS[name]()) if policy is None \
             else policy
         self.rng = np.random.default_rng([seed, 0x5EED])
@@ -95,12 +96,13 @@ class Explorer:
             self.place_map.update(self.cell_map)
 
 
-def make_agent(name: str, obs, seed: int) -> CellAgent:
-    """The cell-level agent ``name`` (a key of :data:`CELL_AGENTS`) from its first observation."""
+def make_agent(name: str, obs, seed: int, slip: float = 0.0) -> CellAgent:
+    """The cell-level agent ``name`` (a key of :data:`CELL_AGENTS`) from its first observation, its map
+    believing that a ``forward`` fails with probability ``slip``."""
     check_agent_name(name)
     if name == "hierarchical":
-        return HierarchicalAgent(obs, seed)
-    return Explorer(name, obs, seed)
+        return HierarchicalAgent(obs, seed, slip=slip)
+    return Explorer(name, obs, seed, slip=slip)
 
 
 def check_agent_name(name: str) -> str:
@@ -156,10 +158,13 @@ class CellEpisode:
 def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int | None = None,
                      stop_at_full_coverage: bool = True,
                      on_step: Callable[[int, int], None] | None = None,
-                     build: Callable[[object, int], CellAgent] | None = None) -> CellEpisode:
+                     build: Callable[[object, int], CellAgent] | None = None,
+                     slip: float | None = None) -> CellEpisode:
     """Run ``agent`` (a name of :data:`CELL_AGENTS`) in ``task`` reset with ``seed`` (module docstring);
     ``build(obs, seed)`` makes the agent in place of :func:`make_agent` (a variant of ``agent``, for
-    ablations; the summary still names ``agent``).
+    ablations; the summary still names ``agent``). ``slip`` is the agent's belief that a ``forward`` fails
+    (`models.cells.CellMap`; 0: dead reckoning); None, the task's own rate (`MiniGridTask`'s ``slip``, a
+    parameter of the agent's model like the view size, not a state of the world).
 
     Returns:
         the :class:`CellEpisode`; its summary holds ``env``, ``agent``, ``seed``, ``start`` (true ``x, y``),
@@ -168,10 +173,11 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         left to explore), ``terminated`` (the episode ended), ``map_correct`` / ``rooms_mapped_twice`` /
         ``false_edges`` / ``places`` / ``rooms_without_place`` of the final map of places
         (`experiments.cell_scoring`; the first four None for an agent with no map of places),
-        ``pose_conflicts`` (views that disagreed with the agent's map), ``cpu_ms_per_step_median`` and
-        ``cpu_seconds`` (the agent's).
+        ``pose_conflicts`` (views that disagreed with the agent's map), ``slip`` (the task's) and
+        ``agent_slip``, ``cpu_ms_per_step_median`` and ``cpu_seconds`` (the agent's).
     """
     check_agent_name(agent)
+    agent_slip = task.slip if slip is None else slip
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be an int >= 0, got {seed!r}")
     obs, _ = task.env.reset(seed=int(seed))
@@ -192,7 +198,7 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         return episode.seen_count[-1]
 
     began = time.process_time()
-    explorer = make_agent(agent, obs, int(seed)) if build is None else build(obs, int(seed))
+    explorer = make_agent(agent, obs, int(seed), agent_slip) if build is None else build(obs, int(seed))
     cpu = [time.process_time() - began]
     episode.agent = explorer
     steps_coverage = 0 if look() == truth.n_reachable else None
@@ -222,7 +228,8 @@ def run_cell_episode(task: MiniGridTask, agent: str, seed: int, max_steps: int |
         "start": list(truth.start), "reachable_cells": truth.n_reachable, "rooms": truth.n_rooms,
         "coverage": truth.coverage(episode.seen), "steps_coverage": steps_coverage, "steps_run": len(episode.actions),
         "max_steps": int(limit), "finished": finished, "terminated": bool(terminated),
-        **scored, "pose_conflicts": explorer.cell_map.conflicts,
+        **scored, "pose_conflicts": explorer.cell_map.conflicts, "slip": task.slip,
+        "agent_slip": explorer.cell_map.slip,
         "cpu_ms_per_step_median": float(np.median(cpu)) * 1e3, "cpu_seconds": float(np.sum(cpu)),
     }
     return episode

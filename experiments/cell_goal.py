@@ -118,7 +118,8 @@ def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int
     ``env``, ``goal``, ``seed``, ``explore_steps``, ``map_correct``, ``start`` (the true pose where the goal
     phase began), ``reached`` (bool), ``steps`` (actions of the goal phase until reached, or until the agent
     stopped), ``shortest``, ``ratio`` (None when not reached; 1 for no step where none was needed),
-    ``by_cognitive_map`` (the route was chosen by the top level).
+    ``by_cognitive_map`` (the route was chosen by the top level), ``slip`` (the task's probability that a
+    ``forward`` fails, which the agent believes too; the shortest path counts none).
 
     Raises:
         ValueError: an unknown goal, or one the world does not hold within reach.
@@ -147,7 +148,7 @@ def run_cell_goal(task: MiniGridTask, goal: str | int, seed: int, max_steps: int
             "map_correct": explored.summary["map_correct"], "start": list(start), "reached": bool(reached),
             "steps": steps, "shortest": shortest,
             "ratio": None if not reached else steps / shortest if shortest else 1.0 if steps == 0 else float("inf"),
-            "by_cognitive_map": agent.goal_by_cognitive_map}
+            "by_cognitive_map": agent.goal_by_cognitive_map, "slip": task.slip}
 
 
 def _within_reach(task: MiniGridTask) -> np.ndarray:

@@ -227,8 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
         "acts with its primitive actions; DIR/summary.json then holds coverage, steps_coverage and CPU per "
         "step, and the figures are the path over the world with the cells never seen shaded and the "
         "coverage curve (for an agent with a map of places, its places and exits drawn over the world); only "
-        "--seed, --max-steps (default 20 x the reachable cells), --out, --no-figures, --animate, --fps and "
-        "--no-progress apply there.", agents_listed=True)
+        "--seed, --max-steps (default 20 x the reachable cells), --slip, --out, --no-figures, --animate, --fps "
+        "and --no-progress apply there.", agents_listed=True)
     _add_world_arguments(explore, required=False)
     explore.add_argument("--agent", default="ours", choices=[*AGENTS, *CELL_AGENTS], metavar="AGENT",
                          help="the agent (default: ours; the list below)")
@@ -382,7 +382,8 @@ def _add_ours_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _add_noise_arguments(parser: argparse.ArgumentParser) -> None:
     """The world's uncertainty (`envs.uncertainty`), for every agent."""
-    helps = {"slip": "probability that a move slips: it fails, or goes through another door (0)",
+    helps = {"slip": "probability that a move slips: it fails, or goes through another door (0); at cell level, "
+                     "that a forward fails, which the agent's pose belief weighs against the next view",
              "colour_noise": "probability that the colour seen is another colour (0)",
              "door_noise": "probability that each door of the door sense is misread (0)",
              "kidnap_rate": "probability, each step, of being carried to a random room (0)"}

@@ -1,8 +1,9 @@
 """The hierarchical agent for MiniGrid worlds: three levels, each a model with its own beliefs, from the
 egocentric view alone.
 
-- *Motion* (`models.cells.CellMap`, `planners.cell_efe`): the pose by dead reckoning checked against the view,
-  the cells seen; it moves to the nearest view onto cells never seen that would reveal the most (expected free
+- *Motion* (`models.cells.CellMap`, `planners.cell_efe`): the belief over the pose, from the moves (dead
+  reckoning, or moves that may fail: ``slip``) weighed by each view, and each cell's code learnt from the views
+  as Dirichlet counts; it moves to the nearest view onto cells never seen that would reveal the most (expected free
   energy), within the place the levels above name, or through the exit they chose.
 - *Places* (`models.cells.PlaceMap`): the map cut into places at doorways, recognised by position, each with
   its appearance and its exits by compass side.
@@ -65,6 +66,7 @@ class HierarchicalAgent:
             most probable path on its learnt map to a place of the goal colour (`planners.viterbi`), or
             ``"policies"``, the paper's policies scored by expected free energy with utility on the colour
             (they look ``config.lookahead`` places ahead, and in a ring of places may go the long way round).
+        slip: the motion level's belief that a ``forward`` fails (`models.cells.CellMap`; 0: dead reckoning).
 
     Attributes:
         top_steps: observations the cognitive map took (one per place explored, and two per dead end taken in
@@ -76,13 +78,13 @@ class HierarchicalAgent:
 
     def __init__(self, obs, seed: int, config: NavigationConfig = IMPROVED, cognitive_map: bool = True,
                  epistemic: bool = True, exit_costs: bool = True, dead_ends_by_sight: bool = True,
-                 goal_planner: str = "viterbi") -> None:
+                 goal_planner: str = "viterbi", slip: float = 0.0) -> None:
         if cognitive_map and not config.door_sense:
             raise ValueError("the cognitive map reads a place's exits as its door sense: config.door_sense=True")
         if goal_planner not in ("viterbi", "policies"):
             raise ValueError(f"goal_planner must be 'viterbi' or 'policies', got {goal_planner!r}")
         self.goal_planner = goal_planner
-        self.cell_map = CellMap(obs)
+        self.cell_map = CellMap(obs, slip=slip)
         self.place_map = PlaceMap()
         self.place_map.update(self.cell_map)
         self.rng = np.random.default_rng([seed, 0x5EED])

@@ -80,9 +80,14 @@ def test_the_goal_command_at_cell_level(capsys, tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["reached"] and summary["steps"] == summary["shortest"] * summary["ratio"]
     assert "reached the goal by its motion level" in capsys.readouterr().out
-    assert run_cli("goal", "--env", "MiniGrid-FourRooms-v0", "--goal", "goal", "--slip", "0.1",
+    assert run_cli("goal", "--env", "MiniGrid-FourRooms-v0", "--goal", "goal", "--colour-noise", "0.1",
                    "--out", tmp_path / "x") == 2
-    assert "--slip" in capsys.readouterr().err
+    assert "--colour-noise" in capsys.readouterr().err
+    assert run_cli("goal", "--env", "MiniGrid-MultiRoom-N6-v0", "--goal", "goal", "--seed", "3", "--slip", "0.15",
+                   "--out", tmp_path / "slip") == 0  # a world whose moves fail, the agent's pose a belief
+    summary = json.loads((tmp_path / "slip" / "summary.json").read_text())
+    assert summary["slip"] == 0.15 and summary["map_correct"] and summary["reached"]
+    capsys.readouterr()
     assert run_cli("goal", "--world", "grid_3x3", "--room-size", "5", "--goal", "unicorn", "--out", tmp_path / "y") == 2
     assert "unknown goal" in capsys.readouterr().err
     assert run_cli("goal", "--world", "grid_3x3", "--room-size", "4", "--goal", "khaki", "--out", tmp_path / "z") == 2

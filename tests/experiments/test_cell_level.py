@@ -113,9 +113,20 @@ def test_explore_builds_a_project_world_tile_by_tile(capsys, tmp_path):
     assert "--layout" in capsys.readouterr().err
 
 
+def test_slip_at_cell_level_fails_moves_and_the_agent_weighs_them(tmp_path):
+    assert run_cli("explore", "--env", "MiniGrid-MultiRoom-N6-v0", "--agent", "hierarchical", "--seed", "3",
+                   "--slip", "0.15", "--out", tmp_path, "--no-figures", "--no-progress") == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["slip"] == summary["agent_slip"] == 0.15
+    assert summary["coverage"] == 1.0 and summary["map_correct"] and summary["pose_conflicts"] == 0
+    trace = [json.loads(line) for line in (tmp_path / "trace.jsonl").read_text().splitlines()]
+    failed = sum(a["action"] == "forward" and a["pose"] == b["pose"] for a, b in zip(trace, trace[1:]))
+    assert failed > 0  # some forwards into free cells failed, and the agent still mapped the world
+
+
 @pytest.mark.parametrize("argv,message", [
     (["--env", "MiniGrid-FourRooms-v0"], "room-level agent"),
-    (["--env", "MiniGrid-FourRooms-v0", "--agent", "frontier", "--slip", "0.1"], "--slip"),
+    (["--env", "MiniGrid-FourRooms-v0", "--agent", "frontier", "--colour-noise", "0.1"], "--colour-noise"),
     (["--env", "MiniGrid-FourRooms-v0", "--agent", "frontier", "--world", "grid_3x3"], "no --world"),
     (["--world", "grid_3x3", "--room-size", "4", "--agent", "frontier"], "odd"),
     (["--env", "minigrid", "--room-size", "5", "--world", "grid_3x3", "--agent", "frontier"], "room-level env"),
