@@ -520,24 +520,29 @@ def goal_distance(world: World, start: Cell, colour: int) -> int | None:
 
 def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
              max_steps: int = GOAL_STEP_LIMIT, options: AgentOptions = AgentOptions(),
-             map_model=None, on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
-    """Goal-directed navigation of our agent (the paper's defaults in goal mode, with a map's own
+             map_model=None, on_step: Callable[[int, int], None] | None = None,
+             agent: str = "ours_paper") -> RunOutcome:
+    """Goal-directed navigation of one of our agents (``agent``, a name of :data:`OURS_CONFIGS`; by default
+    the paper's, ``"ours_paper"``), in goal mode (with a map's own
     ``MAP_SWITCHES`` when it starts from one: utility on the goal colour,
     information gain off; or, with ``options.planner="viterbi"``, max-product paths to the goal-coloured
     states) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
     the agent starts lost and re-localises from what it sees).
 
-    The summary has ``world``, ``agent`` (``"ours_paper"``), ``label``, ``goal``, ``seed``, ``start``,
-    ``max_steps``, ``from_map``, ``success`` (it stayed in a goal room), ``steps_run``, ``n_states``,
-    ``shortest`` (fewest moves to a goal room) and ``cpu_seconds``.
+    The summary has ``world``, ``agent``, ``label``, ``goal``, ``seed``, ``start``, ``max_steps``,
+    ``from_map``, ``success`` (it settled: it chose STAY in a room of the goal colour, which ends the run),
+    ``steps_run``, ``steps_lost`` (the steps before the agent first knew where it was: the first step whose
+    ``status`` is not ``"lost"``; 0 from scratch), ``n_states``, ``shortest`` (fewest moves from the start
+    to a goal room) and ``cpu_seconds``.
     """
+    if agent not in OURS_CONFIGS:
+        raise ValueError(f"agent must be one of {', '.join(OURS_CONFIGS)}, got {agent!r}")
     if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
         raise ValueError(f"colour must be an int >= 0, got {colour!r}")
     if colour not in set(world.colours[world.colours >= 0].tolist()):
         raise ValueError(f"no room of colour {colour} in world {world.name or 'from the layout'}")
     start = start_room(world, seed) if start is None else world.check_room(start, "start")
-    agent_name = "ours_paper"
-    config = navigation_config(agent_name, options, goal_colour=colour)
+    config = navigation_config(agent, options, goal_colour=colour)
     if map_model is not None:  # a map is read with the rules it was made with
         config = replace(config, **{name: getattr(map_model.config, name) for name in MAP_SWITCHES})
     navigator = NavigationAgent(config, seed=seed, model=map_model)
@@ -547,12 +552,20 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
                         score_structure=False)
     steps = [{"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
               "map_size": trace.map_size[t]} for t in range(len(trace.poses))]
-    summary = {"world": world.name, "agent": agent_name, "label": f"{label(agent_name, options)}, goal",
+    summary = {"world": world.name, "agent": agent, "label": f"{label(agent, options)}, goal",
                "goal": colour, "seed": seed, "start": list(start), "max_steps": max_steps,
                "from_map": map_model is not None, "success": bool(navigator.done),
-               "steps_run": len(trace.poses) - 1, "n_states": trace.map_size[-1],
+               "steps_run": len(trace.poses) - 1, "steps_lost": steps_lost(trace.status),
+               "n_states": trace.map_size[-1],
                "shortest": goal_distance(world, start, colour), "cpu_seconds": time.process_time() - began}
     return RunOutcome(summary, steps, list(trace.poses), navigator, start)
+
+
+def steps_lost(status: list[str | None]) -> int:
+    """The steps an agent took to re-localise: the index of the first step whose ``status`` (as
+    `experiments.episode.EpisodeTrace` records it, after the agent took in that step's observation) is not
+    ``"lost"``; ``len(status)`` when it never was."""
+    return next((t for t, value in enumerate(status) if value != "lost"), len(status))
 
 
 RUN_FIELDS = ("world", "agent", "label", "options", "seed", "start", "max_steps", "success", "steps_structure",

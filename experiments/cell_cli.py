@@ -145,7 +145,8 @@ def goal(args) -> int:
     """``goal`` at cell level: explore, then reach ``--goal`` (`experiments.cell_goal`)."""
     from aifgraph.experiments.cell_goal import parse_goal, run_cell_goal
 
-    given = [flag for flag, value in (("--map", args.map), ("--start", args.start)) if value is not None]
+    given = [flag for flag, value in (("--map", args.map), ("--start", args.start), ("--agent", args.agent))
+             if value is not None]
     given += ["--" + name.replace("_", "-") for name in NOISE_OPTIONS if getattr(args, name) is not None]
     given += [flag for flag, value, default in (("--inference", args.inference, "fixed-point"),
                                                  ("--planner", args.planner, "policies")) if value != default]

@@ -318,7 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     goal = _command(
         commands, "goal", "goal-directed navigation to a room of a colour",
-        "Goal-directed navigation of our agent (the paper's defaults in goal mode: utility on the goal colour, no "
+        "Goal-directed navigation of one of our agents (--agent; the paper's agent by default, in goal mode: "
+        "utility on the goal colour, no "
         "information gain; or, with --planner viterbi, max-product paths to the rooms it believes of that "
         "colour) until it stays in a room of that colour. From scratch, or from a map saved by "
         "'explore --save-map' (the agent then starts lost and re-localises). At cell level (--env MINIGRID_ID, "
@@ -333,6 +334,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="build --world/--layout tile by tile as a MiniGrid world, N x N floor tiles a room (cell "
                            "level)")
     goal.add_argument("--map", type=Path, metavar="FILE", help="a map saved by 'explore --save-map'")
+    goal.add_argument("--agent", choices=list(OURS_CONFIGS), metavar="AGENT",
+                      help=f"room level: which of our agents ({', '.join(OURS_CONFIGS)}; default: ours_paper, the "
+                           "paper's agent, which may never stay where rooms of the goal colour adjoin; ours and "
+                           "ours_robust stay as soon as they see the goal colour)")
     _add_start_arguments(goal)
     goal.add_argument("--max-steps", type=_count, metavar="N",
                       help=f"step limit ({agents.GOAL_STEP_LIMIT}; at cell level, of the goal phase: 4 x the "
@@ -732,6 +737,7 @@ def cmd_goal(args) -> int:
     if args.goal not in set(world.colours[world.colours >= 0].tolist()):
         raise UsageError(f"--goal: no room of colour {args.goal} ({colour_name(args.goal)}) in {world.name}")
     options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env, **_noise(args))
+    agent = args.agent or "ours_paper"
     model = None if args.map is None else _load_map(args.map)
     figures = _figures_drawn(world, args.no_figures)
     out = output_dir(args.out or Path("results", "goal",
@@ -740,7 +746,7 @@ def cmd_goal(args) -> int:
         bar = StepBar(f"{world.name} goal {colour_name(args.goal)}", args.no_progress)
         try:
             outcome = agents.run_goal(world, args.goal, seed=args.seed, start=args.start, max_steps=args.max_steps,
-                                      options=options, map_model=model, on_step=bar)
+                                      options=options, map_model=model, on_step=bar, agent=agent)
         finally:
             bar.close()
         summary = {**outcome.summary, "goal_name": colour_name(args.goal),
@@ -757,7 +763,7 @@ def cmd_goal(args) -> int:
 
         written = write_episode(out, summary, outcome.steps, write_rest)
     reached = "reached and stayed in" if summary["success"] else "did not settle in"
-    print(f"{world.name}, goal {colour_name(args.goal)} ({args.goal}), seed {args.seed}, start "
+    print(f"{world.name}, {agent}, goal {colour_name(args.goal)} ({args.goal}), seed {args.seed}, start "
           f"{tuple(summary['start'])}, {'from ' + str(args.map) if args.map else 'from scratch'}")
     print(f"  {reached} a goal room after {summary['steps_run']} steps (shortest path: {summary['shortest']} moves)")
     print("wrote " + ", ".join(str(p) for p in written))

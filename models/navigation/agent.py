@@ -49,6 +49,10 @@ the posterior, the experienced move, the posterior again, colour and pose, walls
    only to its most probable successors, so without the door sense a wall learnt by bumping (its
    self-loop) outweighs the room imagined behind it, and the frontier is sought by another way.
 
+   In goal mode with ``config.settle_on_goal`` (``IMPROVED``), a step that sees the goal colour is STAY,
+   whatever the planner, lost or not (the paper's planner would not choose it where goal rooms adjoin; see
+   that field).
+
 The agent can start from a learnt map (``model=``, e.g. `models.navigation.persistence.load_map`), at a
 given pose of it or lost (re-localising from its first observations).
 """
@@ -728,35 +732,47 @@ class NavigationAgent:
         return self._solve_per_policy(steps, transitions, save=False, pose_only=True, extra=(new_pose, move))
 
     def _act(self, colour: int, open_moves, move_costs: np.ndarray | None = None) -> int:
-        model = self.model
         belief = self._padded(self.belief)
         self.belief = belief
         allowed = np.ones(NUM_ACTIONS, dtype=bool)
         if open_moves is not None:
             allowed[list(MOVES)] = open_moves
-        frontier = self._plan_frontier(allowed, move_costs)
-        if frontier is not None:
-            plan = frontier
-        elif isinstance(self.planner, ViterbiPlanner):
-            plan = self._plan_path(allowed)
-        else:
-            planned = belief
-            if self.pose is None and self.config.lost_view_limit:
-                planned = capped_belief(model, belief, self.config.lookahead, self.config.lost_view_limit)
-            view, states = local_view(model, planned, self.config.lookahead, self.score_terms(),
-                                      observe_pose=self.pose is not None)
-            # the authors' MMP scores policies by q(pi) = softmax(gamma G - F)
-            scored = (self._per_policy and self.policy_free_energy is not None
-                      and isinstance(self.planner, PolicySetPlanner))
-            extra = {"log_prior": -self.policy_free_energy} if scored else {}
-            plan = self.planner.plan(view, planned[states] / planned[states].sum(), allowed, self.rng, **extra)
-            self._advance_window_prior(plan)
+        plan = self._settle(colour)
+        if plan is None:
+            plan = self._plan_frontier(allowed, move_costs)
+        if plan is None:
+            plan = self._plan_path(allowed) if isinstance(self.planner, ViterbiPlanner) else self._plan_efe(allowed)
         self.last_plan = plan
         self.last_action = plan.action
         self.believed_states.append(int(np.argmax(belief)))
         if self.config.goal_colour is not None and plan.action == STAY and colour == self.config.goal_colour:
             self.done = True
         return plan.action
+
+    def _plan_efe(self, allowed: np.ndarray) -> Plan:
+        """The expected-free-energy planner's step (policies or tree search) from the current belief."""
+        model, belief = self.model, self.belief
+        planned = belief
+        if self.pose is None and self.config.lost_view_limit:
+            planned = capped_belief(model, belief, self.config.lookahead, self.config.lost_view_limit)
+        view, states = local_view(model, planned, self.config.lookahead, self.score_terms(),
+                                  observe_pose=self.pose is not None)
+        # the authors' MMP scores policies by q(pi) = softmax(gamma G - F)
+        scored = (self._per_policy and self.policy_free_energy is not None
+                  and isinstance(self.planner, PolicySetPlanner))
+        extra = {"log_prior": -self.policy_free_energy} if scored else {}
+        plan = self.planner.plan(view, planned[states] / planned[states].sum(), allowed, self.rng, **extra)
+        self._advance_window_prior(plan)
+        return plan
+
+    def _settle(self, colour: int) -> Plan | None:
+        """With ``config.settle_on_goal`` in goal mode, when ``colour`` (the colour seen) is the goal: STAY,
+        chosen with certainty, no policy scored; else None."""
+        config = self.config
+        if not config.settle_on_goal or config.goal_colour is None or colour != config.goal_colour:
+            return None
+        stay = np.eye(NUM_ACTIONS)[STAY]
+        return Plan(STAY, stay, stay.copy(), np.full(NUM_ACTIONS, np.nan), 0, 0)
 
     def _plan_frontier(self, allowed: np.ndarray, move_costs: np.ndarray | None) -> Plan | None:
         """With ``config.seek_frontier`` and the policy planner, exploring with a pose: the first move of a

@@ -204,6 +204,39 @@ def test_a_saved_map_guides_a_goal_run(capsys, square, tmp_path):
     assert summary["success"] and summary["shortest"] == 2
 
 
+@pytest.mark.parametrize("agent", list(agents.OURS_CONFIGS))
+def test_goal_runs_the_agent_named_by_agent(capsys, square, tmp_path, agent):
+    code = run_cli("goal", "--layout", square, "--goal", "3", "--agent", agent, "--start", "0,0", "--max-steps", "30",
+                   "--out", tmp_path, "--no-progress", "--no-figures")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 0 and summary["agent"] == agent and summary["label"].startswith(f"{agent} (fixed-point")
+    assert f", {agent}, goal" in capsys.readouterr().out
+    assert summary["success"] and summary["steps_lost"] == 0  # from scratch the agent knows its pose
+
+
+def test_goal_runs_the_papers_agent_unless_told_otherwise(capsys, square, tmp_path):
+    run_cli("goal", "--layout", square, "--goal", "3", "--start", "0,0", "--max-steps", "30", "--out", tmp_path,
+            "--no-progress", "--no-figures")
+    assert json.loads((tmp_path / "summary.json").read_text())["agent"] == "ours_paper"
+
+
+def test_goal_from_a_map_of_an_aliased_world_settles_with_ours_not_with_the_papers_agent(capsys, tmp_path):
+    """The issue's case: grid_3x3_alias from a map, seed 1 starts in (1, 1), a red room with two red
+    neighbours. The paper's agent re-localises and then walks between red rooms; ours stays at once."""
+    assert run_cli("explore", "--world", "grid_3x3_alias", "--seed", "0", "--save-map", tmp_path / "map.npz",
+                   "--out", tmp_path / "explore", "--no-progress", "--no-figures") == 0
+    summaries = {}
+    for agent in ("ours_paper", "ours"):
+        assert run_cli("goal", "--world", "grid_3x3_alias", "--goal", "red", "--map", tmp_path / "map.npz",
+                       "--seed", "1", "--agent", agent, "--max-steps", "40", "--out", tmp_path / agent,
+                       "--no-progress", "--no-figures") == 0
+        summaries[agent] = json.loads((tmp_path / agent / "summary.json").read_text())
+    assert summaries["ours"]["start"] == [1, 1] and summaries["ours"]["shortest"] == 0
+    assert summaries["ours"]["success"] and summaries["ours"]["steps_run"] == 0
+    assert not summaries["ours_paper"]["success"] and summaries["ours_paper"]["steps_run"] == 40
+    assert "did not settle" in capsys.readouterr().out
+
+
 def test_reproduce_writes_runs_tables_and_charts_and_resumes(capsys, corridor, tmp_path):
     out = tmp_path / "sweep"
     args = ("reproduce", "--worlds", corridor, "--agents", "ours,cscg_pose_ob_random", "--inference", "fixed-point",
@@ -275,6 +308,8 @@ def test_the_door_change_options_say_one_change_per_step(capsys, tmp_path):
     (["reproduce", "--scheduler", "tcp://localhost:8786"], "--executor dask"),
     (["goal", "--world", "grid_3x3", "--goal", "ultraviolet"], "colour index"),
     (["goal", "--world", "grid_3x3_alias", "--goal", "15"], "no room of colour 15"),
+    (["goal", "--world", "grid_3x3", "--goal", "0", "--agent", "cscg"], "argument --agent: invalid choice: 'cscg'"),
+    (["goal", "--world", "grid_3x3", "--goal", "0", "--agent", "ours", "--room-size", "5"], "--agent: room-level"),
 ])
 def test_bad_input_gives_a_one_line_error_and_exit_code_2(capsys, argv, message):
     code = run_cli(*argv)

@@ -6,7 +6,7 @@ import pytest
 from aifgraph.envs import named_world, parse_layout
 from aifgraph.experiments.agents import (AGENTS, CSCG_CONFIGS, OURS_CONFIGS, RUN_FIELDS, AgentOptions, check_agent,
                                          goal_distance, label, navigation_config, run, run_goal, run_spec,
-                                         snapshot_plan, start_room, step_limit)
+                                         snapshot_plan, start_room, step_limit, steps_lost)
 from aifgraph.experiments.sweep import RunSpec
 from aifgraph.models.navigation.config import IMPROVED, PAPER
 
@@ -153,3 +153,14 @@ def test_a_goal_run_stops_in_a_room_of_the_goal_colour():
     outcome = run_goal(SQUARE, 3, seed=0, start=(0, 0))
     assert outcome.summary["success"]
     assert SQUARE.colour(outcome.poses[-1]) == 3
+
+
+def test_a_goal_run_takes_only_our_agents():
+    with pytest.raises(ValueError, match="agent must be one of ours, ours_paper, ours_robust, got 'cscg'"):
+        run_goal(SQUARE, 3, seed=0, agent="cscg")
+
+
+def test_steps_lost_counts_the_steps_before_the_first_that_is_not_lost():
+    assert steps_lost(["lost", "lost", "tracking", "lost"]) == 2
+    assert steps_lost(["relocalised", "tracking"]) == 0
+    assert steps_lost(["lost", "lost"]) == 2  # never re-localised: every step

@@ -5,14 +5,18 @@ Every test runs ``PAPER`` and ``PAPER`` with one switch on through the same firs
 ``test_navigation_paper_agent.py``.
 """
 
+import tempfile
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
-from aifgraph.envs import named_world
+from aifgraph.envs import RoomsEnv, named_world
+from aifgraph.experiments.episode import run_episode
 from aifgraph.models.navigation.agent import LOST, TRACKING, NavigationAgent
-from aifgraph.models.navigation.config import IMPROVED, PAPER, SWITCHES
-from aifgraph.models.navigation.model import DOWN, LEFT, MOVES, RIGHT, UP
+from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, SWITCHES
+from aifgraph.models.navigation.model import DOWN, LEFT, MOVES, RIGHT, STAY, UP
+from aifgraph.models.navigation.persistence import load_map, save_map
 
 WORLD = named_world("grid_3x3")
 
@@ -160,3 +164,38 @@ def test_goal_preference_is_the_goal_colours_log_preference_and_only_that():
         assert preferences[goal] == config.goal_preference
         assert (np.delete(preferences, goal) == 0).all()
     assert PAPER.goal_preference == 1.0  # the authors' one-hot C
+
+
+def _goal_run(config, model, world, start, steps):
+    """Goal mode on ``model`` (a learnt map, read with its own map switches), the agent lost at ``start``:
+    the actions it took and whether it is done."""
+    config = replace(config, **{name: getattr(model.config, name) for name in MAP_SWITCHES})
+    agent = NavigationAgent(config, seed=1, model=model)
+    trace = run_episode(RoomsEnv(world), agent, max_steps=steps, seed=1, start=start, score_structure=False)
+    return trace.actions, agent.done
+
+
+def test_settle_on_goal_stays_in_the_goal_room_the_papers_rules_walk_out_of():
+    """grid_3x3_alias, red goal, lost at (1, 1) on a learnt map: (1, 1) is red and so are (0, 1) and (0, 0).
+    The authors' agent walks on for the 30 steps (it re-localises, then moves between red rooms); with the
+    switch it stays at once."""
+    world = named_world("grid_3x3_alias")
+    explorer = NavigationAgent(IMPROVED, seed=0)
+    assert run_episode(RoomsEnv(world), explorer, max_steps=60, start=(0, 0)).success
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "map.npz"
+        save_map(path, explorer.model)
+        paper = _goal_run(replace(PAPER, goal_colour=0), load_map(path)[0], world, (1, 1), 30)
+        switched = _goal_run(replace(with_switch("settle_on_goal"), goal_colour=0), load_map(path)[0], world,
+                             (1, 1), 30)
+    assert not paper[1] and len(paper[0]) == 31 and STAY not in paper[0]
+    assert switched == ([STAY], True)
+
+
+def test_settle_on_goal_changes_neither_exploration_nor_a_step_away_from_the_goal_colour():
+    for goal in (None, 3):  # (0, 0) is colour 0: exploring, and seeking colour 3 from there
+        plain = after(replace(PAPER, goal_colour=goal), [RIGHT, DOWN])
+        switched = after(replace(with_switch("settle_on_goal"), goal_colour=goal), [RIGHT, DOWN])
+        assert plain.last_plan.num_policies == switched.last_plan.num_policies == 145
+        np.testing.assert_array_equal(plain.last_plan.action_probabilities, switched.last_plan.action_probabilities)
+        assert not switched.done
