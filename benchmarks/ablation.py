@@ -37,7 +37,8 @@ AUTHORS_MEASURED = dict(zip(PAPER_WORLDS, (14.5, 16.5, 35.7, 44.7, 12.7, 14.0, 1
 CUMULATIVE = ("certain_pose", "imagine_known_links", "accumulate_colour_counts", "imagine_at_start",
               "support_floor", "sparse_transitions", "kidnap_detection", "seek_frontier")
 """The order in which the cumulative rungs add the switches (each rung keeps the ones before it)."""
-NO_RUNG = ("mmp_shared_window", "goal_preference", "lost_view_limit", "displacement_filter", "settle_on_goal")
+NO_RUNG = ("mmp_shared_window", "goal_preference", "lost_view_limit", "displacement_filter", "settle_on_goal",
+           "goal_search")
 """Switches that change nothing in fixed-point exploration of these worlds (MMP inference only, goal mode
 only, steps while lost, which ``IMPROVED`` never is here, and displacements, of which there are none): they
 get no rung of their own and are set with the last one (the MMP rows of ``docs/results/summary.md`` compare

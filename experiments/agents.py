@@ -564,8 +564,8 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
 def steps_lost(status: list[str | None]) -> int:
     """The steps an agent took to re-localise: the index of the first step whose ``status`` (as
     `experiments.episode.EpisodeTrace` records it, after the agent took in that step's observation) is not
-    ``"lost"``; ``len(status)`` when it never was."""
-    return next((t for t, value in enumerate(status) if value != "lost"), len(status))
+    ``"lost"``, so the actions it took while lost; every action, ``len(status) - 1``, when it never was."""
+    return next((t for t, value in enumerate(status) if value != "lost"), len(status) - 1)
 
 
 RUN_FIELDS = ("world", "agent", "label", "options", "seed", "start", "max_steps", "success", "steps_structure",

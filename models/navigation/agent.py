@@ -51,7 +51,8 @@ the posterior, the experienced move, the posterior again, colour and pose, walls
 
    In goal mode with ``config.settle_on_goal`` (``IMPROVED``), a step that sees the goal colour is STAY,
    whatever the planner, lost or not (the paper's planner would not choose it where goal rooms adjoin; see
-   that field).
+   that field); with ``config.goal_search`` (``IMPROVED``), while the map knows no room of the goal colour,
+   the policy planner's step is ``seek_frontier``'s, the nearest unvisited room.
 
 The agent can start from a learnt map (``model=``, e.g. `models.navigation.persistence.load_map`), at a
 given pose of it or lost (re-localising from its first observations).
@@ -775,13 +776,17 @@ class NavigationAgent:
         return Plan(STAY, stay, stay.copy(), np.full(NUM_ACTIONS, np.nan), 0, 0)
 
     def _plan_frontier(self, allowed: np.ndarray, move_costs: np.ndarray | None) -> Plan | None:
-        """With ``config.seek_frontier`` and the policy planner, exploring with a pose: the first move of a
-        shortest path on the learnt graph to the nearest unvisited state (`planners.frontier`,
+        """With the policy planner and a pose, exploring with ``config.seek_frontier``, or in goal mode with
+        ``config.goal_search`` while the map knows no room of the goal colour (:meth:`goal_states`): the first
+        move of a shortest path on the learnt graph to the nearest unvisited state (`planners.frontier`,
         `models.navigation.planning.FrontierView`), ties broken by ``move_costs`` ``(NUM_ACTIONS,)`` when
         given; None when the rule does not apply or no unvisited state is reachable."""
         config = self.config
-        if not config.seek_frontier or config.planner != "policies" or config.goal_colour is not None \
-                or self.pose is None:
+        if config.planner != "policies" or self.pose is None:
+            return None
+        if config.goal_colour is None and not config.seek_frontier:
+            return None
+        if config.goal_colour is not None and (not config.goal_search or self.goal_states().size):
             return None
         return FrontierPlanner().plan(FrontierView(self.model), int(np.argmax(self.belief)), allowed, self.rng,
                                       move_costs)
@@ -808,17 +813,20 @@ class NavigationAgent:
             return plan
         return replace(plan, path=Path(plan.path.actions, states[plan.path.states]))
 
+    def goal_states(self) -> np.ndarray:
+        """In goal mode, the states whose most probable colour under ``A_o`` is the goal colour, and only it
+        (the uniform colour column of an unvisited state is no one's); empty in exploration."""
+        model, goal = self.model, self.config.goal_colour
+        if goal is None or goal not in model.colours:
+            return np.zeros(0, dtype=np.int64)
+        A_o = model.A_o.table
+        unique = (A_o == A_o.max(axis=0)).sum(axis=0) == 1
+        return np.flatnonzero(unique & (A_o.argmax(axis=0) == model.colours.index(goal)))
+
     def path_targets(self) -> np.ndarray:
         """The Viterbi planner's targets, model state indices (module docstring)."""
-        model, goal = self.model, self.config.goal_colour
-        if goal is not None and goal in model.colours:
-            A_o = model.A_o.table
-            best = A_o.max(axis=0)
-            unique = (A_o == best).sum(axis=0) == 1
-            goals = np.flatnonzero(unique & (A_o.argmax(axis=0) == model.colours.index(goal)))
-            if goals.size:
-                return goals
-        return np.flatnonzero(~model.visited)
+        goals = self.goal_states()
+        return goals if goals.size else np.flatnonzero(~self.model.visited)
 
     def score_terms(self) -> ScoreTerms:
         """Exploration: information gain (and novelty if configured), no utility; goal mode: utility only,

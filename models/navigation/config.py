@@ -182,10 +182,17 @@ class NavigationConfig:
             seen no policy can do better than keep it. The paper's rules cannot settle where rooms of the
             goal colour adjoin: the utility, on the colour alone, scores a move into another room of that
             colour as high as staying, and the action marginal sums ``q(pi)`` over the 36 policies that start
-            with each move against the one all-STAY policy, so a move wins the tie (by about ``36 ** alpha``);
-            and while lost (started on a saved map) the agent plans by information gain alone and walks out
+            with each move against the one all-STAY policy, which ``alpha`` then sharpens: on grid_3x3_alias
+            from a map, at (1, 1) all-STAY scores best (-5.459 against -5.576 for the best policy going up),
+            yet the up-policies hold 0.57 of ``q(pi)`` against its 0.43, and the agent goes up with
+            probability 0.99; and while lost (started on a saved map) the agent plans by information gain alone and walks out
             of a goal room to re-localise (``docs/paper_agent.md``, goal mode). False (the authors': done
             only when the plan chooses STAY in a goal room; ``IMPROVED``: True).
+        goal_search: in goal mode, with the ``"policies"`` planner and a pose, while the map knows no room of
+            the goal colour (no state's most probable colour is it), the step is ``seek_frontier``'s: the
+            first move of a shortest path to the nearest unvisited state. Without it the utility has nothing
+            to go on until a goal room is known (with ``accumulate_colour_counts`` an unseen colour has no
+            outcome, so ``C`` is flat) and the policies wander. False (the authors'; ``IMPROVED``: True).
         seek_frontier: with the ``"policies"`` planner, in exploration, while the agent has a pose, the step is
             the first move of a shortest path on the learnt graph to the nearest unvisited state, among the
             nearest the one with the fewest
@@ -255,6 +262,7 @@ class NavigationConfig:
     goal_colour: int | None = None
     goal_preference: float = 1.0
     settle_on_goal: bool = False
+    goal_search: bool = False
 
     door_sense: bool = True
     seek_frontier: bool = False
@@ -278,7 +286,8 @@ class NavigationConfig:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         for name in ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
                      "imagine_at_start", "kidnap_detection", "mmp_shared_window", "use_param_info_gain",
-                     "door_sense", "pose_tracking", "seek_frontier", "displacement_filter", "settle_on_goal"):
+                     "door_sense", "pose_tracking", "seek_frontier", "displacement_filter", "settle_on_goal",
+                     "goal_search"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         for name in ("mmp_window", "mmp_iterations", "mmp_first_iterations", "lookahead", "tree_node_budget",
@@ -326,7 +335,7 @@ class NavigationConfig:
 
 SWITCHES = ("imagine_known_links", "sparse_transitions", "accumulate_colour_counts", "certain_pose",
             "imagine_at_start", "kidnap_detection", "support_floor", "seek_frontier", "mmp_shared_window",
-            "goal_preference", "lost_view_limit", "displacement_filter", "settle_on_goal")
+            "goal_preference", "lost_view_limit", "displacement_filter", "settle_on_goal", "goal_search")
 """The fields in which ``IMPROVED`` departs from ``PAPER``, in the order of the ablation ladder."""
 
 MAP_SWITCHES = ("sparse_transitions", "accumulate_colour_counts", "certain_pose")
@@ -340,7 +349,8 @@ PAPER = NavigationConfig()
 IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
                             certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
                             mmp_shared_window=True, goal_preference=4.0, seek_frontier=True, lost_view_limit=256,
-                            displacement_filter=True, settle_on_goal=True)
+                            displacement_filter=True, settle_on_goal=True,
+                            goal_search=True)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
 ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05, door_forgetting=0.1,

@@ -163,4 +163,4 @@ def test_a_goal_run_takes_only_our_agents():
 def test_steps_lost_counts_the_steps_before_the_first_that_is_not_lost():
     assert steps_lost(["lost", "lost", "tracking", "lost"]) == 2
     assert steps_lost(["relocalised", "tracking"]) == 0
-    assert steps_lost(["lost", "lost"]) == 2  # never re-localised: every step
+    assert steps_lost(["lost", "lost"]) == 1  # never re-localised: every action (one, between the two steps)

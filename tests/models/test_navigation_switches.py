@@ -199,3 +199,20 @@ def test_settle_on_goal_changes_neither_exploration_nor_a_step_away_from_the_goa
         assert plain.last_plan.num_policies == switched.last_plan.num_policies == 145
         np.testing.assert_array_equal(plain.last_plan.action_probabilities, switched.last_plan.action_probabilities)
         assert not switched.done
+
+
+def test_goal_search_seeks_the_nearest_unvisited_room_while_no_goal_room_is_known():
+    goal = WORLD.colour((2, 2))  # not seen on the way (0, 0), (0, 1), (1, 1)
+    searching = after(replace(with_switch("goal_search"), goal_colour=goal), [RIGHT, DOWN])
+    assert searching.last_plan.num_policies == 0 and searching.last_plan.path is not None
+    assert not searching.model.visited[searching.last_plan.path.states[-1]]
+    assert searching.last_plan.path.actions.size == 1  # an unvisited neighbour is one move away
+    plain = after(replace(PAPER, goal_colour=goal), [RIGHT, DOWN])
+    assert plain.last_plan.num_policies == 145 and plain.last_plan.path is None
+
+
+def test_goal_search_leaves_the_step_to_the_policies_once_a_goal_room_is_known():
+    goal = WORLD.colour((0, 0))  # the start room, two moves behind the agent at (1, 1)
+    searching = after(replace(with_switch("goal_search"), goal_colour=goal), [RIGHT, DOWN])
+    assert searching.goal_states().size == 1
+    assert searching.last_plan.num_policies == 145
