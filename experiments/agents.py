@@ -39,7 +39,7 @@ import hashlib
 import importlib.util
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from importlib.metadata import version as package_version
 from pathlib import Path
@@ -56,7 +56,7 @@ from aifgraph.experiments.cscg_baseline import BaselineConfig, CSCGBaseline
 from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
 from aifgraph.experiments.sweep import fingerprint_of
 from aifgraph.models.navigation.agent import NavigationAgent
-from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
+from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, SWITCHES, NavigationConfig
 from aifgraph.models.navigation.model import OFFSETS, STAY
 from aifgraph.models.navigation.planning import local_view
 from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
@@ -521,13 +521,16 @@ def goal_distance(world: World, start: Cell, colour: int) -> int | None:
 def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
              max_steps: int = GOAL_STEP_LIMIT, options: AgentOptions = AgentOptions(),
              map_model=None, on_step: Callable[[int, int], None] | None = None,
-             agent: str = "ours_paper") -> RunOutcome:
+             agent: str = "ours_paper", paper_rules: Sequence[str] = (),
+             improved_rules: Sequence[str] = ()) -> RunOutcome:
     """Goal-directed navigation of one of our agents (``agent``, a name of :data:`OURS_CONFIGS`; by default
     the paper's, ``"ours_paper"``), in goal mode (with a map's own
     ``MAP_SWITCHES`` when it starts from one: utility on the goal colour,
     information gain off; or, with ``options.planner="viterbi"``, max-product paths to the goal-coloured
     states) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
-    the agent starts lost and re-localises from what it sees).
+    the agent starts lost and re-localises from what it sees). ``paper_rules`` / ``improved_rules``: switches
+    of :data:`~models.navigation.config.SWITCHES` set to their ``PAPER`` / ``IMPROVED`` value in the agent's
+    configuration (to measure one switch's part; they are named in the label).
 
     The summary has ``world``, ``agent``, ``label``, ``goal``, ``seed``, ``start``, ``max_steps``,
     ``from_map``, ``success`` (it settled: it chose STAY in a room of the goal colour, which ends the run),
@@ -537,12 +540,18 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
     """
     if agent not in OURS_CONFIGS:
         raise ValueError(f"agent must be one of {', '.join(OURS_CONFIGS)}, got {agent!r}")
+    for argument, names in (("paper_rules", paper_rules), ("improved_rules", improved_rules)):
+        if isinstance(names, str) or any(name not in SWITCHES for name in names):
+            raise ValueError(f"{argument} must be a sequence of names of SWITCHES ({', '.join(SWITCHES)}), "
+                             f"got {names!r}")
     if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
         raise ValueError(f"colour must be an int >= 0, got {colour!r}")
     if colour not in set(world.colours[world.colours >= 0].tolist()):
         raise ValueError(f"no room of colour {colour} in world {world.name or 'from the layout'}")
     start = start_room(world, seed) if start is None else world.check_room(start, "start")
-    config = navigation_config(agent, options, goal_colour=colour)
+    config = navigation_config(agent, options, goal_colour=colour,
+                               **{name: getattr(PAPER, name) for name in paper_rules},
+                               **{name: getattr(IMPROVED, name) for name in improved_rules})
     if map_model is not None:  # a map is read with the rules it was made with
         config = replace(config, **{name: getattr(map_model.config, name) for name in MAP_SWITCHES})
     navigator = NavigationAgent(config, seed=seed, model=map_model)
@@ -552,7 +561,8 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
                         score_structure=False)
     steps = [{"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
               "map_size": trace.map_size[t]} for t in range(len(trace.poses))]
-    summary = {"world": world.name, "agent": agent, "label": f"{label(agent, options)}, goal",
+    rules = "".join([f", paper's {name}" for name in paper_rules] + [f", with {name}" for name in improved_rules])
+    summary = {"world": world.name, "agent": agent, "label": f"{label(agent, options)}{rules}, goal",
                "goal": colour, "seed": seed, "start": list(start), "max_steps": max_steps,
                "from_map": map_model is not None, "success": bool(navigator.done),
                "steps_run": len(trace.poses) - 1, "steps_lost": steps_lost(trace.status),

@@ -164,3 +164,16 @@ def test_steps_lost_counts_the_steps_before_the_first_that_is_not_lost():
     assert steps_lost(["lost", "lost", "tracking", "lost"]) == 2
     assert steps_lost(["relocalised", "tracking"]) == 0
     assert steps_lost(["lost", "lost"]) == 1  # never re-localised: every action (one, between the two steps)
+
+
+def test_a_goal_run_can_set_a_switch_back_to_the_papers_rule():
+    outcome = run_goal(SQUARE, 3, seed=0, start=(0, 0), agent="ours", paper_rules=["settle_on_goal"])
+    assert not outcome.agent.config.settle_on_goal and outcome.agent.config.goal_search
+    assert outcome.summary["label"] == "ours (fixed-point), paper's settle_on_goal, goal"
+    with pytest.raises(ValueError, match="paper_rules must be a sequence of names of SWITCHES"):
+        run_goal(SQUARE, 3, seed=0, agent="ours", paper_rules=["settle"])
+    with pytest.raises(ValueError, match="improved_rules must be a sequence"):
+        run_goal(SQUARE, 3, seed=0, improved_rules="settle_on_goal")  # a name, not a sequence of names
+    paper = run_goal(SQUARE, 3, seed=0, start=(0, 0), improved_rules=["settle_on_goal"])
+    assert paper.agent.config.settle_on_goal and not paper.agent.config.goal_search
+    assert paper.summary["label"] == "ours_paper (fixed-point), with settle_on_goal, goal"
