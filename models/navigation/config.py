@@ -178,21 +178,22 @@ class NavigationConfig:
         goal_preference: log-preference of the goal colour over the others, ``C[goal] = this`` (1, the
             authors': their ``C`` is one-hot on the goal colour; ``IMPROVED``: 4, a sharper preference).
         settle_on_goal: in goal mode, the agent STAYs (and is done) as soon as the colour it sees is the goal
-            colour, whether it knows where it is or not, without planning. The goal is a colour, and once it is
-            seen no policy can do better than keep it. The paper's rules cannot settle where rooms of the
+            colour, whether it knows where it is or not, without planning: the goal is a colour, and once it
+            is seen no policy can do better than keep it. The paper's rules do not settle where rooms of the
             goal colour adjoin: the utility, on the colour alone, scores a move into another room of that
-            colour as high as staying, and the action marginal sums ``q(pi)`` over the 36 policies that start
-            with each move against the one all-STAY policy, which ``alpha`` then sharpens: on grid_3x3_alias
-            from a map, at (1, 1) all-STAY scores best (-5.459 against -5.576 for the best policy going up),
-            yet the up-policies hold 0.57 of ``q(pi)`` against its 0.43, and the agent goes up with
-            probability 0.99; and while lost (started on a saved map) the agent plans by information gain alone and walks out
-            of a goal room to re-localise (``docs/paper_agent.md``, goal mode). False (the authors': done
-            only when the plan chooses STAY in a goal room; ``IMPROVED``: True).
+            colour as high as staying; the action marginal sums ``q(pi)`` over the 36 policies that start
+            with each move against the one all-STAY policy, and ``alpha`` sharpens the sum, so the move wins
+            even where all-STAY scores best; and while lost (started on a saved map) the agent plans by
+            information gain alone and walks out of a goal room to re-localise (traced in
+            ``docs/paper_agent.md``, section 3). False (the authors': done only when the plan chooses STAY in
+            a goal room; ``IMPROVED``: True).
         goal_search: in goal mode, with the ``"policies"`` planner and a pose, while the map knows no room of
             the goal colour (no state's most probable colour is it), the step is ``seek_frontier``'s: the
             first move of a shortest path to the nearest unvisited state. Without it the utility has nothing
             to go on until a goal room is known (with ``accumulate_colour_counts`` an unseen colour has no
-            outcome, so ``C`` is flat) and the policies wander. False (the authors'; ``IMPROVED``: True).
+            outcome, so ``C`` is flat) and the policies wander (``benchmarks/goal_settle.py``: 49.1 steps
+            from scratch on grid_4x4 without it, 11.9 with it, for a shortest path of 3.9). False (the
+            authors'; ``IMPROVED``: True).
         seek_frontier: with the ``"policies"`` planner, in exploration, while the agent has a pose, the step is
             the first move of a shortest path on the learnt graph to the nearest unvisited state, among the
             nearest the one with the fewest
@@ -349,8 +350,7 @@ PAPER = NavigationConfig()
 IMPROVED = NavigationConfig(imagine_known_links=True, sparse_transitions=True, accumulate_colour_counts=True,
                             certain_pose=True, imagine_at_start=True, kidnap_detection=True, support_floor=1e-9,
                             mmp_shared_window=True, goal_preference=4.0, seek_frontier=True, lost_view_limit=256,
-                            displacement_filter=True, settle_on_goal=True,
-                            goal_search=True)
+                            displacement_filter=True, settle_on_goal=True, goal_search=True)
 """Our agent: every switch of :data:`SWITCHES` on (``benchmarks/ablation.py`` measures each beside ``PAPER``)."""
 
 ROBUST = replace(IMPROVED, pose_tracking=True, slip=0.1, colour_noise=0.05, door_forgetting=0.1,
