@@ -538,22 +538,10 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
     ``status`` is not ``"lost"``; 0 from scratch), ``n_states``, ``shortest`` (fewest moves from the start
     to a goal room) and ``cpu_seconds``.
     """
-    if agent not in OURS_CONFIGS:
-        raise ValueError(f"agent must be one of {', '.join(OURS_CONFIGS)}, got {agent!r}")
-    for argument, names in (("paper_rules", paper_rules), ("improved_rules", improved_rules)):
-        if isinstance(names, str) or any(name not in SWITCHES for name in names):
-            raise ValueError(f"{argument} must be a sequence of names of SWITCHES ({', '.join(SWITCHES)}), "
-                             f"got {names!r}")
-    if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
-        raise ValueError(f"colour must be an int >= 0, got {colour!r}")
     if colour not in set(world.colours[world.colours >= 0].tolist()):
         raise ValueError(f"no room of colour {colour} in world {world.name or 'from the layout'}")
+    config = goal_config(agent, colour, options, map_model, paper_rules, improved_rules)
     start = start_room(world, seed) if start is None else world.check_room(start, "start")
-    config = navigation_config(agent, options, goal_colour=colour,
-                               **{name: getattr(PAPER, name) for name in paper_rules},
-                               **{name: getattr(IMPROVED, name) for name in improved_rules})
-    if map_model is not None:  # a map is read with the rules it was made with
-        config = replace(config, **{name: getattr(map_model.config, name) for name in MAP_SWITCHES})
     navigator = NavigationAgent(config, seed=seed, model=map_model)
     began = time.process_time()
     watched = navigator if on_step is None else _WatchedAgent(navigator, lambda _a, t, _x: on_step(t, max_steps))
@@ -569,6 +557,31 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
                "n_states": trace.map_size[-1],
                "shortest": goal_distance(world, start, colour), "cpu_seconds": time.process_time() - began}
     return RunOutcome(summary, steps, list(trace.poses), navigator, start)
+
+
+def goal_config(agent: str, colour: int, options: AgentOptions = AgentOptions(), map_model=None,
+                paper_rules: Sequence[str] = (), improved_rules: Sequence[str] = ()) -> NavigationConfig:
+    """The configuration of :func:`run_goal`'s agent (its arguments); ValueError naming the problem, also
+    when ``agent`` cannot read ``map_model`` (e.g. ``ours_robust`` needs a map made with ``certain_pose``)."""
+    if agent not in OURS_CONFIGS:
+        raise ValueError(f"agent must be one of {', '.join(OURS_CONFIGS)}, got {agent!r}")
+    for argument, names in (("paper_rules", paper_rules), ("improved_rules", improved_rules)):
+        if isinstance(names, str) or any(name not in SWITCHES for name in names):
+            raise ValueError(f"{argument} must be a sequence of names of SWITCHES ({', '.join(SWITCHES)}), "
+                             f"got {names!r}")
+    if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
+        raise ValueError(f"colour must be an int >= 0, got {colour!r}")
+    config = navigation_config(agent, options, goal_colour=colour,
+                               **{name: getattr(PAPER, name) for name in paper_rules},
+                               **{name: getattr(IMPROVED, name) for name in improved_rules})
+    if map_model is None:
+        return config
+    read_with = {name: getattr(map_model.config, name) for name in MAP_SWITCHES}  # a map's own rules
+    try:
+        return replace(config, **read_with)
+    except ValueError as error:
+        made = ", ".join(f"{name}={value}" for name, value in read_with.items())
+        raise ValueError(f"agent {agent!r} cannot use a map made with {made}: {error}") from None
 
 
 def steps_lost(status: list[str | None]) -> int:

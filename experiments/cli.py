@@ -739,6 +739,10 @@ def cmd_goal(args) -> int:
     options = AgentOptions(inference=args.inference, planner=args.planner, env=args.env, **_noise(args))
     agent = args.agent or "ours_paper"
     model = None if args.map is None else _load_map(args.map)
+    try:
+        agents.goal_config(agent, args.goal, options, model)
+    except ValueError as error:
+        raise UsageError(f"--agent {agent}{'' if args.map is None else f' --map {args.map}'}: {error}") from None
     figures = _figures_drawn(world, args.no_figures)
     out = output_dir(args.out or Path("results", "goal",
                                       f"{world.name}-{colour_name(args.goal).replace(' ', '_')}-s{args.seed}"), "--out")

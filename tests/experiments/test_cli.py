@@ -214,6 +214,18 @@ def test_goal_runs_the_agent_named_by_agent(capsys, square, tmp_path, agent):
     assert summary["success"] and summary["steps_lost"] == 0  # from scratch the agent knows its pose
 
 
+def test_goal_refuses_an_agent_that_cannot_use_the_map(capsys, square, tmp_path):
+    """ours_robust tracks the pose over a window and needs one state per pose: a map of the paper's agent,
+    whose poses are learnt, is refused before any episode runs."""
+    explore(capsys, square, tmp_path / "explore", "--no-figures", "--agent", "ours_paper", "--save-map",
+            tmp_path / "map.npz")
+    code = run_cli("goal", "--layout", square, "--goal", "3", "--agent", "ours_robust", "--map", tmp_path / "map.npz",
+                   "--out", tmp_path / "goal", "--no-progress", "--no-figures")
+    err = capsys.readouterr().err
+    assert code == 2 and "--agent ours_robust --map" in err and "cannot use a map made with" in err
+    assert "certain_pose=False" in err and not (tmp_path / "goal" / "summary.json").exists()
+
+
 def test_goal_runs_the_papers_agent_unless_told_otherwise(capsys, square, tmp_path):
     run_cli("goal", "--layout", square, "--goal", "3", "--start", "0,0", "--max-steps", "30", "--out", tmp_path,
             "--no-progress", "--no-figures")
