@@ -39,7 +39,7 @@ import hashlib
 import importlib.util
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from importlib.metadata import version as package_version
 from pathlib import Path
@@ -56,7 +56,7 @@ from aifgraph.experiments.cscg_baseline import BaselineConfig, CSCGBaseline
 from aifgraph.experiments.cscg_baseline import run_episode as run_cscg_episode
 from aifgraph.experiments.sweep import fingerprint_of
 from aifgraph.models.navigation.agent import NavigationAgent
-from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, NavigationConfig
+from aifgraph.models.navigation.config import IMPROVED, MAP_SWITCHES, PAPER, ROBUST, SWITCHES, NavigationConfig
 from aifgraph.models.navigation.model import OFFSETS, STAY
 from aifgraph.models.navigation.planning import local_view
 from aifgraph.planners import PolicySetPlanner, PrefixTree, corner_policies, policy_neg_efe
@@ -520,26 +520,28 @@ def goal_distance(world: World, start: Cell, colour: int) -> int | None:
 
 def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
              max_steps: int = GOAL_STEP_LIMIT, options: AgentOptions = AgentOptions(),
-             map_model=None, on_step: Callable[[int, int], None] | None = None) -> RunOutcome:
-    """Goal-directed navigation of our agent (the paper's defaults in goal mode, with a map's own
+             map_model=None, on_step: Callable[[int, int], None] | None = None,
+             agent: str = "ours_paper", paper_rules: Sequence[str] = (),
+             improved_rules: Sequence[str] = ()) -> RunOutcome:
+    """Goal-directed navigation of one of our agents (``agent``, a name of :data:`OURS_CONFIGS`; by default
+    the paper's, ``"ours_paper"``), in goal mode (with a map's own
     ``MAP_SWITCHES`` when it starts from one: utility on the goal colour,
     information gain off; or, with ``options.planner="viterbi"``, max-product paths to the goal-coloured
     states) to a room of ``colour``, from scratch or from ``map_model`` (a learnt map, on which
-    the agent starts lost and re-localises from what it sees).
+    the agent starts lost and re-localises from what it sees). ``paper_rules`` / ``improved_rules``: switches
+    of :data:`~models.navigation.config.SWITCHES` set to their ``PAPER`` / ``IMPROVED`` value in the agent's
+    configuration (to measure one switch's part; they are named in the label).
 
-    The summary has ``world``, ``agent`` (``"ours_paper"``), ``label``, ``goal``, ``seed``, ``start``,
-    ``max_steps``, ``from_map``, ``success`` (it stayed in a goal room), ``steps_run``, ``n_states``,
-    ``shortest`` (fewest moves to a goal room) and ``cpu_seconds``.
+    The summary has ``world``, ``agent``, ``label``, ``goal``, ``seed``, ``start``, ``max_steps``,
+    ``from_map``, ``success`` (it settled: it chose STAY in a room of the goal colour, which ends the run),
+    ``steps_run``, ``steps_lost`` (the steps before the agent first knew where it was: the first step whose
+    ``status`` is not ``"lost"``; 0 from scratch), ``n_states``, ``shortest`` (fewest moves from the start
+    to a goal room) and ``cpu_seconds``.
     """
-    if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
-        raise ValueError(f"colour must be an int >= 0, got {colour!r}")
     if colour not in set(world.colours[world.colours >= 0].tolist()):
         raise ValueError(f"no room of colour {colour} in world {world.name or 'from the layout'}")
+    config = goal_config(agent, colour, options, map_model, paper_rules, improved_rules)
     start = start_room(world, seed) if start is None else world.check_room(start, "start")
-    agent_name = "ours_paper"
-    config = navigation_config(agent_name, options, goal_colour=colour)
-    if map_model is not None:  # a map is read with the rules it was made with
-        config = replace(config, **{name: getattr(map_model.config, name) for name in MAP_SWITCHES})
     navigator = NavigationAgent(config, seed=seed, model=map_model)
     began = time.process_time()
     watched = navigator if on_step is None else _WatchedAgent(navigator, lambda _a, t, _x: on_step(t, max_steps))
@@ -547,12 +549,46 @@ def run_goal(world: World, colour: int, *, seed: int, start: Cell | None = None,
                         score_structure=False)
     steps = [{"t": t, "pose": list(trace.poses[t]), "colour": trace.colours[t], "action": trace.actions[t],
               "map_size": trace.map_size[t]} for t in range(len(trace.poses))]
-    summary = {"world": world.name, "agent": agent_name, "label": f"{label(agent_name, options)}, goal",
+    rules = "".join([f", paper's {name}" for name in paper_rules] + [f", with {name}" for name in improved_rules])
+    summary = {"world": world.name, "agent": agent, "label": f"{label(agent, options)}{rules}, goal",
                "goal": colour, "seed": seed, "start": list(start), "max_steps": max_steps,
                "from_map": map_model is not None, "success": bool(navigator.done),
-               "steps_run": len(trace.poses) - 1, "n_states": trace.map_size[-1],
+               "steps_run": len(trace.poses) - 1, "steps_lost": steps_lost(trace.status),
+               "n_states": trace.map_size[-1],
                "shortest": goal_distance(world, start, colour), "cpu_seconds": time.process_time() - began}
     return RunOutcome(summary, steps, list(trace.poses), navigator, start)
+
+
+def goal_config(agent: str, colour: int, options: AgentOptions = AgentOptions(), map_model=None,
+                paper_rules: Sequence[str] = (), improved_rules: Sequence[str] = ()) -> NavigationConfig:
+    """The configuration of :func:`run_goal`'s agent (its arguments); ValueError naming the problem, also
+    when ``agent`` cannot read ``map_model`` (e.g. ``ours_robust`` needs a map made with ``certain_pose``)."""
+    if agent not in OURS_CONFIGS:
+        raise ValueError(f"agent must be one of {', '.join(OURS_CONFIGS)}, got {agent!r}")
+    for argument, names in (("paper_rules", paper_rules), ("improved_rules", improved_rules)):
+        if isinstance(names, str) or any(name not in SWITCHES for name in names):
+            raise ValueError(f"{argument} must be a sequence of names of SWITCHES ({', '.join(SWITCHES)}), "
+                             f"got {names!r}")
+    if isinstance(colour, bool) or not isinstance(colour, int) or colour < 0:
+        raise ValueError(f"colour must be an int >= 0, got {colour!r}")
+    config = navigation_config(agent, options, goal_colour=colour,
+                               **{name: getattr(PAPER, name) for name in paper_rules},
+                               **{name: getattr(IMPROVED, name) for name in improved_rules})
+    if map_model is None:
+        return config
+    read_with = {name: getattr(map_model.config, name) for name in MAP_SWITCHES}  # a map's own rules
+    try:
+        return replace(config, **read_with)
+    except ValueError as error:
+        made = ", ".join(f"{name}={value}" for name, value in read_with.items())
+        raise ValueError(f"agent {agent!r} cannot use a map made with {made}: {error}") from None
+
+
+def steps_lost(status: list[str | None]) -> int:
+    """The steps an agent took to re-localise: the index of the first step whose ``status`` (as
+    `experiments.episode.EpisodeTrace` records it, after the agent took in that step's observation) is not
+    ``"lost"``, so the actions it took while lost; every action, ``len(status) - 1``, when it never was."""
+    return next((t for t, value in enumerate(status) if value != "lost"), len(status) - 1)
 
 
 RUN_FIELDS = ("world", "agent", "label", "options", "seed", "start", "max_steps", "success", "steps_structure",
