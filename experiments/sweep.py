@@ -188,28 +188,76 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+DASK_BATCH_RUNS = 8
+"""The most runs one Dask task holds. A task costs the scheduler a few milliseconds (measured: 200 empty tasks
+on a two-worker local cluster took 0.85 s, in a process pool 0.05 s), as much as a short run of our agents, so
+runs go to Dask in batches; a batch's records are written when the batch ends, so a killed sweep loses the
+batches in flight."""
+DASK_TASKS_PER_WORKER = 4
+"""Batches are made small enough that each worker gets at least this many, so that no worker idles at the end
+behind another's long batch."""
+DASK_LOCAL_CONFIG = {
+    # The nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers; that turns off glibc's adaptive mmap threshold,
+    # so every large array is a fresh mapping: a CSCG run measured 4-5 times the page faults and about 30 %
+    # more CPU time under it.
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    # The statistical profiler samples every worker thread every 10 ms; nothing here reads its profiles.
+    "distributed.worker.profile.enabled": False,
+}
+"""The Dask settings of the local cluster a sweep starts (``executor="dask"`` without ``scheduler``); a running
+scheduler's workers keep their own."""
+
+
+def _batches(specs: list[RunSpec], workers: int) -> list[list[RunSpec]]:
+    """``specs`` cut, in order, into batches of at most :data:`DASK_BATCH_RUNS` runs and at least
+    :data:`DASK_TASKS_PER_WORKER` batches per worker (while there are runs enough)."""
+    size = max(1, min(DASK_BATCH_RUNS, len(specs) // (workers * DASK_TASKS_PER_WORKER)))
+    return [specs[i:i + size] for i in range(0, len(specs), size)]
+
+
+def _run_batch(run: Callable[[RunSpec], dict], batch: list[RunSpec]) -> list[dict]:
+    """A Dask task: the results of a batch's runs, in its order."""
+    return [run(spec) for spec in batch]
+
+
+def _on_dask(specs: list[RunSpec], run: Callable[[RunSpec], dict], jobs: int,
+             scheduler: str | None) -> Iterator[tuple[RunSpec, dict]]:
+    """Runs in batches (:func:`_batches`) on the scheduler at ``scheduler``, or on a local cluster of ``jobs``
+    single-threaded worker processes (:data:`DASK_LOCAL_CONFIG`)."""
+    try:
+        import dask
+        from dask.distributed import Client, as_completed as dask_as_completed
+    except ImportError:
+        raise ValueError("executor 'dask' needs the optional extra: pip install 'aifgraph[dask]'") from None
+    if scheduler:
+        try:
+            client = Client(check_scheduler(scheduler), timeout=SCHEDULER_TIMEOUT_SECONDS)
+        except OSError as error:
+            raise SchedulerUnreachable(f"the Dask scheduler at {scheduler} could not be reached: {error}") from None
+    else:
+        environ = dict(os.environ)
+        try:  # a client given no address starts a cluster, and stops it on close
+            with dask.config.set(DASK_LOCAL_CONFIG):
+                client = Client(n_workers=jobs, threads_per_worker=1, dashboard_address=None)
+        finally:  # each nanny sets its workers' variables in this process's environment too, for good
+            os.environ.clear()
+            os.environ.update(environ)
+    futures = {}
+    try:
+        workers = sum(client.nthreads().values()) or 1
+        futures = {client.submit(_run_batch, run, batch, pure=False): batch
+                   for batch in _batches(specs, workers)}
+        for future in dask_as_completed(futures):
+            yield from zip(futures[future], future.result())
+    finally:
+        client.cancel(list(futures))
+        client.close()
+
+
 def _execute(specs: list[RunSpec], run: Callable[[RunSpec], dict], jobs: int,
              executor: str, scheduler: str | None) -> Iterator[tuple[RunSpec, dict]]:
     if executor == "dask":
-        try:
-            from dask.distributed import Client, as_completed as dask_as_completed
-        except ImportError:
-            raise ValueError("executor 'dask' needs the optional extra: pip install 'aifgraph[dask]'") from None
-        if scheduler:
-            try:
-                client = Client(check_scheduler(scheduler), timeout=SCHEDULER_TIMEOUT_SECONDS)
-            except OSError as error:
-                raise SchedulerUnreachable(f"the Dask scheduler at {scheduler} could not be reached: {error}") from None
-        else:
-            client = Client(n_workers=jobs, threads_per_worker=1, dashboard_address=None)
-        futures = {}
-        try:
-            futures = {client.submit(run, s, pure=False): s for s in specs}
-            for future in dask_as_completed(futures):
-                yield futures[future], future.result()
-        finally:
-            client.cancel(list(futures))
-            client.close()
+        yield from _on_dask(specs, run, jobs, scheduler)
         return
     if jobs <= 1:
         for s in specs:

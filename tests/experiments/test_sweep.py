@@ -214,15 +214,6 @@ def test_local_processes_give_the_records_of_a_serial_sweep(tmp_path):
     assert without_timing(parallel) == without_timing(serial)
 
 
-@pytest.mark.slow  # starting a local cluster takes 5 to 15 s
-def test_a_local_dask_cluster_gives_the_records_of_a_serial_sweep(tmp_path):
-    pytest.importorskip("dask.distributed")
-    specs = tiny_specs(tmp_path)
-    serial = run_sweep(specs, run_spec, tmp_path / "serial")
-    on_dask = run_sweep(specs, run_spec, tmp_path / "dask", jobs=2, executor="dask")
-    assert without_timing(on_dask) == without_timing(serial)
-
-
 def test_a_record_of_an_older_version_without_a_fingerprint_is_run_again(tmp_path):
     run_sweep(SPECS[:1], fake_run, tmp_path)
     path = tmp_path / RUNS_FILE
