@@ -14,7 +14,9 @@ one run are dropped on resume, each kind reported in one line. The sweep holds i
 Runs go through an executor: in this process (``jobs=1``), local processes (``jobs>1``, started with
 ``spawn`` so that no thread state of the parent is forked; a script that calls :func:`run_sweep` so needs
 the ``if __name__ == "__main__":`` guard; a worker exits when the sweep is killed), or a Dask cluster (``executor="dask"``, the
-optional extra ``dask``: a running scheduler's address, or a local cluster of ``jobs`` workers).
+optional extra ``dask``: a running scheduler's address, or a local cluster of ``jobs`` workers). On Dask the runs
+go in batches, a task each (:data:`DASK_BATCH_RUNS`), so a killed sweep loses the batches in flight; the local
+cluster's workers run without the settings of Dask's that slowed our runs (:data:`DASK_LOCAL_CONFIG`).
 """
 
 from __future__ import annotations
@@ -198,8 +200,8 @@ DASK_TASKS_PER_WORKER = 4
 behind another's long batch."""
 DASK_LOCAL_CONFIG = {
     # The nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers; that turns off glibc's adaptive mmap threshold,
-    # so every large array is a fresh mapping: a CSCG run measured 4-5 times the page faults and about 30 %
-    # more CPU time under it.
+    # so every large array is a fresh mapping: a CSCG run in grid_4x4 measured 4 times the minor page faults
+    # under it, and a third more CPU time (system time 0.3 s -> 1.3 s).
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     # The statistical profiler samples every worker thread every 10 ms; nothing here reads its profiles.
     "distributed.worker.profile.enabled": False,

@@ -474,19 +474,13 @@ def test_an_os_error_about_no_file_is_one_line_without_advice_on_paths(capsys, s
     assert err.strip().endswith(f"error: {os.strerror(errno.ECONNRESET)}")
 
 
-def needs_dask():
-    pytest.importorskip("dask.distributed", reason="the optional extra dask is not installed")
-
-
 def test_a_scheduler_address_that_is_not_one_is_a_usage_error_naming_it(capsys, tmp_path, no_episode):
-    needs_dask()
     err = failed_in_one_line(capsys, run_cli("reproduce", "--executor", "dask", "--scheduler", "not-an-address",
                                              "--out", tmp_path, "--no-progress"))
     assert "--scheduler: 'not-an-address' is not the address of a Dask scheduler" in err
 
 
 def test_a_scheduler_that_does_not_answer_is_one_line_naming_it(capsys, corridor, tmp_path, monkeypatch):
-    needs_dask()
     from aifgraph.experiments import sweep as sweep_module
 
     monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT_SECONDS", 1)
@@ -499,7 +493,6 @@ def test_a_scheduler_that_does_not_answer_is_one_line_naming_it(capsys, corridor
 
 
 def test_a_sweep_on_a_running_scheduler_gives_the_records_of_a_serial_sweep(capsys, corridor, tmp_path):
-    needs_dask()
     from dask.distributed import LocalCluster
 
     assert sweep(capsys, tmp_path / "serial", "--worlds", corridor, "--runs", "2")[0] == 0
