@@ -47,16 +47,21 @@ def cut_into_places(traversable: np.ndarray, doors: np.ndarray) -> tuple[np.ndar
     x, y = np.nonzero(doorway)
     group = groups[x, y]
     touching = np.concatenate([padded[x + 1 + dx, y + 1 + dy] for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))])
-    pairs = np.unique(np.stack([np.tile(group, 4), touching], axis=1)[touching >= 0], axis=0)
+    span = max(int(place.max()) + 1, 1)
+    keys = np.unique((np.tile(group, 4) * span + touching)[touching >= 0])  # (group, place), in order
     touched: dict[int, list[int]] = {}
-    for g, p in pairs.tolist():  # each group's places, ascending
+    for g, p in zip(*(part.tolist() for part in np.divmod(keys, span))):  # each group's places, ascending
         touched.setdefault(g, []).append(p)
-    edges, joining = set(), np.zeros_like(doorway)
+    only = np.full(int(groups.max()) + 1, -1, dtype=place.dtype)  # a group's one place, -1 where it has none
+    joins = np.zeros(only.size, dtype=bool)  # or two or more
+    edges = set()
     for g, places in touched.items():
-        cells = groups == g
         if len(places) == 1:
-            place[cells] = places[0]
+            only[g] = places[0]
         else:
-            joining |= cells
+            joins[g] = True
             edges.update((a, b) for i, a in enumerate(places) for b in places[i + 1:])
+    place[x, y] = np.where(only[group] >= 0, only[group], place[x, y])
+    joining = np.zeros_like(doorway)
+    joining[x, y] = joins[group]
     return place, joining, frozenset(edges)

@@ -64,6 +64,7 @@ class CellMap:
         counts: the cells' `CellCounts` on the canvas.
         code: ``(W, H, 3)`` uint8, each canvas cell's most probable code (``unseen``: never seen).
         visits: ``(W, H, 4)`` int64, the steps spent at each canvas pose ``[i, j, heading]``.
+        stood: ``(W, H)`` bools, the canvas cells of a pose with a visit (``visits.any(axis=2)``).
         origin: ``(ox, oy)``, the canvas cell of the start.
         conflicts: views that disagreed with the map (module docstring).
         revision: counts the views that changed a cell of the map (a cell first seen or seen otherwise).
@@ -82,6 +83,7 @@ class CellMap:
         self.counts = CellCounts(concentration)
         self.code = np.zeros((1, 1, 3), dtype=np.uint8)
         self.visits = np.zeros((1, 1, 4), dtype=np.int64)
+        self.stood = np.zeros((1, 1), dtype=bool)
         self.origin = (0, 0)
         self.conflicts = 0
         self.revision = 0
@@ -119,6 +121,7 @@ class CellMap:
         pads = ((pad_left, pad_right), (pad_top, pad_bottom))
         self.code = np.pad(self.code, (*pads, (0, 0)))
         self.visits = np.pad(self.visits, (*pads, (0, 0)))
+        self.stood = np.pad(self.stood, pads)
         self.counts.pad(pads)
         self.origin = (self.origin[0] + pad_left, self.origin[1] + pad_top)
 
@@ -200,17 +203,18 @@ class CellMap:
         self.code[i, j] = likeliest
         ci, cj, _ = self.canvas_pose
         self.visits[ci, cj, heading] += 1
+        self.stood[ci, cj] = True
 
     # --- what the planners read --------------------------------------------------------------------------
 
     def seen(self) -> np.ndarray:
         """``(W, H)`` bools: canvas cells seen or stood on."""
-        return (self.code[..., 0] != UNSEEN) | (self.visits.sum(axis=2) > 0)
+        return (self.code[..., 0] != UNSEEN) | self.stood
 
     def passable(self) -> np.ndarray:
         """``(W, H)`` bools: canvas cells the agent can enter, as far as it knows: stood on, seen standable, or a
         closed door it can open (`envs.egocentric`)."""
-        return standable(self.code) | openable(self.code) | (self.visits.sum(axis=2) > 0)
+        return standable(self.code) | openable(self.code) | self.stood
 
     def open_unknown(self) -> np.ndarray:
         """``(W, H)`` bools: the cells never seen that may still be passable, as far as the map says: those joined

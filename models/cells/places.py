@@ -47,6 +47,7 @@ class PlaceMap:
         self._revision = -1
         self._joining = np.zeros((0, 0), dtype=bool)
         self._doorways: list[tuple[np.ndarray, frozenset[int]]] | None = None
+        self._box: dict[int, tuple[int, int, int, int]] | None = None
 
     def update(self, cell_map: CellMap) -> None:
         """Cut ``cell_map`` into places again and carry the identities over (nothing to do when no cell of the
@@ -57,7 +58,7 @@ class PlaceMap:
         previous = self._on_canvas(cell_map)
         kind = cell_map.code[..., 0]
         place, self._joining, edges = cut_into_places(cell_map.passable() | (kind == GOAL), kind == DOOR)
-        self._doorways = None
+        self._doorways = self._box = None
         count = int(place.max()) + 1
         identity = np.full(count, -1, dtype=np.int64)
         overlap = np.zeros((count, self._next), dtype=np.int64)
@@ -105,20 +106,37 @@ class PlaceMap:
         doorway and ``other`` the place it leads to. The side is where the doorway lies beyond the place's
         bounding box (the nearest side when it lies within); of two doorways on one side, the one met first
         in canvas order."""
-        cells = self.cell_place == place
-        if not cells.any():
+        box = self._boxes().get(place)
+        if box is None:
             return {}
-        xs, ys = np.nonzero(cells)
+        low_x, high_x, low_y, high_y = box
         found: dict[int, tuple[np.ndarray, int]] = {}
         for door, around in self._doorway_groups():
             if place not in around or len(around) < 2:
                 continue
             other = min(around - {place})
             gx, gy = door.mean(axis=0)
-            beyond = {LEFT: xs.min() - gx, RIGHT: gx - xs.max(), UP: ys.min() - gy, DOWN: gy - ys.max()}
+            beyond = {LEFT: low_x - gx, RIGHT: gx - high_x, UP: low_y - gy, DOWN: gy - high_y}
             move = max(beyond, key=lambda m: (beyond[m], -m))
             found.setdefault(move, (door, other))
         return found
+
+    def _boxes(self) -> dict[int, tuple[int, int, int, int]]:
+        """Each place's bounding box on the canvas, ``{place: (low x, high x, low y, high y)}``; computed once
+        per update."""
+        if self._box is None:
+            xs, ys = np.nonzero(self.cell_place >= 0)
+            owner = self.cell_place[xs, ys]
+            size = int(owner.max()) + 1 if owner.size else 0
+            low_x, low_y = np.full(size, np.iinfo(np.int64).max), np.full(size, np.iinfo(np.int64).max)
+            high_x, high_y = np.full(size, -1), np.full(size, -1)
+            np.minimum.at(low_x, owner, xs)
+            np.minimum.at(low_y, owner, ys)
+            np.maximum.at(high_x, owner, xs)
+            np.maximum.at(high_y, owner, ys)
+            self._box = {int(p): (int(low_x[p]), int(high_x[p]), int(low_y[p]), int(high_y[p]))
+                         for p in np.flatnonzero(high_x >= 0)}
+        return self._box
 
     def _doorway_groups(self) -> list[tuple[np.ndarray, frozenset[int]]]:
         """Each doorway group of the map (4-connected doorway cells) in canvas order: its cells ``(k, 2)`` and
@@ -130,11 +148,18 @@ class PlaceMap:
             order = np.argsort(labels, kind="stable")
             cells, labels = cells[order], labels[order]
             padded = np.pad(self.cell_place, 1, constant_values=-1)
-            self._doorways = []
-            for door in np.split(cells, np.flatnonzero(np.diff(labels)) + 1) if cells.size else []:
-                around = frozenset(int(padded[x + 1 + dx, y + 1 + dy]) for x, y in door
-                                   for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))) - {-1}
-                self._doorways.append((door, around))
+            x, y = cells[:, 0] + 1, cells[:, 1] + 1
+            next_to = np.stack([padded[x + dx, y + dy] for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))], axis=1)
+            span = int(self.cell_place.max()) + 2
+            keys = np.unique(np.repeat(labels, 4) * span + next_to.ravel() + 1)  # (label, place + 1), in order
+            label_of, place_of = np.divmod(keys, span)
+            around: dict[int, set[int]] = {}
+            for label, place in zip(label_of.tolist(), (place_of - 1).tolist()):
+                if place >= 0:  # -1: no place there
+                    around.setdefault(label, set()).add(place)
+            starts = np.r_[0, np.flatnonzero(np.diff(labels)) + 1] if cells.size else []
+            self._doorways = [(door, frozenset(around.get(int(labels[start]), ())))
+                              for start, door in zip(starts, np.split(cells, starts[1:]) if cells.size else [])]
         return self._doorways
 
     def place_at(self, i: int, j: int) -> int:
