@@ -1,4 +1,4 @@
-"""An egocentric agent's map of cells, built from MiniGrid views alone: dead-reckoned pose, cells seen, visits.
+"""An egocentric agent's map of cells, from MiniGrid views alone: the belief over its pose, the cells seen, visits.
 
 Frame: the agent's own, ``(x, y)`` cells relative to where it started (the start is ``(0, 0)``), headings
 MiniGrid's (``obs["direction"]``: ``0 = +x``, ``1 = +y``, ``2 = -x``, ``3 = -y``; `envs.egocentric`). The map
