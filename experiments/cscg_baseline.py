@@ -154,7 +154,8 @@ class CSCGBaseline:
         """A model from scratch on the whole history (``actions`` one shorter than ``symbols``)."""
         c = self.config
         n_symbols = int(symbols.max()) + 1
-        model = CSCG(np.full(n_symbols, c.clones_per_symbol), len(MOVES), pseudocount=c.pseudocount, rng=self.rng)
+        model = CSCG(np.full(n_symbols, c.clones_per_symbol), len(MOVES), pseudocount=c.pseudocount, rng=self.rng,
+                     dense_init=True)  # the reference's random counts in every block: the runs of the paper's baseline
         a = np.append(actions, MOVES[0])  # the last action is never used
         model.learn_em(symbols, a, n_iter=c.em_iterations)
         model.pseudocount = c.viterbi_pseudocount

@@ -22,8 +22,8 @@ Two optional facts let a planner skip useless sequences; a model that cannot sta
 A planner that searches the transition structure itself (max-product, :mod:`planners.viterbi`) needs the
 model as a graph instead, :class:`TransitionGraph`:
 
-- ``transition_graph(pseudocount_free)``: dense ``T[a, prev, next]``, ``(num_actions, num_states,
-  num_states)``, linear space, each row ``T[a, prev, :]`` normalised over ``next`` or all zero (note the axis
+- ``transition_graph(pseudocount_free)``: ``T[a, prev, next]``, dense ``(num_actions, num_states,
+  num_states)`` or a list of ``num_actions`` ``scipy.sparse`` ``(num_states, num_states)`` matrices, linear space, each row ``T[a, prev, :]`` normalised over ``next`` or all zero (note the axis
   order: the transpose of pymdp's ``B[next, prev, action]``). With ``pseudocount_free`` only the mass the
   model has actually learnt (or imagined) counts: prior / pseudocount mass is left out before normalising, so
   a transition never learnt has probability 0 rather than a small one. A model of several factors (one
@@ -77,7 +77,8 @@ class TransitionGraph(Protocol):
     stay_action: int | None
 
     def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
-        """``(num_actions, num_states, num_states)`` ``T[a, prev, next]``, rows normalised over ``next`` or zero."""
+        """``T[a, prev, next]``, dense ``(num_actions, num_states, num_states)`` or ``num_actions`` sparse
+        ``(num_states, num_states)`` matrices, rows normalised over ``next`` or zero."""
         ...
 
 

@@ -1,7 +1,8 @@
 """Max-product (Viterbi) planning: the shortest, then most probable, path from a belief to a set of target states.
 
 The model is seen through :class:`~planners.protocol.TransitionGraph`: its transitions as a graph
-``T[a, prev, next]`` (linear space, rows normalised over ``next`` or zero), by default without prior /
+``T[a, prev, next]`` (linear space, rows normalised over ``next`` or zero; dense, or one sparse matrix per
+action, which the search keeps sparse: memory of the stored transitions, never ``N x N``), by default without prior /
 pseudocount mass (``transition_graph(pseudocount_free=True)``), so that a transition never learnt is
 impossible rather than merely unlikely.
 
@@ -36,7 +37,10 @@ it has one and it is allowed, else a uniformly random allowed action.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+from scipy import sparse
 
 from aifgraph.factorgraph.kernel import contract
 from aifgraph.factorgraph.semiring import MAX
@@ -137,13 +141,12 @@ class ViterbiPlanner:
         if targets.size == 0:
             return None, 0
         masks = (first, usable)
-        best_moves = [graph[m].max(axis=0) if m.any() else np.zeros((n, n)) for m in masks]  # (prev, next)
+        best_moves = [_best_moves(graph, m, n) for m in masks]  # (prev, next)
         messages = [belief / belief.max()]
         while messages[-1][targets].max() <= 0:
             if len(messages) > self.max_steps:
                 return None, len(messages) - 1
-            best = best_moves[0 if len(messages) == 1 else 1]
-            step = contract(best[None], [messages[-1][None], None], keep=1, semiring=MAX)[0]
+            step = _max_step(best_moves[0 if len(messages) == 1 else 1], messages[-1])
             if step.max() <= 0:
                 return None, len(messages)
             messages.append(step / step.max())
@@ -152,7 +155,7 @@ class ViterbiPlanner:
         actions: list[int] = []
         for k in reversed(range(len(messages) - 1)):
             mask = masks[0 if k == 0 else 1]
-            scores = np.where(mask[:, None], messages[k][None, :] * graph[:, :, states[-1]], 0.0)  # (A, prev)
+            scores = np.where(mask[:, None], messages[k][None, :] * _into(graph, states[-1]), 0.0)  # (A, prev)
             action, state = divmod(self._pick(scores.ravel(), rng), n)
             actions.append(action)
             states.append(state)
@@ -207,7 +210,17 @@ def _checked_belief(belief, n: int) -> np.ndarray:
     return belief
 
 
-def _checked_graph(graph, num_actions: int, n: int) -> np.ndarray:
+def _checked_graph(graph, num_actions: int, n: int):
+    """The graph as a dense ``(num_actions, n, n)`` float64 array, or, given as ``num_actions`` sparse
+    ``(n, n)`` matrices, as a list of CSC float64 matrices (columns are what the backtrace reads)."""
+    if isinstance(graph, (list, tuple)) and graph and all(sparse.issparse(g) for g in graph):
+        if len(graph) != num_actions or any(g.shape != (n, n) for g in graph):
+            raise ValueError(f"transition_graph as sparse matrices must be {num_actions} of shape {(n, n)}, "
+                             f"got {len(graph)} of shapes {sorted({g.shape for g in graph})}")
+        graph = [sparse.csc_matrix(g, dtype=np.float64) for g in graph]
+        if any(not np.isfinite(g.data).all() or (g.data < 0).any() for g in graph):
+            raise ValueError("transition_graph must be finite and non-negative")
+        return graph
     graph = np.asarray(graph, dtype=np.float64)
     if graph.shape != (num_actions, n, n):
         raise ValueError(f"transition_graph must have shape (num_actions, N, N) = {(num_actions, n, n)}, "
@@ -215,3 +228,26 @@ def _checked_graph(graph, num_actions: int, n: int) -> np.ndarray:
     if not np.isfinite(graph).all() or (graph < 0).any():
         raise ValueError("transition_graph must be finite and non-negative")
     return graph
+
+
+def _best_moves(graph, mask: np.ndarray, n: int):
+    """``max_a T[a, prev, next]`` over the actions of ``mask`` (zeros when none), dense or sparse as ``graph``."""
+    if isinstance(graph, np.ndarray):
+        return graph[mask].max(axis=0) if mask.any() else np.zeros((n, n))
+    chosen = [graph[a] for a in np.flatnonzero(mask)]
+    return functools.reduce(lambda u, v: u.maximum(v), chosen).tocsc() if chosen else sparse.csc_matrix((n, n))
+
+
+def _max_step(best, message: np.ndarray) -> np.ndarray:
+    """``max_i message[i] best[i, j]``: the max-product contraction, on a sparse ``best`` over its stored
+    entries (the others are 0, and every product is >= 0, so the maximum is the same)."""
+    if isinstance(best, np.ndarray):
+        return contract(best[None], [message[None], None], keep=1, semiring=MAX)[0]
+    return best.multiply(message[:, None]).tocsc().max(axis=0).toarray().ravel()
+
+
+def _into(graph, state: int) -> np.ndarray:
+    """``(num_actions, N)``: ``T[a, prev, state]``, the column of ``state`` of every action."""
+    if isinstance(graph, np.ndarray):
+        return graph[:, :, state]
+    return np.stack([g[:, state].toarray().ravel() for g in graph])

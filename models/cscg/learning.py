@@ -24,6 +24,8 @@ Conventions (those of the reference implementation, ``chmm_actions.py`` of Georg
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from aifgraph.factorgraph import chain
@@ -111,13 +113,27 @@ def emission_matrix(counts: np.ndarray, pseudocount: float) -> np.ndarray:
     return values / np.where(totals > 0, totals, 1.0)
 
 
-def learn_emissions(transitions: np.ndarray, x: np.ndarray, a: np.ndarray, n_observations: int, pseudocount: float,
-                    n_iter: int, floor: float = 1e-20) -> tuple[list[float], np.ndarray]:
-    """Re-learn the emissions by soft EM with the (dense ``(A, N, N)``) transitions fixed.
+class SparseTransitions(NamedTuple):
+    """Transitions ``T[a, i, j] = matrices[a][i, j] + leak[a, i]``: the counts' part as sparse matrices, the
+    pseudocount's share of each row apart (it is the same for every ``j``).
+
+    Attributes:
+        matrices: ``num_actions`` ``scipy.sparse`` CSR ``(N, N)`` float64 matrices, ``[prev, next]``.
+        leak: ``(num_actions, N)`` float64.
+    """
+
+    matrices: list
+    leak: np.ndarray
+
+
+def learn_emissions(transitions: SparseTransitions, x: np.ndarray, a: np.ndarray, n_observations: int,
+                    pseudocount: float, n_iter: int, floor: float = 1e-20) -> tuple[list[float], np.ndarray]:
+    """Re-learn the emissions by soft EM with the transitions fixed.
 
     The clones are no longer tied to their observation: every clone may emit every observation, with
     ``E[clone, observation]`` (rows normalised over observations) starting uniform. Each iteration runs
-    the chain kernel's smoother with per-step likelihoods ``E[:, x_t]`` over all clones, and sets
+    forward-backward over all ``N`` clones (:func:`_smoothed`, one sparse product and one dot with the leak
+    per step) with per-step likelihoods ``E[:, x_t]``, and sets
     ``E = normalise(sum_t q(z_t) onehot(x_t) + floor + pseudocount)``. Stops on no improvement, as EM.
 
     Args:
@@ -126,17 +142,43 @@ def learn_emissions(transitions: np.ndarray, x: np.ndarray, a: np.ndarray, n_obs
     Returns:
         ``(history, E)``: bits per step before each update, and ``E`` of shape ``(N, n_observations)``.
     """
-    n = transitions.shape[1]
-    initial = np.full(n, 1.0 / n)
+    n = transitions.leak.shape[1]
     E = emission_matrix(np.ones((n, n_observations)) + floor, pseudocount)
     history: list[float] = []
     for _ in range(n_iter):
-        smoothed = chain.smooth(transitions, a, initial, likelihoods=E[:, x].T)
+        marginals, log_normalisers = _smoothed(transitions, x, a, E)
         counts = np.zeros((n, n_observations))
-        np.add.at(counts.T, x, smoothed.marginals.dense())
+        np.add.at(counts.T, x, marginals)
         E = emission_matrix(counts + floor, pseudocount)
-        history.append(float(bits(smoothed.forward.log_normalisers).mean()))
+        history.append(float(bits(log_normalisers).mean()))
         if stop(history, True):
             break
     return history, E
 
+
+def _smoothed(transitions: SparseTransitions, x: np.ndarray, a: np.ndarray, E: np.ndarray):
+    """``((T, N) posterior marginals q(z_t), (T,) natural-log normalisers)`` of the chain with emissions ``E``,
+    from the uniform start; forward messages normalised to sum 1, backward ones scaled by the same constants."""
+    matrices, leak = transitions
+    forward_matrices = [matrix.T.tocsr() for matrix in matrices]
+    steps, n = x.size, leak.shape[1]
+    alpha, log_normalisers = np.empty((steps, n)), np.empty(steps)
+    message = E[:, x[0]] / n
+    for t in range(steps):
+        if t:
+            previous = alpha[t - 1]
+            message = (forward_matrices[a[t - 1]] @ previous + previous @ leak[a[t - 1]]) * E[:, x[t]]
+        total = message.sum()
+        if total <= 0:
+            raise ValueError(f"step t={t} is impossible under the transitions and emissions")
+        alpha[t] = message / total
+        log_normalisers[t] = np.log(total)
+    beta = np.ones(n)
+    marginals = np.empty((steps, n))
+    for t in range(steps - 1, -1, -1):
+        if t < steps - 1:
+            weighted = E[:, x[t + 1]] * beta
+            beta = (matrices[a[t]] @ weighted + leak[a[t]] * weighted.sum()) / np.exp(log_normalisers[t + 1])
+        joint = alpha[t] * beta
+        marginals[t] = joint / joint.sum()
+    return marginals, log_normalisers

@@ -19,10 +19,16 @@ observations ``(prev, next)`` that has mass, all in one flat array (the layout t
 writes in place, and one allocation, which the system takes back when it is replaced); a pair without a
 block has zero counts. Adding observations costs nothing for the stored blocks; adding clones or actions
 copies the stored blocks once into the grown layout (``O(stored counts)``, never ``N x N``).
+The default model stores no counts until it is first given a sequence, and then draws its random initial
+counts in that sequence's blocks only, so constructing a model of any ``N`` costs nothing;
+``dense_init=True`` (the reference's start, random counts in every block) and a dense ``init_counts`` are
+the only starts that hold ``n_actions * N**2`` numbers.
 Inference reads the transitions as :class:`~factorgraph.transition_blocks.TransitionBlocks` over the
 observation pairs that follow each other in the sequence (:meth:`CSCG.transition_blocks`), so memory is
-``O(T * M + used blocks)``, never ``N x N``; :meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions`
-are the dense views for export and small models.
+``O(T * M + used blocks)``, never ``N x N``. Sampling reads one row at a time from the blocks, emission
+re-learning and the planner's graph read the counts as sparse matrices (:meth:`CSCG.transition_matrices`);
+:meth:`CSCG.dense_counts` and :meth:`CSCG.dense_transitions` are the dense views for export and small
+models.
 
 Precision: ``dtype`` float64 (default) or float32 (the reference's), for the counts, the transitions and
 every message; log-likelihoods are accumulated in float64 either way.
@@ -36,6 +42,7 @@ their inputs and calls them; neither module imports it.
 from __future__ import annotations
 
 import numpy as np
+from scipy import sparse
 
 from aifgraph.factorgraph.chain_kernels import block_row_sums
 from aifgraph.factorgraph.transition_blocks import FLOAT_TYPES, TransitionBlocks
@@ -85,19 +92,26 @@ class CSCG:
         rng: a seeded ``numpy.random.Generator``; used for the initial counts when ``init_counts`` is not
             given (uniform on ``[0, 1)``, like the reference), and for tie-breaking and sampling. Defaults to
             ``default_rng(0)`` so that an unseeded model is still reproducible.
-        init_x: with ``init_counts=None``, a sequence of observations: the random initial counts go only
-            into the blocks of the observation pairs that follow each other in it (block by block, in
-            pair order), so a model of any size starts in the memory of the blocks it will use. Without
-            it every block gets random counts, as the reference does (``n_actions * N**2`` numbers).
+        init_x: a sequence of observations: the random initial counts go only into the blocks of the
+            observation pairs that follow each other in it (block by block, in pair order), so a model of
+            any size starts in the memory of the blocks it will use.
+        dense_init: random counts in every block, as the reference does (``n_actions * N**2`` numbers,
+            dense storage: only for small models and for runs that must start where the reference starts).
         dtype: ``np.float64`` or ``np.float32``, the precision of the counts and of all inference.
+
+    With none of ``init_counts``, ``init_x`` and ``dense_init`` (the default), no counts are stored until
+    the model is first given a sequence (any method taking ``x``): the random initial counts then go into
+    the blocks of that sequence, exactly as ``init_x=x`` would have drawn them. Until then the counts are
+    zero (:meth:`sample` and :meth:`graph` see only the pseudocount).
 
     Raises:
         TypeError / ValueError: bad ``n_clones``, ``n_actions``, ``pseudocount``, ``init_counts``,
-            ``init_x`` or ``dtype``.
+            ``init_x``, ``dense_init`` or ``dtype``, or more than one of ``init_counts``, ``init_x`` and
+            ``dense_init``.
     """
 
     def __init__(self, n_clones, n_actions: int, pseudocount: float = 0.0, init_counts=None, rng=None,
-                 init_x=None, dtype=np.float64):
+                 init_x=None, dense_init: bool = False, dtype=np.float64):
         clones = _check_n_clones(n_clones)
         self.n_actions = _check_positive_int(n_actions, "n_actions")
         self._pseudocount = _check_pseudocount(pseudocount)
@@ -108,14 +122,22 @@ class CSCG:
         self.dtype = np.dtype(dtype)
         self.rng = np.random.default_rng(0) if rng is None else rng
         self._n_clones = [int(c) for c in clones]
-        if init_counts is not None and init_x is not None:
-            raise ValueError("give init_counts or init_x, not both")
+        if not isinstance(dense_init, (bool, np.bool_)):
+            raise TypeError(f"dense_init must be a bool, got {type(dense_init).__name__}")
+        given = [name for name, value in (("init_counts", init_counts is not None), ("init_x", init_x is not None),
+                                          ("dense_init", bool(dense_init))) if value]
+        if len(given) > 1:
+            raise ValueError(f"give at most one of init_counts, init_x and dense_init, got {' and '.join(given)}")
+        self._counts = self._layout(np.zeros((0, 2), dtype=np.int64))
+        self._awaiting_sequence = not given  # the random initial counts wait for the first sequence
         if init_x is not None:
             x = self._check_indices(init_x, "init_x", self.n_observations, "observations")
             self._counts = self._random_blocks(learning.used_pairs(x, self.n_observations))
-        else:
+        elif dense_init:
             n = self.n_states
-            self.set_counts(self.rng.random((self.n_actions, n, n)) if init_counts is None else init_counts)
+            self.set_counts(self.rng.random((self.n_actions, n, n)))
+        elif init_counts is not None:
+            self.set_counts(init_counts)
 
     def _random_blocks(self, pairs: np.ndarray) -> TransitionBlocks:
         """Counts uniform on ``[0, 1)`` in the blocks of ``pairs``, drawn one block at a time (float64 draws,
@@ -216,6 +238,7 @@ class CSCG:
         """Replace all counts by a dense ``(n_actions, N, N)`` array; only blocks with mass are stored."""
         counts = self._check_dense_counts(counts, "counts")
         self._counts = TransitionBlocks.from_dense(counts, self.offsets, dtype=self.dtype)
+        self._awaiting_sequence = False
 
     def set_block_counts(self, blocks: dict[tuple[int, int], np.ndarray]) -> None:
         """Replace all counts by ``{(prev, next): (n_actions, M_prev, M_next)}``; missing pairs are zero."""
@@ -231,6 +254,7 @@ class CSCG:
         pairs = sorted(checked)
         values = np.concatenate([checked[pair].ravel() for pair in pairs]) if pairs else np.zeros(0)
         self._counts = self._layout(np.array(pairs, dtype=np.int64).reshape(-1, 2), values.astype(self.dtype))
+        self._awaiting_sequence = False
 
     def _layout(self, pairs: np.ndarray, values: np.ndarray | None = None) -> TransitionBlocks:
         """Blocks of ``pairs`` in the current clone layout holding ``values`` (zeros when None)."""
@@ -274,6 +298,9 @@ class CSCG:
         sequence is impossible under the model).
         """
         x = self._check_indices(x, "x", self.n_observations, "observations")
+        if self._awaiting_sequence:
+            self._counts = self._random_blocks(learning.used_pairs(x, self.n_observations))
+            self._awaiting_sequence = False
         pseudocount = self.pseudocount
         totals = self.row_totals()
         inverse = 1.0 / np.where(totals > 0, totals, 1.0)
@@ -355,18 +382,62 @@ class CSCG:
             actions = self._check_indices(actions, "actions", self.n_actions, "actions")
             if actions.size != length:
                 raise ValueError(f"actions must have {length} entries, got {actions.size}")
-        T = self.dense_transitions()
+        totals = self.row_totals()
+        totals = np.where(totals > 0, totals, 1.0)
         clone_obs = self.observation_of(np.arange(self.n_states))
         state = int(self.rng.integers(self.n_states))
         x = np.empty(length, dtype=np.int64)
         for t in range(length):
             x[t] = clone_obs[state]
             if t + 1 < length:
-                row = T[actions[t], state]
+                row = self._transition_row(int(actions[t]), state, int(clone_obs[state]), totals)
                 if row.sum() <= 0:
                     raise ValueError(f"sampling met clone {state} with no outgoing mass under action {actions[t]}")
                 state = int(self.rng.choice(self.n_states, p=row / row.sum()))
         return x, np.asarray(actions, dtype=np.int64)
+
+    def _transition_row(self, action: int, state: int, observation: int, totals: np.ndarray) -> np.ndarray:
+        """``T[action, state, :]`` ``(N,)`` in ``dtype`` from the blocks of the row's observation, computed as
+        :meth:`dense_transitions` computes it (``totals``: :meth:`row_totals` with zeros replaced by 1)."""
+        counts, offsets = self._counts, self.offsets
+        groups = counts.num_groups
+        first, last = np.searchsorted(counts.keys, [observation * groups, (observation + 1) * groups])
+        row = np.zeros(self.n_states, dtype=self.dtype)
+        for p in range(first, last):
+            h = counts.pairs[p, 1]
+            row[offsets[h] : offsets[h + 1]] = counts.block(p)[action, state - offsets[observation]]
+        return ((row + self.pseudocount) / totals[action, state : state + 1]).astype(self.dtype)
+
+    def transition_matrices(self, pseudocount: float | None = None) -> learning.SparseTransitions:
+        """``T[a, i, j] = matrices[a][i, j] + leak[a, i]`` with the counts' part as ``n_actions`` sparse
+        ``(N, N)`` CSR matrices (float64 of the ``dtype`` values, zero entries not stored) and the
+        pseudocount's share of each row, ``leak = pseudocount / row total`` ``(n_actions, N)``: memory of the
+        stored counts, never ``N x N``. With ``pseudocount = 0`` the matrices are :meth:`dense_transitions`
+        ``(0)`` entry for entry.
+        """
+        pseudocount = self.pseudocount if pseudocount is None else _check_pseudocount(pseudocount)
+        totals = self.row_totals(pseudocount)
+        totals = np.where(totals > 0, totals, 1.0)
+        counts, offsets, n = self._counts, self.offsets, self.n_states
+        rows, cols, values = [[] for _ in range(self.n_actions)], [[] for _ in range(self.n_actions)], \
+            [[] for _ in range(self.n_actions)]
+        for p, (g, h) in enumerate(counts.pairs):
+            block = counts.block(p)
+            scaled = (block / totals[:, offsets[g] : offsets[g + 1], None]).astype(self.dtype)
+            for action in range(self.n_actions):
+                r, c = np.nonzero(scaled[action])
+                rows[action].append(r + offsets[g])
+                cols[action].append(c + offsets[h])
+                values[action].append(scaled[action, r, c].astype(np.float64))
+        matrices = []
+        for action in range(self.n_actions):
+            if counts.num_pairs:
+                coo = (np.concatenate(values[action]), (np.concatenate(rows[action]), np.concatenate(cols[action])))
+                matrices.append(sparse.csr_matrix(coo, shape=(n, n)))
+            else:
+                matrices.append(sparse.csr_matrix((n, n)))
+        leak = (pseudocount / totals).astype(self.dtype).astype(np.float64)
+        return learning.SparseTransitions(matrices, leak)
 
     # ----------------------------------------------------------------------------------------- algorithms
 
@@ -447,16 +518,19 @@ class CSCG:
 
     def learn_emissions(self, x, a, n_iter: int = 100) -> tuple[list[float], np.ndarray]:
         """Re-learn emissions with the transitions fixed; returns ``(history, E[clone, observation])``
-        (:func:`models.cscg.learning.learn_emissions`, dense in ``N``). The model is not changed."""
+        (:func:`models.cscg.learning.learn_emissions`, on :meth:`transition_matrices`: the messages are
+        ``(T, N)``, the transitions those of the stored counts). The model is not changed."""
         x, a = self.check_sequence(x, a)
-        return learning.learn_emissions(self.dense_transitions().astype(np.float64), x, a, self.n_observations,
-                                        self.pseudocount, _check_iterations(n_iter))
+        n_iter = _check_iterations(n_iter)
+        return learning.learn_emissions(self.transition_matrices(), x, a, self.n_observations, self.pseudocount,
+                                        n_iter)
 
     def graph(self) -> planning.CSCGGraph:
         """The model's transitions as the planner's :class:`~models.cscg.planning.CSCGGraph` (a snapshot of
         the layout; the tables are read when the planner asks)."""
-        return planning.CSCGGraph(lambda free: self.dense_transitions(0.0 if free else None).astype(np.float64),
-                                  self.n_states, self.n_actions)
+        return planning.CSCGGraph(
+            lambda free: self.transition_matrices(0.0).matrices if free else self.dense_transitions().astype(np.float64),
+            self.n_states, self.n_actions)
 
     def bridge(self, belief, targets, max_steps: int = 100) -> planning.Path | None:
         """Most probable shortest path from ``belief`` to any of ``targets``, ignoring pseudocount mass

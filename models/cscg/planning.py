@@ -24,8 +24,9 @@ class CSCGGraph:
     """Transitions as a :class:`~planners.protocol.TransitionGraph` (module docstring).
 
     Args:
-        transitions: ``transitions(pseudocount_free)`` returns the dense ``T[a, prev, next]``
-            ``(num_actions, N, N)``, of the counts alone when ``pseudocount_free``, else with the pseudocount.
+        transitions: ``transitions(pseudocount_free)`` returns ``T[a, prev, next]``: of the counts alone when
+            ``pseudocount_free``, as ``num_actions`` sparse ``(N, N)`` matrices (memory of the stored counts),
+            else with the pseudocount, dense ``(num_actions, N, N)`` (every entry has mass).
         num_states: ``N``.
         num_actions: the number of actions.
     """
@@ -37,8 +38,8 @@ class CSCGGraph:
         self.num_states = int(num_states)
         self.num_actions = int(num_actions)
 
-    def transition_graph(self, pseudocount_free: bool = True) -> np.ndarray:
-        """``T[a, prev, next]`` ``(num_actions, N, N)``: of the counts alone, or with the pseudocount."""
+    def transition_graph(self, pseudocount_free: bool = True):
+        """``T[a, prev, next]``: of the counts alone (sparse matrices), or with the pseudocount (dense)."""
         return self._transitions(pseudocount_free)
 
 

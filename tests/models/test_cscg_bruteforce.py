@@ -18,7 +18,7 @@ N_ACTIONS = 2
 
 def random_model(seed: int, pseudocount: float = 0.1) -> CSCG:
     rng = np.random.default_rng(seed)
-    return CSCG(N_CLONES, N_ACTIONS, pseudocount=pseudocount, rng=rng)
+    return CSCG(N_CLONES, N_ACTIONS, pseudocount=pseudocount, rng=rng, dense_init=True)
 
 
 def random_sequence(seed: int, length: int) -> tuple[np.ndarray, np.ndarray]:

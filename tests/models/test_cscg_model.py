@@ -221,7 +221,7 @@ def test_a_forward_pass_that_meets_an_impossible_transition_names_the_step():
         (dict(n_clones=[2], n_actions=1, rng=0), TypeError, "Generator"),
         (dict(n_clones=[2], n_actions=1, dtype=np.float16), TypeError, "dtype must be np.float64 or np.float32"),
         (dict(n_clones=[2], n_actions=1, init_counts=np.ones((1, 2, 2)), init_x=[0, 0]), ValueError,
-         "init_counts or init_x"),
+         "at most one of init_counts, init_x"),
     ],
 )
 def test_bad_construction_raises_naming_the_argument(kwargs, error, message):
@@ -301,6 +301,7 @@ def test_em_with_checkpointed_forward_messages_learns_the_same_counts(every):
 def test_bad_checkpoint_every_is_refused_before_the_counts_change():
     m = model(pseudocount=0.1)
     x, a = sequence()
+    m.bits_per_step(x, a)  # the first sequence draws the initial counts
     before = m.counts.values.copy()
     with pytest.raises(ValueError, match="checkpoint_every must be >= 1"):
         m.em_step(x, a, checkpoint_every=0)
