@@ -38,6 +38,10 @@ Commands (each writes ``benchmarks/results/<name>.json``):
 from __future__ import annotations
 
 import argparse
+import contextlib
+import hashlib
+import importlib.util
+import io
 import json
 import math
 import os
@@ -225,18 +229,32 @@ def precision() -> dict:
             "final_bits_per_step": {k: v[-1] for k, v in histories.items()}, "histories": histories}
 
 
-def memory() -> dict:
+def memory(reference: str | None) -> dict:
+    """Peak RSS, one fresh process per figure (module docstring)."""
+    room_x, room_a, room_clones, _ = room_problem()
     x, a, n_clones = big_room_walk()
+    sparse_x, sparse_a, sparse_clones = sparse_walk()
+    construction = {}
+    for label, (cx, ca, clones) in {"N280": (room_x, room_a, room_clones), "N2000": (x, a, n_clones),
+                                    "N50000": (sparse_x, sparse_a, sparse_clones)}.items():
+        problem = dict(x=cx, a=ca, n_clones=clones, pseudocount=PSEUDOCOUNT, seed=MODEL_SEED)
+        construction[label] = {"ours_default": child_run(problem, "ours", "float32", 0)}
+        if label != "N50000":  # dense counts at N = 50,000: 4 x 50,000^2 x 4 bytes = 37 GiB
+            construction[label]["ours_dense_init"] = child_run(dict(problem, start="dense"), "ours", "float32", 0)
     problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=PSEUDOCOUNT, seed=MODEL_SEED)
     big = {"ours": child_run(problem, "ours", "float32", 1),
            "ours_checkpointed": child_run(problem, "ours", "float32", 1, checkpoints(x.size)),
            "baseline": child_run(problem, "baseline", "float32", 1)}
-    x, a, n_clones = sparse_walk()
-    problem = dict(x=x, a=a, n_clones=n_clones, pseudocount=0.0, seed=MODEL_SEED)
+    if reference is not None:
+        big["reference"] = child_run(dict(problem, reference=reference), "reference", "float32", 1)
+    problem = dict(x=sparse_x, a=sparse_a, n_clones=sparse_clones, pseudocount=0.0, seed=MODEL_SEED)
     sparse = child_run(problem, "ours", "float32", SPARSE_ITERATIONS)
     history = sparse["bits_per_step_history"]
     sparse["bits_per_step_never_increase"] = bool(np.all(np.diff(history) <= 0))
-    return {"room12x12_N2000_one_em_iteration": big, "sparse_N50000_five_em_iterations": sparse,
+    then = child_run(dict(problem, then="sample,bridge,emissions"), "ours", "float32", SPARSE_ITERATIONS)
+    return {"construction_peak_rss": construction,
+            "room12x12_N2000_one_em_iteration": big, "sparse_N50000_five_em_iterations": sparse,
+            "sparse_N50000_five_em_iterations_then_sample_bridge_emissions": then,
             "problems": {"room12x12": {"side": BIG_ROOM_SIDE, "colours": BIG_ROOM_COLOURS, "clones": BIG_ROOM_CLONES,
                                        "steps": LENGTH, "pseudocount": PSEUDOCOUNT, "seed": WALK_SEED},
                          "sparse": {"observations": SPARSE_SYMBOLS, "clones": SPARSE_CLONES, "steps": SPARSE_LENGTH,
@@ -257,9 +275,72 @@ def full() -> dict:
             "cpu_s": time.process_time() - start}
 
 
+def reference_folder(folder: str | None) -> str | None:
+    """``folder`` checked to hold ``chmm_actions.py`` (absolute), or None."""
+    if folder is None:
+        return None
+    path = Path(folder).resolve()
+    if not (path / "chmm_actions.py").is_file():
+        raise ValueError(f"--reference must be the folder holding chmm_actions.py, got {folder} (no {path / 'chmm_actions.py'})")
+    return str(path)
+
+
+def load_reference(folder: str):
+    """The reference implementation's module ``chmm_actions``, from its source folder, unmodified."""
+    spec = importlib.util.spec_from_file_location("chmm_actions", Path(folder) / "chmm_actions.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def reference_speed(folder: str, repeats: int) -> dict:
+    """Our CSCG against the reference implementation itself, in this process, on the reference's own walk.
+
+    The walk is the reference's ``datagen_structured_obs_room`` of the 6x8 room (its seed, 42), 50,000
+    steps; its ``CHMM`` with 70 clones per observation, pseudocount 2e-3, seed 42, in each precision; our
+    model starts from that ``CHMM``'s initial counts. Timed (CPU, median of ``repeats`` after a warm-up,
+    the sides taking turns): one iteration of its ``learn_em_T`` against our ``em_step``, and its
+    ``decode`` against ours. Its progress bar and prints go to a discarded stream.
+    """
+    ref = load_reference(folder)
+    quiet = io.StringIO()
+    with contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+        a, x, _ = ref.datagen_structured_obs_room(ROOM_6X8, length=LENGTH)
+    n_clones = np.full(4, CLONES, dtype=np.int64)
+    source = (Path(folder) / "chmm_actions.py").read_bytes()
+    results: dict = {"source": {"folder": folder, "chmm_actions_sha256": hashlib.sha256(source).hexdigest()},
+                     "walk": {"steps": LENGTH, "generator": "datagen_structured_obs_room(ROOM_6X8), seed 42",
+                              "clones_per_observation": CLONES, "pseudocount": PSEUDOCOUNT, "chmm_seed": 42}}
+    for name, kind in DTYPES.items():
+        with contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+            theirs = ref.CHMM(n_clones=n_clones, x=x, a=a, pseudocount=PSEUDOCOUNT, dtype=kind, seed=42)
+            ours = CSCG(n_clones, ACTIONS, pseudocount=PSEUDOCOUNT, init_counts=theirs.C,
+                        rng=np.random.default_rng(TIE_SEED), dtype=kind)
+            ours_history = ours.learn_em(x, a, n_iter=AGREEMENT_ITERATIONS, early_stop=False)
+            their_history = [float(h) for h in theirs.learn_em_T(x, a, n_iter=AGREEMENT_ITERATIONS, term_early=False)]
+            load_before = os.getloadavg()
+            em = interleaved_median_cpu({"ours": lambda: ours.em_step(x, a),
+                                         "reference": lambda: theirs.learn_em_T(x, a, n_iter=1)}, repeats)
+            decode = interleaved_median_cpu({"ours": lambda: ours.decode(x, a),
+                                             "reference": lambda: theirs.decode(x, a)}, repeats)
+            load_after = os.getloadavg()
+        results[name] = {
+            "cpu_s": {key: {"ours": taken["ours"], "reference": taken["reference"],
+                            "ratio": taken["reference"] / taken["ours"]}
+                      for key, taken in (("em_iteration", em), ("decode", decode))},
+            "bits_per_step_history": {"ours": ours_history, "reference": their_history},
+            "bits_per_step_max_relative_difference": max(relative(o, b) for o, b in zip(ours_history, their_history)),
+            "load_average_before": list(load_before), "load_average_after": list(load_after),
+        }
+    return results
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--reference", metavar="FOLDER",
+                        help="the source folder of the reference implementation (chmm_actions.py of "
+                             "vicariousinc/naturecomm_cscg); without it, that side is skipped")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--precision", action="store_true", help="float32 against float64 over 100 EM iterations")
     group.add_argument("--memory", action="store_true", help="peak RSS at N = 2,000 and N = 50,000")
@@ -269,9 +350,12 @@ def main() -> None:
     if args.precision:
         name, results = "cscg_em_precision", precision()
     elif args.memory:
-        name, results = "cscg_em_memory", memory()
+        name, results = "cscg_em_memory", memory(reference_folder(args.reference))
     else:
         name, results = "cscg_em", speed(args)
+        folder = reference_folder(args.reference)
+        results["against_the_reference"] = (reference_speed(folder, args.repeats) if folder is not None else
+                                            "skipped: no --reference FOLDER")
         if args.full:
             results["full"] = full()
     if not args.memory:

@@ -141,7 +141,8 @@ class ViterbiPlanner:
         if targets.size == 0:
             return None, 0
         masks = (first, usable)
-        best_moves = [_best_moves(graph, m, n) for m in masks]  # (prev, next)
+        best_moves = [_best_moves(graph, first, n)]  # (prev, next)
+        best_moves.append(best_moves[0] if (usable == first).all() else _best_moves(graph, usable, n))
         messages = [belief / belief.max()]
         while messages[-1][targets].max() <= 0:
             if len(messages) > self.max_steps:
@@ -243,7 +244,12 @@ def _max_step(best, message: np.ndarray) -> np.ndarray:
     entries (the others are 0, and every product is >= 0, so the maximum is the same)."""
     if isinstance(best, np.ndarray):
         return contract(best[None], [message[None], None], keep=1, semiring=MAX)[0]
-    return best.multiply(message[:, None]).tocsc().max(axis=0).toarray().ravel()
+    products = best.data * message[best.indices]  # CSC: best.indices are the rows
+    out = np.zeros(best.shape[1])
+    filled = np.flatnonzero(np.diff(best.indptr))
+    if filled.size:
+        out[filled] = np.maximum.reduceat(products, best.indptr[filled])
+    return out
 
 
 def _into(graph, state: int) -> np.ndarray:

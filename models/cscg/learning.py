@@ -160,7 +160,7 @@ def _smoothed(transitions: SparseTransitions, x: np.ndarray, a: np.ndarray, E: n
     """``((T, N) posterior marginals q(z_t), (T,) natural-log normalisers)`` of the chain with emissions ``E``,
     from the uniform start; forward messages normalised to sum 1, backward ones scaled by the same constants."""
     matrices, leak = transitions
-    forward_matrices = [matrix.T.tocsr() for matrix in matrices]
+    forward_matrices = [matrix.T for matrix in matrices]  # CSC views of the transposes: no copies
     steps, n = x.size, leak.shape[1]
     alpha, log_normalisers = np.empty((steps, n)), np.empty(steps)
     message = E[:, x[0]] / n

@@ -419,23 +419,27 @@ class CSCG:
         totals = self.row_totals(pseudocount)
         totals = np.where(totals > 0, totals, 1.0)
         counts, offsets, n = self._counts, self.offsets, self.n_states
-        rows, cols, values = [[] for _ in range(self.n_actions)], [[] for _ in range(self.n_actions)], \
-            [[] for _ in range(self.n_actions)]
-        for p, (g, h) in enumerate(counts.pairs):
-            block = counts.block(p)
-            scaled = (block / totals[:, offsets[g] : offsets[g + 1], None]).astype(self.dtype)
-            for action in range(self.n_actions):
-                r, c = np.nonzero(scaled[action])
-                rows[action].append(r + offsets[g])
-                cols[action].append(c + offsets[h])
-                values[action].append(scaled[action, r, c].astype(np.float64))
+        # the blocks of one row group, side by side in column order, are that group's rows of a CSR matrix
+        groups = np.searchsorted(counts.pairs[:, 0], np.arange(self.n_observations + 1)) if counts.num_pairs else None
         matrices = []
         for action in range(self.n_actions):
-            if counts.num_pairs:
-                coo = (np.concatenate(values[action]), (np.concatenate(rows[action]), np.concatenate(cols[action])))
-                matrices.append(sparse.csr_matrix(coo, shape=(n, n)))
-            else:
-                matrices.append(sparse.csr_matrix((n, n)))
+            row_nonzeros = np.zeros(n, dtype=np.int64)
+            parts = []
+            for g in range(self.n_observations if counts.num_pairs else 0):
+                if groups[g] == groups[g + 1]:
+                    continue
+                rows = slice(offsets[g], offsets[g + 1])
+                side_by_side = np.concatenate([counts.block(p)[action] for p in range(groups[g], groups[g + 1])], axis=1)
+                scaled = (side_by_side / totals[action, rows, None]).astype(self.dtype)
+                columns = np.concatenate([np.arange(offsets[h], offsets[h + 1]) for h in counts.pairs[groups[g]:groups[g + 1], 1]])
+                stored = scaled != 0
+                row_nonzeros[rows] = stored.sum(axis=1)
+                parts.append((scaled[stored].astype(np.float64), np.broadcast_to(columns, stored.shape)[stored]))
+            indptr = np.concatenate(([0], np.cumsum(row_nonzeros)))
+            data = np.concatenate([d for d, _ in parts]) if parts else np.zeros(0)
+            indices = np.concatenate([c for _, c in parts]).astype(np.int32) if parts else np.zeros(0, dtype=np.int32)
+            del parts
+            matrices.append(sparse.csr_matrix((data, indices, indptr), shape=(n, n)))
         leak = (pseudocount / totals).astype(self.dtype).astype(np.float64)
         return learning.SparseTransitions(matrices, leak)
 
