@@ -20,17 +20,31 @@ Commands (each writes ``benchmarks/results/<name>.json``):
   sides after three EM iterations; our max-product forward pass against our sum-product one (the same
   transitions, built once; the two take turns, 3 x ``--repeats`` runs each); peak RSS of one EM
   iteration of each side; the fresh-process time of a first iteration.
+- ``--reference FOLDER`` (with the default run or ``--memory``): the source folder of the reference
+  implementation itself (``chmm_actions.py`` of ``vicariousinc/naturecomm_cscg``, unmodified, e.g. exported
+  with ``git archive``); without it that side is skipped. The default run then adds
+  ``against_the_reference``: on the reference's own walk (its ``datagen_structured_obs_room`` of the 6x8
+  room, seed 42, 50,000 steps) and its own ``CHMM`` (70 clones per observation, pseudocount 2e-3, seed 42),
+  our model started from that ``CHMM``'s counts, in float32 and float64: CPU seconds and ratios of one
+  iteration of its ``learn_em_T`` against our ``em_step`` and of its ``decode`` against ours (median of
+  ``--repeats`` after a warm-up, the sides taking turns, the load before and after), the bits per step of
+  both over three EM iterations, and the sha256 of the ``chmm_actions.py`` that ran. ``--memory`` adds the
+  reference's peak RSS at N = 2,000.
 - ``--precision`` (``cscg_em_precision.json``): 100 EM iterations (no early stop) of the 6x8 case in
   float32 and in float64 on our kernel, and the largest relative difference of their bits-per-step
   histories; as a control of how much EM itself amplifies one rounding, the same for a float64 run whose
   initial counts were rounded to float32 once.
-- ``--memory`` (``cscg_em_memory.json``): peak RSS of (a) one EM iteration in a seeded 12x12 room with 10
-  colours, 200 clones each (N = 2,000), 50,000 steps, float32, ours (keeping every forward message, and
-  with ``checkpoint_every = ceil(sqrt(T))``) and the baseline, each with its breakdown (resident set after
+- ``--memory`` (``cscg_em_memory.json``): peak RSS of (0) the default constructor alone at N = 280 (the 6x8
+  case), 2,000 and 50,000 (the two cases below), and with ``dense_init=True`` at N = 280 and 2,000; (a) one EM
+  iteration in a seeded 12x12 room with 10 colours, 200 clones each (N = 2,000), 50,000 steps, float32, ours
+  (the default constructor, keeping every forward message, and with ``checkpoint_every = ceil(sqrt(T))``), the
+  baseline and, with ``--reference``, the reference itself (its own random start), each with its breakdown (resident set after
   the imports, numba's runtime and the model; the sizes of the arrays at the peak); (b) five EM
   iterations with 1,000 observations x 50 clones (N = 50,000) on a 100,000-step sparse walk (each
   observation has 8 possible successors, 2 per action; pseudocount 0), float32, ours only (the baseline's
-  dense counts alone would be 4 x 50,000^2 x 4 bytes = 37 GiB), with its bits per step.
+  dense counts alone would be 4 x 50,000^2 x 4 bytes = 37 GiB), with its bits per step, from the default
+  constructor; and the same run followed by sampling 1,000 steps, a bridge and one iteration of emission
+  re-learning on the first 200 steps, each with the peak RSS after it.
 - ``--full``: the 6x8 case trained to convergence (EM up to 1000 iterations, then Viterbi training at
   pseudocount 0), decoded clones counted (added to ``cscg_em.json``).
 """
@@ -59,7 +73,7 @@ from cscg_reference import ReferenceCSCG, forward_sum
 from aifgraph.envs.world import World
 from aifgraph.models.cscg import CSCG, learning
 from aifgraph.models.cscg.walks import ROOM_6X8, random_walk
-from results_file import write_results
+from results_file import git_commit, write_results
 
 LENGTH, CLONES, ACTIONS, PSEUDOCOUNT = 50_000, 70, 4, 2e-3
 WALK_SEED, MODEL_SEED, TIE_SEED = 0, 1, 2
@@ -361,7 +375,8 @@ def main() -> None:
     if not args.memory:
         results["problem"] = {"steps": LENGTH, "clones_per_observation": CLONES, "actions": ACTIONS,
                               "pseudocount": PSEUDOCOUNT, "walk_seed": WALK_SEED, "model_seed": MODEL_SEED}
-    results["machine"] = {"load_average_before": list(load_before), "load_average_after": list(os.getloadavg()),
+    results["machine"] = {"commit": git_commit(), "load_average_before": list(load_before),
+                          "load_average_after": list(os.getloadavg()),
                           "cpus": os.cpu_count(), "peak_rss_this_process_mib": peak_rss_mib()}
     for key, value in results.items():
         print(f"{key}: {value if key != 'histories' else '...'}")
