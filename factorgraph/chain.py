@@ -332,8 +332,7 @@ def viterbi(transitions, actions, initial, likelihoods=None, blocks=None, rng=No
     uniforms = _tie_breaking_uniforms(rng, chain.num_steps)
     fw = _forward(chain, MAX, chain.empty(), 1, chain.offsets)
     path = np.empty(chain.num_steps, dtype=np.int64)
-    columns, column_bases, column_strides = _transposed_tables(chain)
-    chain_kernels.viterbi_backtrace(columns, column_bases, column_strides, chain.blocks, chain.offsets,
+    chain_kernels.viterbi_backtrace(chain.values, chain.bases, chain.strides, chain.blocks, chain.offsets,
                                     fw.messages.values, uniforms, path)
     return ViterbiPath(path, fw.log_likelihood)
 
@@ -397,31 +396,6 @@ def _impossible_step_message(chain: _Chain, t: int) -> str:
         cause = (f"no allowed state at step {t} (states {start}..{stop - 1}) with non-zero likelihood is "
                  f"reachable from step {t - 1} under action {chain.actions[t - 1]}")
     return f"step t={t} is impossible: {cause} (the forward normaliser is 0)"
-
-
-def _transposed_tables(chain: _Chain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The distinct tables the steps read, each transposed, in one flat array: ``(values, bases, strides)``
-    with entry ``(r, k)`` of step ``t``'s table at ``values[bases[t] + k * strides[t] + r]``, so that the
-    backtrace reads a column of a table as contiguous memory (the same numbers, so the same path and ties).
-    Memory: the tables the sequence uses, once each."""
-    bases, which = np.unique(chain.bases, return_inverse=True)
-    which = which.reshape(-1)
-    # steps that share a base read the same table (dense transitions: maybe over smaller blocks, the top-left
-    # corner of the largest, which stays inside that action's table); each is stored once, at its largest
-    rows = np.zeros(bases.size, dtype=np.int64)
-    cols = np.zeros(bases.size, dtype=np.int64)
-    np.maximum.at(rows, which, chain.blocks[:-1, 1] - chain.blocks[:-1, 0])
-    np.maximum.at(cols, which, chain.blocks[1:, 1] - chain.blocks[1:, 0])
-    strides = np.zeros(bases.size, dtype=np.int64)
-    strides[which] = chain.strides
-    starts = np.concatenate(([0], np.cumsum(rows * cols)))
-    values = np.empty(int(starts[-1]), dtype=chain.dtype)
-    item = chain.values.itemsize
-    for u in range(bases.size):
-        table = np.lib.stride_tricks.as_strided(chain.values[bases[u]:], shape=(rows[u], cols[u]),
-                                                strides=(strides[u] * item, item))
-        values[starts[u]:starts[u + 1]] = table.T.ravel()
-    return values, starts[which], rows[which]
 
 
 def _tie_breaking_uniforms(rng, num_steps: int) -> np.ndarray:

@@ -423,13 +423,12 @@ def _pick_among_best(values, uniform):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def viterbi_backtrace(columns, bases, strides, blocks, offsets, max_messages, uniforms, path):
+def viterbi_backtrace(values, bases, strides, blocks, offsets, max_messages, uniforms, path):
     """Backtrace of the max-product forward messages into ``path`` (state indices, length ``T``).
 
     ``z_{T-1}`` maximises the last message; ``z_t`` maximises
     ``max_messages_t[r] * table_t[r, z_{t+1} - blocks[t + 1, 0]]`` over block ``t``. Exact ties are
-    broken by ``uniforms[t]`` in ``[0, 1)`` (all zeros: the lowest index). The tables are read
-    transposed: ``table_t[r, k] = columns[bases[t] + k * strides[t] + r]`` (a column is contiguous).
+    broken by ``uniforms[t]`` in ``[0, 1)`` (all zeros: the lowest index).
     """
     num_steps = blocks.shape[0]
     width = _width(blocks)
@@ -440,10 +439,10 @@ def viterbi_backtrace(columns, bases, strides, blocks, offsets, max_messages, un
         start = blocks[t, 0]
         size = blocks[t, 1] - start
         delta = max_messages[offsets[t]:offsets[t + 1]]
-        column = bases[t] + (path[t + 1] - blocks[t + 1, 0]) * strides[t]
+        column = bases[t] + path[t + 1] - blocks[t + 1, 0]
         s = scores[:size]
         for k in range(size):
-            s[k] = delta[k] * columns[column + k]
+            s[k] = delta[k] * values[column + k * strides[t]]
         path[t] = start + _pick_among_best(s, uniforms[t])
 
 
