@@ -19,7 +19,7 @@ from aifgraph.models.cscg.walks import ROOM_6X8, random_walk
 def test_em_then_viterbi_training_learns_the_room_with_one_clone_per_cell():
     world = World(ROOM_6X8)
     walk = random_walk(world, 50_000, np.random.default_rng(0))
-    model = CSCG(np.full(4, 70), 4, pseudocount=2e-3, rng=np.random.default_rng(1))
+    model = CSCG(np.full(4, 70), 4, pseudocount=2e-3, rng=np.random.default_rng(1), dense_init=True)  # the reference's start
     em = model.learn_em(walk.x, walk.a, n_iter=1000)
     assert em[-1] < 0.01
     model.pseudocount = 0.0
