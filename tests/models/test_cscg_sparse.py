@@ -151,16 +151,21 @@ def test_the_sparse_transitions_store_only_the_counted_entries():
     assert sum(m.nnz for m in matrices) == np.count_nonzero(model.dense_counts())
 
 
+@pytest.mark.parametrize("training", ["viterbi", "em"])
 @pytest.mark.parametrize("seed", range(4))
-def test_bridge_on_the_sparse_graph_equals_bridge_on_the_dense_graph(seed):
-    x, a = walk(seed, length=200)
+def test_bridge_on_the_sparse_graph_equals_bridge_on_the_dense_graph(seed, training):
+    _, a = walk(seed, length=200)
+    x = np.arange(200) % 3  # 0 -> 1 -> 2 -> 0: from a clone of 0, a clone of 2 is two moves away
     model = CSCG(N_CLONES, N_ACTIONS, pseudocount=0.0, rng=np.random.default_rng(seed))
-    model.learn_viterbi(x, a, n_iter=3)  # hard counts: many exact ties, broken by the generator
+    if training == "viterbi":
+        model.learn_viterbi(x, a, n_iter=3)  # hard counts: many exact ties, broken by the generator
+    else:
+        model.learn_em(x, a, n_iter=3)  # soft counts: the best target depends on the maximum over paths
     dense = CSCGGraph(lambda free: model.dense_transitions(0.0).astype(np.float64), model.n_states, N_ACTIONS)
-    belief = np.random.default_rng(seed).random(model.n_states)
-    targets = np.arange(model.offsets[2], model.offsets[3])
+    belief = np.random.default_rng(seed).random(model.n_states) * (model.observation_of(np.arange(9)) == 0)
+    targets = np.arange(model.offsets[2], model.offsets[3])  # not believed: the path has at least one move
     paths = [planning.bridge(graph, belief, targets, 20, np.random.default_rng(seed)) for graph in (model.graph(), dense)]
-    assert (paths[0] is None) == (paths[1] is None)
+    assert paths[0] is not None and paths[1] is not None and paths[0].actions.size == 2
     if paths[0] is not None:
         np.testing.assert_array_equal(paths[0].actions, paths[1].actions)
         np.testing.assert_array_equal(paths[0].states, paths[1].states)
