@@ -19,7 +19,7 @@ takes the ``einsum`` instead.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numba import njit
@@ -80,6 +80,40 @@ def contract(
     return _max_product(table, messages, kept)
 
 
+def bind_contract(
+    table: np.ndarray,
+    messages: Sequence[np.ndarray | None],
+    keep: int | tuple[int, ...] | None,
+    semiring: Semiring = SUM,
+) -> Callable[[Sequence[np.ndarray | None]], np.ndarray]:
+    """:func:`contract` of ``table`` with its route chosen once, for callers that repeat it with new messages.
+
+    ``messages`` are an example: the returned function takes messages of the same shapes and dtypes
+    (the ones given included) and returns what ``contract(table, messages, keep, semiring)`` returns,
+    number for number. The pairwise route's checks and the table's conversion are done here, once;
+    every other route calls :func:`contract` as it is.
+    """
+    k = table.ndim - 1
+    kept = () if keep is None else ((keep,) if isinstance(keep, (int, np.integer)) else tuple(keep))
+    batch = next((m.shape[0] for m in messages if m is not None), table.shape[0]) if len(messages) == k else None
+    pairwise = (
+        batch is not None
+        and not (table.shape[0] == 1 and batch != 1)
+        and k == 2
+        and len(kept) == 1
+        and kept[0] in (0, 1)
+        and messages[kept[0]] is None
+        and messages[1 - int(kept[0])] is not None
+        and np.result_type(table, messages[1 - int(kept[0])]) != np.float32
+        and messages[1 - int(kept[0])].shape == (table.shape[0], table.shape[2 - int(kept[0])])
+    )
+    if not pairwise:
+        return lambda given: contract(table, given, keep, semiring)
+    other, axis, code = 1 - int(kept[0]), int(kept[0]), semiring.code
+    table64 = np.asarray(table, dtype=np.float64)
+    return lambda given: _pairwise_message(table64, np.asarray(given[other], dtype=np.float64), axis, code)
+
+
 def _max_product(table, messages, kept):
     """The max-semiring contraction: broadcast product, max over the eliminated axes."""
     k = table.ndim - 1
@@ -121,19 +155,38 @@ def _contract_shared(table, messages, kept, semiring, batch):
     return _einsum(",".join(subscripts) + "->" + out, operands)
 
 
+try:  # numpy's own steps of an einsum along a path (numpy >= 2.3), to run a cached plan without re-planning
+    from numpy._core.einsumfunc import bmm_einsum as _bmm_einsum, c_einsum as _c_einsum
+except ImportError:  # pragma: no cover - older numpy: np.einsum with the cached path
+    _bmm_einsum = _c_einsum = None
+
 _EINSUM_PATHS: dict = {}
 
 
 def _einsum(subscripts: str, operands: list) -> np.ndarray:
-    """``np.einsum`` with the contraction order planned once per (subscripts, shapes) and cached."""
+    """``np.einsum`` with the contraction order planned once per (subscripts, shapes) and cached.
+
+    With numpy's step functions available, the cached plan (numpy's contraction list of that path) is
+    run as ``np.einsum(..., optimize=path)`` runs it, the same steps in the same order, without
+    ``np.einsum`` planning it again on every call."""
     if len(operands) <= 2:
-        return np.einsum(subscripts, *operands)
+        return np.einsum(subscripts, *operands) if _c_einsum is None else _c_einsum(subscripts, *operands)
     key = (subscripts, tuple(o.shape for o in operands))
-    path = _EINSUM_PATHS.get(key)
-    if path is None:
+    plan = _EINSUM_PATHS.get(key)
+    if plan is None:
         path = np.einsum_path(subscripts, *operands, optimize="greedy")[0]
-        _EINSUM_PATHS[key] = path
-    return np.einsum(subscripts, *operands, optimize=path)
+        steps = None
+        if _bmm_einsum is not None:
+            steps = [(c[0], c[1]) for c in np.einsum_path(subscripts, *operands, optimize=path, einsum_call=True)[1]]
+        plan = _EINSUM_PATHS[key] = (path, steps)
+    path, steps = plan
+    if steps is None:
+        return np.einsum(subscripts, *operands, optimize=path)
+    operands = [np.asanyarray(o) for o in operands]
+    for inds, step in steps:
+        taken = [operands.pop(x) for x in inds]
+        operands.append(_bmm_einsum(step, *taken) if len(taken) == 2 else _c_einsum(step, *taken))
+    return operands[0]
 
 
 @njit(cache=True)

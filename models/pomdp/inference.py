@@ -46,7 +46,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from aifgraph.factorgraph.kernel import contract
+from aifgraph.factorgraph.kernel import bind_contract, contract
 
 from .conventions import EPS, MMP_LIKELIHOODS, PYMDP_LEGACY, LogFloor
 from .maths import softmax
@@ -106,12 +106,39 @@ def fixed_point_iteration(
         return [softmax(sum((ll.reshape(ll.shape[0], -1) for ll in log_likelihood), log_prior[0]))]
     rows = log_prior[0].shape[0] if batched else 1
     qs = [np.full((rows, p.shape[-1]), 1.0 / p.shape[-1], dtype=p.dtype) for p in log_prior]
+    # The iterates keep their shapes and dtypes, so each contraction's route is chosen once, here.
+    terms = [_likelihood_terms(log_likelihood, A_dependencies, qs, f) for f in range(num_factors)]
     for _ in range(num_iter):
-        qs = [
-            softmax(log_prior[f] + expected_log_likelihood(log_likelihood, A_dependencies, qs, f))
-            for f in range(num_factors)
-        ]
+        qs = [softmax(log_prior[f] + _sum_terms(terms[f], qs[f], qs)) for f in range(num_factors)]
     return qs if batched else [q[0] for q in qs]
+
+
+def _likelihood_terms(log_likelihood, A_dependencies, qs, f: int) -> list[tuple]:
+    """:func:`expected_log_likelihood`'s terms for factor ``f``, prepared for repeated calls with beliefs
+    shaped like ``qs``: per modality reading ``f``, ``(ll, None, None)`` when it reads ``f`` alone (added
+    as it is), else ``(None, contraction, deps)``, the contraction bound by
+    :func:`factorgraph.kernel.bind_contract`."""
+    terms = []
+    for ll, deps in zip(log_likelihood, A_dependencies):
+        if len(deps) == 1 and deps[0] == f:
+            terms.append((ll, None, None))
+        elif f in deps:
+            keep = deps.index(f)
+            mask = [None if i == keep else d for i, d in enumerate(deps)]
+            bound = bind_contract(ll, [None if d is None else qs[d] for d in mask], keep=keep)
+            terms.append((None, bound, mask))
+    return terms
+
+
+def _sum_terms(terms: list[tuple], like: np.ndarray, qs: Sequence[np.ndarray]) -> np.ndarray:
+    """:func:`expected_log_likelihood` from :func:`_likelihood_terms`, the same numbers in the same order."""
+    total = np.zeros(like.shape, dtype=like.dtype)
+    for ll, bound, mask in terms:
+        if ll is not None:
+            total += ll
+        else:
+            total += bound([None if d is None else qs[d] for d in mask])
+    return total
 
 
 def log_expected_joint_likelihood(

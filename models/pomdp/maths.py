@@ -7,8 +7,8 @@ import numpy as np
 
 def softmax(x: np.ndarray, axis: int = -1) -> np.ndarray:
     """Normalised ``exp(x)`` over ``axis`` (log space in, linear space out), shifted by the max for stability."""
-    e = np.exp(x - x.max(axis=axis, keepdims=True))
-    return e / e.sum(axis=axis, keepdims=True)
+    e = np.exp(x - np.maximum.reduce(x, axis=axis, keepdims=True))  # x.max and e.sum without their wrappers
+    return e / np.add.reduce(e, axis=axis, keepdims=True)
 
 
 class SharedTable:
