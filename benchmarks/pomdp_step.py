@@ -12,6 +12,10 @@ into the wall stays), a noisy location sensor (``A = 0.8 I + 0.2 / n``) and a pr
 corner. Sizes: 25 states with 25 policies (length 2) — the reference size — and 125 policies
 (length 3), then 400 states with both.
 
+Then pymdp's T-maze and cue chaining (``envs.TMaze``, ``envs.CueChaining``: several factors, modalities that
+read two or three of them, so that fixed-point inference runs its 16 iterations), ours against the jitted
+JAX step alone, on one random observation sequence per task (``tasks`` in the result).
+
 Run ``python benchmarks/pomdp_step.py``; prints a table and writes ``benchmarks/results/pomdp_step.json``.
 """
 
@@ -54,6 +58,8 @@ class BenchmarkConfig:
         goal_preference: log-preference ``C`` of the far corner's observation (0 elsewhere).
         gamma: policy precision.
         seed: seed of the observation sequence.
+        task_steps: steps per timed run on the T-maze and cue chaining.
+        task_policy_len: policy length there.
     """
 
     sizes: tuple[Size, ...] = (
@@ -63,6 +69,8 @@ class BenchmarkConfig:
         Size(side=20, policy_len=3, steps=5, legacy_steps=1),
     )
     repeats: int = 9
+    task_steps: int = 200
+    task_policy_len: int = 2
     sensor_accuracy: float = 0.8
     goal_preference: float = 3.0
     gamma: float = 16.0
@@ -172,6 +180,84 @@ def jax_jitted(matrices, policy_len, observations, config):
     return run, np.asarray(first)[0], compile_s
 
 
+def task_rows(config: BenchmarkConfig) -> list[dict]:
+    """Ours against pymdp JAX's jitted step on the T-maze and cue chaining (the tasks' own ``A, B, C, D``)."""
+    import jax
+    import jax.numpy as jnp
+    from pymdp.agent import Agent
+
+    from aifgraph.envs import CueChaining, TMaze
+
+    rng = np.random.default_rng(config.seed)
+    rows = []
+    for name, env in [("tmaze", TMaze()), ("cue_chaining", CueChaining())]:
+        t = env.tables()
+        model = POMDP(t["A"], t["B"], C=t["C"], D=t["D"], A_dependencies=t["A_dependencies"],
+                      B_dependencies=t["B_dependencies"], conventions=PYMDP_JAX)
+        policies = construct_policies(model.num_controls, config.task_policy_len)
+        observations = [[int(rng.integers(0, n)) for n in model.num_obs] for _ in range(config.task_steps)]
+        start = np.zeros(model.num_factors, dtype=np.int64)
+
+        def ours_run(count, model=model, policies=policies, observations=observations, start=start):
+            qs, action = model.D, start
+            for k in range(count):
+                prior = model.predict_states(qs, action)
+                qs = model.infer_states(observations[k], prior=prior, num_iter=16)
+                q_pi, neg_efe = model.infer_policies(qs, policies, gamma=config.gamma)
+                action = model.sample_action(q_pi, policies)
+            return neg_efe
+
+        began = time.perf_counter()
+        ours_first = ours_run(1)
+        ours_first_s = time.perf_counter() - began
+        agent = Agent(
+            A=[jnp.asarray(a) for a in t["A"]], B=[jnp.asarray(b) for b in t["B"]],
+            C=[jnp.asarray(c) for c in t["C"]], D=[jnp.asarray(d) for d in t["D"]],
+            A_dependencies=t["A_dependencies"], B_dependencies=t["B_dependencies"],
+            policy_len=config.task_policy_len, gamma=config.gamma,
+            action_selection="deterministic", sampling_mode="marginal",
+        )
+
+        @jax.jit
+        def step(agent, qs, action, obs):
+            prior = agent.update_empirical_prior(action, qs)
+            qs = agent.infer_states(obs, prior)
+            q_pi, neg_efe = agent.infer_policies(qs)
+            return qs, agent.sample_action(q_pi), neg_efe
+
+        initial = [d[:, None, :] for d in agent.D]
+        first_action = jnp.asarray(start[None])
+        obs = [[jnp.array([o]) for o in step_obs] for step_obs in observations]
+        began = time.perf_counter()
+        _, _, jax_first = jax.block_until_ready(step(agent, initial, first_action, obs[0]))
+        compile_s = time.perf_counter() - began
+
+        def jax_run(count, agent=agent, initial=initial, first_action=first_action, obs=obs, step=step):
+            qs, action = initial, first_action
+            for k in range(count):
+                qs, action, neg_efe = step(agent, qs, action, obs[k])
+            jax.block_until_ready(neg_efe)
+
+        times = {"ours": [], "jax": []}
+        for _ in range(config.repeats):
+            times["ours"].append(time_per_step_ms(ours_run, config.task_steps))
+            times["jax"].append(time_per_step_ms(jax_run, config.task_steps))
+        rows.append(
+            dict(
+                task=name,
+                num_states=model.num_states,
+                num_policies=len(policies),
+                ours_ms=float(np.median(times["ours"])),
+                jax_jit_ms=float(np.median(times["jax"])),
+                ours_over_jax=float(np.median(np.divide(times["ours"], times["jax"]))),
+                jax_compile_s=compile_s,
+                ours_first_step_s=ours_first_s,
+                first_neg_efe_gap_jax=float(np.abs(ours_first - np.asarray(jax_first)[0]).max()),
+            )
+        )
+    return rows
+
+
 def main(config: BenchmarkConfig = BenchmarkConfig()) -> dict:
     rng = np.random.default_rng(config.seed)
     rows = []
@@ -232,6 +318,16 @@ def main(config: BenchmarkConfig = BenchmarkConfig()) -> dict:
             f"{row['jax_jit_ms']:>10.3f} {row['ours_over_legacy']:>8.3f} {row['ours_over_jax']:>6.2f}"
             f" {row['ours_first_step_s']:>10.3f} {row['jax_compile_s']:>13.2f}"
         )
+    load = os.getloadavg()
+    result["tasks"] = task_rows(config)
+    result["load_average"] = dict(grid_end=list(load), tasks_end=list(os.getloadavg()))
+    print(f"{'task':>12} {'policies':>8} {'ours ms':>9} {'jax jit ms':>10} {'/jax':>6} {'jax compile s':>13}")
+    for row in result["tasks"]:
+        print(
+            f"{row['task']:>12} {row['num_policies']:>8} {row['ours_ms']:>9.3f} {row['jax_jit_ms']:>10.3f}"
+            f" {row['ours_over_jax']:>6.2f} {row['jax_compile_s']:>13.2f}"
+        )
+    print(f"load average (1, 5, 15 min): {result['load_average']}")
     print(f"wrote {write_results('pomdp_step', result)}")
     return result
 
