@@ -168,20 +168,35 @@ def _einsum(subscripts: str, operands: list) -> np.ndarray:
 
     With numpy's step functions available, the cached plan (numpy's contraction list of that path) is
     run as ``np.einsum(..., optimize=path)`` runs it, the same steps in the same order, without
-    ``np.einsum`` planning it again on every call."""
+    ``np.einsum`` planning it again on every call. Those are numpy's private functions: the plan is kept
+    only when its first run equals ``np.einsum``'s answer bit for bit, else ``np.einsum`` runs each call."""
     if len(operands) <= 2:
         return np.einsum(subscripts, *operands) if _c_einsum is None else _c_einsum(subscripts, *operands)
     key = (subscripts, tuple(o.shape for o in operands))
     plan = _EINSUM_PATHS.get(key)
     if plan is None:
         path = np.einsum_path(subscripts, *operands, optimize="greedy")[0]
+        expected = np.einsum(subscripts, *operands, optimize=path)
         steps = None
         if _bmm_einsum is not None:
-            steps = [(c[0], c[1]) for c in np.einsum_path(subscripts, *operands, optimize=path, einsum_call=True)[1]]
-        plan = _EINSUM_PATHS[key] = (path, steps)
+            try:  # numpy's private plan; kept only if it gives np.einsum's answer bit for bit
+                steps = [(c[0], c[1]) for c in np.einsum_path(subscripts, *operands, optimize=path,
+                                                              einsum_call=True)[1]]
+                if not np.array_equal(_run_steps(steps, operands), expected):
+                    steps = None
+            except (TypeError, ValueError, IndexError):
+                steps = None
+        _EINSUM_PATHS[key] = (path, steps)
+        return expected
     path, steps = plan
     if steps is None:
         return np.einsum(subscripts, *operands, optimize=path)
+    return _run_steps(steps, operands)
+
+
+def _run_steps(steps: list, operands: list) -> np.ndarray:
+    """The steps of an einsum plan (numpy's contraction list: the operands each takes, its subscripts) run
+    in order, as ``np.einsum(..., optimize=path)`` runs them."""
     operands = [np.asanyarray(o) for o in operands]
     for inds, step in steps:
         taken = [operands.pop(x) for x in inds]

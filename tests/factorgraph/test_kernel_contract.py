@@ -96,3 +96,16 @@ def test_contract_refuses_a_wrong_number_of_messages():
 def test_contract_refuses_a_message_of_the_wrong_shape():
     with pytest.raises(ValueError, match=r"expected \(1, 2\)"):
         contract(np.ones((1, 2, 2)), [None, np.ones((1, 3))], 0)
+
+
+def test_a_cached_einsum_plan_that_disagrees_with_numpy_is_not_kept(monkeypatch):
+    from aifgraph.factorgraph import kernel
+
+    monkeypatch.setattr(kernel, "_EINSUM_PATHS", {})
+    monkeypatch.setattr(kernel, "_bmm_einsum", lambda step, a, b: np.einsum(step, a, b) + 1.0)  # a wrong step
+    rng = np.random.default_rng(0)
+    operands = [rng.random((3, 4)), rng.random((4, 5)), rng.random((5, 2))]
+    expected = np.einsum("ab,bc,cd->ad", *operands, optimize="greedy")
+    for _ in range(3):  # the first call plans, the later ones run the plan kept
+        assert np.array_equal(kernel._einsum("ab,bc,cd->ad", operands), expected)
+    assert all(steps is None for _, steps in kernel._EINSUM_PATHS.values())
