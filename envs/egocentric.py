@@ -71,9 +71,19 @@ def view_offsets(view_size: int) -> tuple[np.ndarray, np.ndarray]:
 def view_to_world(x: int, y: int, heading: int, view_size: int) -> tuple[np.ndarray, np.ndarray]:
     """World coordinates ``(xs, ys)``, two ``(V, V)`` int arrays indexed like ``image[i, j]``, of the view cells
     of an agent at ``(x, y)`` facing ``heading`` (module docstring)."""
+    xs, ys = view_coordinates(np.array([(x, y, heading)]), view_size)
+    return xs[0], ys[0]
+
+
+def view_coordinates(poses: np.ndarray, view_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(xs, ys)``, two ``(P, V, V)`` int arrays: the cells of the view from each pose ``(x, y, heading)`` of
+    ``poses`` ``(P, 3)`` (:func:`view_to_world`, for many poses at once)."""
+    poses = np.asarray(poses, dtype=np.int64).reshape(-1, 3)
     ahead, right = view_offsets(view_size)
-    forward, side = HEADING_VECTORS[heading], HEADING_VECTORS[(heading + 1) % 4]
-    return x + ahead * forward[0] + right * side[0], y + ahead * forward[1] + right * side[1]
+    forward, side = HEADING_VECTORS[poses[:, 2]], HEADING_VECTORS[(poses[:, 2] + 1) % 4]
+    xs = poses[:, 0, None, None] + ahead * forward[:, 0, None, None] + right * side[:, 0, None, None]
+    ys = poses[:, 1, None, None] + ahead * forward[:, 1, None, None] + right * side[:, 1, None, None]
+    return xs, ys
 
 
 def check_observation(obs, view_size: int | None = None) -> tuple[np.ndarray, int]:

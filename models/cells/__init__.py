@@ -8,11 +8,13 @@ Conventions: `envs.egocentric` (MiniGrid's headings and encoding); poses ``(x, y
 own frame, the start at ``(0, 0)``.
 """
 
+from aifgraph.envs.egocentric import view_coordinates
+
 from .cell_counts import CellCounts
 from .cell_map import CellMap
 from .places import PlaceMap
 from .pose_graph import MINIGRID_ACTION, POSE_MOVES, PoseGraph, through_doors
-from .visibility import revealed, view_coordinates, visible
+from .visibility import revealed, visible
 
 __all__ = ["MINIGRID_ACTION", "POSE_MOVES", "CellCounts", "CellMap", "PlaceMap", "PoseGraph", "revealed", "through_doors",
            "view_coordinates", "visible"]

@@ -32,7 +32,7 @@ from scipy import ndimage
 
 from aifgraph.envs.egocentric import (
     DOOR, FORWARD, HEADING_VECTORS, LEFT, RIGHT, UNSEEN, ahead_of, check_observation, openable, standable,
-    view_to_world)
+    view_coordinates)
 from minigrid.core.actions import Actions
 
 from .cell_counts import CellCounts
@@ -170,12 +170,9 @@ class CellMap:
         visible = image[..., 0] != UNSEEN
         visible[self.view_size // 2, self.view_size - 1] = False  # the agent's own cell shows what it carries
         seen = image[visible]
-        xs, ys = [], []
-        for x, y in self.positions:
-            view_x, view_y = view_to_world(int(x), int(y), heading, self.view_size)
-            xs.append(view_x[visible])
-            ys.append(view_y[visible])
-        xs, ys = np.array(xs), np.array(ys)  # (n, m): the cells the view shows, from each position
+        poses = np.column_stack([self.positions, np.full(len(self.positions), heading)])
+        xs, ys = view_coordinates(poses, self.view_size)
+        xs, ys = xs[:, visible], ys[:, visible]  # (n, m): the cells the view shows, from each position
         self._fit(np.append(xs, self.positions[:, 0]), np.append(ys, self.positions[:, 1]))
         i, j = xs + self.origin[0], ys + self.origin[1]
         if len(self.positions) > 1:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aifgraph.envs.egocentric import DOOR, OPEN, UNSEEN, WALL, openable, view_offsets
+from aifgraph.envs.egocentric import DOOR, OPEN, UNSEEN, WALL, openable, view_coordinates
 
 from .cell_map import CellMap
 
@@ -43,18 +43,6 @@ def visible(transparent: np.ndarray) -> np.ndarray:
                 mask[:, i - 1, j - 1] |= spread
                 mask[:, i, j - 1] |= spread
     return mask
-
-
-def view_coordinates(poses: np.ndarray, view_size: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(xs, ys)``, two ``(P, V, V)`` int arrays: the cells of the view from each pose ``(i, j, heading)`` of
-    ``poses`` ``(P, 3)`` (`envs.egocentric.view_to_world`, for many poses)."""
-    poses = np.asarray(poses, dtype=np.int64).reshape(-1, 3)
-    ahead, right = view_offsets(view_size)
-    forward = np.array([(1, 0), (0, 1), (-1, 0), (0, -1)])[poses[:, 2]]
-    side = np.array([(0, 1), (-1, 0), (0, -1), (1, 0)])[poses[:, 2]]
-    xs = poses[:, 0, None, None] + ahead * forward[:, 0, None, None] + right * side[:, 0, None, None]
-    ys = poses[:, 1, None, None] + ahead * forward[:, 1, None, None] + right * side[:, 1, None, None]
-    return xs, ys
 
 
 def revealed(cell_map: CellMap, poses: np.ndarray, doors_opened: bool = False) -> np.ndarray:

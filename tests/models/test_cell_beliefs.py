@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from cell_walks import random_walk
 
 from aifgraph.envs.egocentric import FORWARD, HEADING_VECTORS, LEFT, RIGHT, TOGGLE, UNSEEN, standable
 from aifgraph.envs.minigrid_cells import make_task
@@ -131,10 +132,7 @@ def test_without_slip_the_pose_is_dead_reckoning_and_each_view_counts_once():
     obs, _ = task.env.reset(seed=4)
     cell_map = CellMap(obs)
     sx, sy, _ = task.pose
-    rng = np.random.default_rng(4)
-    for _ in range(150):
-        action = int(rng.choice([LEFT, RIGHT, FORWARD, FORWARD]))
-        obs, *_ = task.env.step(action)
+    for action, obs in random_walk(task, 4, [LEFT, RIGHT, FORWARD, FORWARD], 150):
         cell_map.update(action, obs)
         assert len(cell_map.positions) == 1 and cell_map.belief[0] == 1.0
         x, y, heading = task.pose
@@ -153,13 +151,8 @@ def test_a_world_whose_moves_fail_is_mapped_by_the_pose_belief_and_not_by_dead_r
         obs, _ = task.env.reset(seed=7)
         sx, sy, _ = task.pose
         cell_map = CellMap(obs, slip=slip)
-        rng = np.random.default_rng(7)
         hits = steps = 0
-        for _ in range(300):
-            action = int(rng.choice([LEFT, RIGHT, FORWARD, FORWARD, FORWARD]))
-            obs, _, terminated, _, _ = task.env.step(action)
-            if terminated:
-                break
+        for action, obs in random_walk(task, 7, [LEFT, RIGHT, FORWARD, FORWARD, FORWARD], 300):
             cell_map.update(action, obs)
             x, y, heading = task.pose
             hits += cell_map.pose == (x - sx, y - sy, heading)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from cell_walks import random_walk
 
 from aifgraph.envs.egocentric import LEFT, RIGHT, TOGGLE, FORWARD, UNSEEN
 from aifgraph.envs.minigrid_cells import make_task
@@ -15,12 +16,7 @@ def test_pose_and_cells_equal_the_truth_over_a_random_walk(spec, seed):
     obs, _ = task.env.reset(seed=seed)
     sx, sy, _ = task.pose
     cell_map = CellMap(obs)
-    rng = np.random.default_rng(seed)
-    for _ in range(400):
-        action = int(rng.choice([LEFT, RIGHT, FORWARD, FORWARD, TOGGLE]))
-        obs, _, terminated, _, _ = task.env.step(action)
-        if terminated:
-            break
+    for action, obs in random_walk(task, seed, [LEFT, RIGHT, FORWARD, FORWARD, TOGGLE], 400):
         cell_map.update(action, obs)
         x, y, heading = task.pose
         assert cell_map.pose == (x - sx, y - sy, heading)
